@@ -1,0 +1,1 @@
+"""Shared node toolkit: typed parameters, image conversion, QoS profiles, TF helpers."""

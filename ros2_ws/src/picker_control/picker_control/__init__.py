@@ -1,0 +1,1 @@
+"""Local control nodes: arm visual servo (Pick action server) and gripper trigger."""

@@ -1,0 +1,1 @@
+"""Global perception nodes: stereo ripeness/ranging and fixed-camera depth."""

@@ -1,0 +1,1 @@
+"""Chassis planner and harvest manager."""

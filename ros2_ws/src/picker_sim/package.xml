@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>picker_sim</name>
+  <version>0.1.0</version>
+  <description>sim_bridge: the PyBullet world as a ROS 2 node.</description>
+  <maintainer email="picker@example.org">Global-Local Picker developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>picker_common</exec_depend>
+  <exec_depend>picker_interfaces</exec_depend>
+  <exec_depend>picker_world</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

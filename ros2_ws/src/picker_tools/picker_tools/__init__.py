@@ -1,0 +1,1 @@
+"""Recorder, player and ros2 CLI fallback for pip-only installs."""

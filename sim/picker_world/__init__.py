@@ -1,0 +1,1 @@
+"""PyBullet greenhouse world, robot description and scenarios (pure Python, no rclpy)."""

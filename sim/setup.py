@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = 'picker_world'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={'picker_world': ['assets/*']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Global-Local Picker developers',
+    maintainer_email='picker@example.org',
+    description='PyBullet world, robot and scenarios of the global-local picker (no rclpy).',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+        ],
+    },
+)
