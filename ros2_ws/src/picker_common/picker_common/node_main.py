@@ -1,0 +1,34 @@
+"""One entry-point shape for every node: init, build, spin, clean shutdown, one readable line on failure."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+
+from picker_common.params import ParameterError
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, *, threads: int = 1) -> int:
+    """Run the node built by `factory` until shutdown; returns the process exit code."""
+    rclpy.init(args=args)
+    node: Node | None = None
+    code = 0
+    try:
+        node = factory()
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ParameterError as exc:
+        print(f"[FATAL] invalid parameter: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
