@@ -174,8 +174,13 @@ def load_robot_config(config_dir: str | Path | None = None) -> RobotConfig:
             raise WorldConfigError(f"robot.{k}", f"unknown section in {path} (known: {sorted(sections)})")
     kwargs = {}
     section_types = {
-        "chassis": ChassisConfig, "lift": LiftConfig, "arm": ArmConfig, "gripper": GripperConfig,
-        "stereo": StereoConfig, "fixed_camera": FixedCameraConfig, "hand_camera": HandCameraConfig,
+        "chassis": ChassisConfig,
+        "lift": LiftConfig,
+        "arm": ArmConfig,
+        "gripper": GripperConfig,
+        "stereo": StereoConfig,
+        "fixed_camera": FixedCameraConfig,
+        "hand_camera": HandCameraConfig,
     }
     for name, cls in section_types.items():
         if name not in data:

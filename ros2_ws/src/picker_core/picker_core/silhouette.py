@@ -14,6 +14,7 @@ No rclpy import.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,7 @@ class SilhouetteFitError(ValueError):
 
 @dataclass(frozen=True)
 class Ellipse:
-    """Image ellipse: centre (px), semi-axes (px, major >= minor), major-axis angle from +u towards +v (rad)."""
+    """Image ellipse: centre, semi-axes (px, major >= minor), major-axis angle from +u towards +v (rad)."""
 
     cx: float
     cy: float
@@ -67,12 +68,14 @@ class Ellipse:
         return np.stack([self.cx + ca * x - sa * y, self.cy + sa * x + ca * y], axis=1)
 
     @classmethod
-    def from_cv2(cls, rect: tuple[tuple[float, float], tuple[float, float], float]) -> Ellipse:
+    def from_cv2(cls, rect: tuple[Sequence[float], Sequence[float], float]) -> Ellipse:
         """From cv2.fitEllipse's ((cx, cy), (width, height), angle_deg); width/height are full axes."""
         (cx, cy), (w, h), ang = rect
         if w >= h:
             return cls(float(cx), float(cy), float(w) / 2.0, float(h) / 2.0, _wrap_half_pi(np.deg2rad(ang)))
-        return cls(float(cx), float(cy), float(h) / 2.0, float(w) / 2.0, _wrap_half_pi(np.deg2rad(ang + 90.0)))
+        return cls(
+            float(cx), float(cy), float(h) / 2.0, float(w) / 2.0, _wrap_half_pi(np.deg2rad(ang + 90.0))
+        )
 
 
 def _wrap_half_pi(angle_rad: float) -> float:
@@ -101,7 +104,9 @@ def conic_to_ellipse(conic: NDArray[np.float64]) -> Ellipse:
     return Ellipse(float(centre[0]), float(centre[1]), float(axes[order[0]]), float(axes[order[1]]), angle)
 
 
-def _cone_conic(axis_cam: NDArray[np.float64], half_angle_rad: float, camera: PinholeCamera) -> NDArray[np.float64]:
+def _cone_conic(
+    axis_cam: NDArray[np.float64], half_angle_rad: float, camera: PinholeCamera
+) -> NDArray[np.float64]:
     a = np.asarray(axis_cam, dtype=float)
     a = a / np.linalg.norm(a)
     m3 = np.outer(a, a) - np.cos(half_angle_rad) ** 2 * np.eye(3)
@@ -109,7 +114,9 @@ def _cone_conic(axis_cam: NDArray[np.float64], half_angle_rad: float, camera: Pi
     return k_inv.T @ m3 @ k_inv
 
 
-def cone_image_ellipse(axis_cam: NDArray[np.float64], half_angle_rad: float, camera: PinholeCamera) -> Ellipse:
+def cone_image_ellipse(
+    axis_cam: NDArray[np.float64], half_angle_rad: float, camera: PinholeCamera
+) -> Ellipse:
     """Image ellipse of a circular viewing cone (axis in the optical frame, half-angle in rad)."""
     a = np.asarray(axis_cam, dtype=float)
     a = a / np.linalg.norm(a)
@@ -123,13 +130,13 @@ def sphere_image_ellipse(centre_cam: NDArray[np.float64], radius_m: float, camer
     c = np.asarray(centre_cam, dtype=float)
     rho = float(np.linalg.norm(c))
     if rho <= radius_m:
-        raise SilhouetteFitError(f"camera is inside the sphere (range {rho:.4f} m <= radius {radius_m:.4f} m)")
+        raise SilhouetteFitError(
+            f"camera is inside the sphere (range {rho:.4f} m <= radius {radius_m:.4f} m)"
+        )
     return cone_image_ellipse(c / rho, float(np.arcsin(radius_m / rho)), camera)
 
 
-def sphere_mask(
-    centre_cam: NDArray[np.float64], radius_m: float, camera: PinholeCamera
-) -> NDArray[np.bool_]:
+def sphere_mask(centre_cam: NDArray[np.float64], radius_m: float, camera: PinholeCamera) -> NDArray[np.bool_]:
     """Exact rasterisation (pixel centre inside the silhouette) of a sphere, full image size."""
     mask = np.zeros((camera.height, camera.width), dtype=bool)
     c = np.asarray(centre_cam, dtype=float)

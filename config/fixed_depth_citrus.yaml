@@ -1,0 +1,21 @@
+# fixed_depth for Mehta & Burks' citrus (sample mean axes d_ox = 74.99, d_oy = 77.31 mm, §7.1).
+# Bands: ripe orange = OpenCV hue 8..22 (the simulator's oranges are 22-34 deg = 11-17), unripe green
+# 33..56 (lit green fruit; foliage is darker); the trunk (hue ~15, saturation ~0.57) is below sat 170.
+/**:
+  ros__parameters:
+    base_frame: base_link
+    method: cone
+    d_ox_m: 0.07499
+    d_oy_m: 0.07731
+    min_visibility: 0.25
+    max_rate_hz: 10.0
+    median_ksize: 3
+    open_px: 3
+    close_px: 5
+    min_area_px: 60
+    max_blobs: 64
+    band_stages: [2, 0]
+    band_hue_lo: [8, 33]
+    band_hue_hi: [22, 56]
+    band_sat_min: [170, 100]
+    band_val_min: [40, 95]

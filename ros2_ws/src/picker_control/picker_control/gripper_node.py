@@ -1,0 +1,240 @@
+"""Node `gripper`: photoelectric trigger and grasp confirmation (thin adapter over picker_core.gripper_fsm).
+
+Subscribes: gripper/photoelectric (sensor_msgs/Range, REP 117 fixed distance: min_range == max_range ==
+            the trigger distance, range -inf = detection, +inf = clear, radiation INFRARED; anything else
+            is dropped with a throttled warning), joint_states (finger_left_joint, finger_right_joint:
+            prismatic, 0 = open, robot.yaml gripper.finger_travel = fully closed).
+Publishes:  gripper/command (std_msgs/Float64, 0 open .. 1 closed; on change and at `state_rate_hz`),
+            gripper/state (picker_interfaces/GripperState; on every change and at `state_rate_hz`),
+            gripper/events (picker_interfaces/Event: armed, closing, grasped, grasp_failed, released, ...).
+Services:   gripper/arm (std_srvs/SetBool), gripper/release (std_srvs/Trigger).
+Everything comes from the node's own sensors; no simulator truth is used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from picker_common import qos
+from picker_common.node_main import run_node
+from picker_common.params import ParameterError, declare_params, param
+from picker_core.gripper_fsm import (
+    BeamReadingError,
+    GripperFsm,
+    GripperFsmConfig,
+    GripperFsmError,
+    RequestResult,
+    Transition,
+    beam_from_range,
+    finger_closure,
+)
+from picker_interfaces.msg import Event, GripperState
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, Range
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+FINGER_JOINTS = ("finger_left_joint", "finger_right_joint")
+# Photoelectric readings: best effort matches any publisher; a few readings of slack.
+BEAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+@dataclass(frozen=True)
+class GripperParams:
+    debounce_count: int = field(default=3, metadata=param(
+        "consecutive blocked beam readings before closing", range=(1, 100)))
+    open_closure_max: float = field(default=0.05, metadata=param(
+        "finger closure (0 open .. 1 closed) at or below which the fingers count as open", range=(0.0, 0.5)))
+    contact_closure_min: float = field(default=0.08, metadata=param(
+        "a stall below this closure means the fingers did not move", range=(0.0, 0.9)))
+    fruit_closure_max: float = field(default=0.85, metadata=param(
+        "closing past this closure means nothing is between the fingers", range=(0.05, 0.99)))
+    stall_tolerance: float = field(default=0.01, metadata=param(
+        "closure change that still counts as stopped", range=(1e-4, 0.2)))
+    stall_time_s: float = field(default=0.15, metadata=param(
+        "fingers stopped this long (s) = resting on the fruit", range=(0.01, 5.0)))
+    close_timeout_s: float = field(default=1.5, metadata=param(
+        "CLOSING -> FAULT after this (s)", range=(0.05, 30.0)))
+    release_timeout_s: float = field(default=1.5, metadata=param(
+        "RELEASING -> FAULT after this (s)", range=(0.05, 30.0)))
+    finger_timeout_s: float = field(default=0.5, metadata=param(
+        "finger readings older than this (s) while closing/releasing -> FAULT", range=(0.01, 10.0)))
+    # No descriptor range on these two: NaN (= use robot.yaml) must pass; checked in the node.
+    finger_travel_m: float = field(default=math.nan, metadata=param(
+        "finger travel open -> closed (m, > 0); NaN = robot.yaml gripper.finger_travel", allow_nan=True))
+    beam_trigger_distance_m: float = field(default=math.nan, metadata=param(
+        "fixed distance of the photoelectric switch (m, > 0); NaN = robot.yaml gripper.beam_trigger_distance",
+        allow_nan=True))
+    robot_config_dir: str = field(default="", metadata=param(
+        "directory of robot.yaml (empty: $PICKER_ROOT/config)"))
+    state_rate_hz: float = field(default=2.0, metadata=param(
+        "periodic gripper/state and gripper/command rate (Hz)", range=(0.1, 50.0)))
+    tick_rate_hz: float = field(default=50.0, metadata=param(
+        "timeout evaluation rate (Hz)", range=(1.0, 500.0)))
+    warn_throttle_s: float = field(default=2.0, metadata=param(
+        "minimum interval between repeated bad-input warnings (s)", range=(0.1, 60.0)))
+
+
+def _robot_gripper_geometry(config_dir: str) -> tuple[float, float]:
+    """(finger_travel, beam_trigger_distance) from robot.yaml (the single source of geometry)."""
+    from picker_world.robot_config import load_robot_config  # pure YAML reader, no simulator
+
+    cfg = load_robot_config(config_dir or None)
+    return cfg.gripper.finger_travel, cfg.gripper.beam_trigger_distance
+
+
+class GripperNode(Node):
+    def __init__(self) -> None:
+        super().__init__("gripper")
+        self.p = declare_params(self, GripperParams)
+        travel, trigger = self.p.finger_travel_m, self.p.beam_trigger_distance_m
+        if math.isnan(travel) or math.isnan(trigger):
+            try:
+                robot_travel, robot_trigger = _robot_gripper_geometry(self.p.robot_config_dir)
+            except (ValueError, OSError) as exc:
+                raise ParameterError(f"parameter 'robot_config_dir': cannot read robot.yaml: {exc}") from exc
+            travel = robot_travel if math.isnan(travel) else travel
+            trigger = robot_trigger if math.isnan(trigger) else trigger
+        for name, v in (("finger_travel_m", travel), ("beam_trigger_distance_m", trigger)):
+            if not (math.isfinite(v) and v > 0.0):
+                raise ParameterError(f"parameter '{name}': must be > 0 (or NaN for robot.yaml), got {v}")
+        self.finger_travel_m = float(travel)
+        self.trigger_distance_m = float(trigger)
+        try:
+            fsm_cfg = GripperFsmConfig(
+                debounce_count=self.p.debounce_count, open_closure_max=self.p.open_closure_max,
+                contact_closure_min=self.p.contact_closure_min, fruit_closure_max=self.p.fruit_closure_max,
+                stall_tolerance=self.p.stall_tolerance, stall_time_s=self.p.stall_time_s,
+                close_timeout_s=self.p.close_timeout_s, release_timeout_s=self.p.release_timeout_s,
+                finger_timeout_s=self.p.finger_timeout_s,
+            )
+        except GripperFsmError as exc:
+            raise ParameterError(f"gripper thresholds: {exc}") from exc
+        self.fsm = GripperFsm(fsm_cfg, self._now())
+        self._last_command: float | None = None
+        self._last_beam: bool | None = None
+
+        self.pub_command = self.create_publisher(Float64, "gripper/command", qos.COMMAND)
+        self.pub_state = self.create_publisher(GripperState, "gripper/state", qos.STATE)
+        self.pub_events = self.create_publisher(Event, "gripper/events", qos.STATE)
+        self.create_subscription(Range, "gripper/photoelectric", self._on_range, BEAM_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joints, qos.STATE)
+        self.create_service(SetBool, "gripper/arm", self._on_arm)
+        self.create_service(Trigger, "gripper/release", self._on_release)
+        self.create_timer(1.0 / self.p.tick_rate_hz, self._on_tick)
+        self.create_timer(1.0 / self.p.state_rate_hz, self._on_periodic)
+        self._publish_command(force=True)
+        self._publish_state()
+        self.get_logger().info(
+            f"gripper ready: finger travel {self.finger_travel_m:.3f} m, "
+            f"trigger {self.trigger_distance_m:.3f} m, debounce {fsm_cfg.debounce_count}"
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _guarded(self, call, *args):  # noqa: ANN001, ANN202 - (fsm method, args) -> its result
+        """Run an FSM call; a clock jump backwards (sim reset) resets the FSM instead of crashing."""
+        try:
+            return call(self._now(), *args)
+        except GripperFsmError as exc:
+            if "backwards" not in str(exc):
+                raise
+            self.get_logger().warn(f"clock jumped back ({exc}): gripper reset to OPEN")
+            self._handle(self.fsm.reset(self._now(), "clock jumped backwards"))
+            return call(self._now(), *args)
+
+    def _handle(self, transitions: tuple[Transition, ...]) -> None:
+        for tr in transitions:
+            text = f"{tr.source.name} -> {tr.target.name} ({tr.kind}): {tr.reason}"
+            # rclpy ties one severity to one call site: two separate calls.
+            if tr.target.name == "FAULT":
+                self.get_logger().warn(text)
+            else:
+                self.get_logger().info(text)
+            ev = Event(kind=tr.kind, fruit_id="", detail=f"{tr.source.name}->{tr.target.name}: {tr.reason}")
+            ev.header.stamp = self.get_clock().now().to_msg()
+            self.pub_events.publish(ev)
+        if transitions:
+            self._publish_command()
+            self._publish_state()
+
+    def _publish_command(self, force: bool = False) -> None:
+        cmd = self.fsm.command_closure
+        if force or cmd != self._last_command:
+            self.pub_command.publish(Float64(data=cmd))
+            self._last_command = cmd
+
+    def _publish_state(self) -> None:
+        msg = GripperState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.state = int(self.fsm.state)
+        msg.beam_blocked = bool(self.fsm.beam_blocked)
+        msg.fruit_id = ""
+        msg.detail = self.fsm.detail
+        closure = self.fsm.closure
+        msg.finger_closure = math.nan if closure is None else float(closure)
+        self.pub_state.publish(msg)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_range(self, msg: Range) -> None:
+        try:
+            blocked = beam_from_range(msg.range, msg.min_range, msg.max_range, msg.radiation_type,
+                                      expected_distance_m=self.trigger_distance_m, infrared=Range.INFRARED)
+        except BeamReadingError as exc:
+            self.get_logger().warn(f"gripper/photoelectric reading dropped: {exc}",
+                                   throttle_duration_sec=self.p.warn_throttle_s)
+            return
+        self._handle(self._guarded(self.fsm.on_beam, blocked))
+        if blocked != self._last_beam:
+            self._last_beam = blocked
+            self._publish_state()
+
+    def _on_joints(self, msg: JointState) -> None:
+        idx = {n: i for i, n in enumerate(msg.name)}
+        if not all(j in idx for j in FINGER_JOINTS):
+            return  # a joint_states message of other joints only
+        if len(msg.position) < len(msg.name):
+            self.get_logger().warn("joint_states without positions dropped",
+                                   throttle_duration_sec=self.p.warn_throttle_s)
+            return
+        left, right = (float(msg.position[idx[j]]) for j in FINGER_JOINTS)
+        try:
+            closure = finger_closure(left, right, self.finger_travel_m)
+        except GripperFsmError as exc:
+            self.get_logger().warn(f"joint_states fingers dropped: {exc}",
+                                   throttle_duration_sec=self.p.warn_throttle_s)
+            return
+        self._handle(self._guarded(self.fsm.on_fingers, closure))
+
+    def _on_tick(self) -> None:
+        self._handle(self._guarded(self.fsm.tick))
+
+    def _on_periodic(self) -> None:
+        self._publish_command(force=True)
+        self._publish_state()
+
+    def _respond(self, res: RequestResult, response):  # noqa: ANN001, ANN202
+        response.success = res.accepted
+        response.message = res.message
+        if not res.accepted:
+            self.get_logger().info(f"request refused: {res.message}")
+        self._handle(res.transitions)
+        return response
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        return self._respond(self._guarded(self.fsm.request_arm, bool(request.data)), response)
+
+    def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        return self._respond(self._guarded(self.fsm.request_release), response)
+
+
+def main(args: list[str] | None = None) -> None:
+    raise SystemExit(run_node(GripperNode, args))
+
+
+if __name__ == "__main__":
+    main()

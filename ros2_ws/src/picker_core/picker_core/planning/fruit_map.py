@@ -1,0 +1,223 @@
+"""Fruit bookkeeping across surveys and sources (stereo, fixed): one track per physical fruit.
+
+Observations arrive in map coordinates (m). Within one survey frame (one FruitArray) the association is
+one-to-one (two detections of one frame are two fruits); each detection joins the nearest track inside
+an ellipsoidal gate `gate_m` (map x, y, z half-axes; x is the aisle / camera depth direction, where the
+ranging error is largest) or starts a new track. Positions are fused with inverse-variance weights
+(sigma grows with range squared, as stereo depth error does), so close views dominate far ones.
+Stage is a confidence-weighted vote; a track is sent to the arm only when the RIPE vote is a strict
+majority (unripe and turning fruit are never sent). A track is attempted at most `max_attempts` times.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from picker_core.planning.errors import PlanningConfigError, PlanningError
+
+UNRIPE, TURNING, RIPE = 0, 1, 2  # picker_interfaces/Fruit stages
+MIN_RANGE_FOR_SIGMA_M = 0.3
+
+
+class TrackStatus(Enum):
+    PENDING = "pending"  # seen, not yet attempted to the limit
+    PICKED = "picked"
+    FAILED = "failed"  # attempts exhausted or a non-retryable failure
+    SKIPPED = "skipped"  # left behind (passed, beyond the aisle end, unreachable), with a reason
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    gate_m: tuple[float, float, float] = (0.05, 0.035, 0.035)
+    sigma_at_1m: tuple[tuple[str, float], ...] = (("stereo", 0.01), ("fixed", 0.02))
+    min_confidence: float = 0.05  # detections below are ignored
+    max_attempts: int = 2
+    min_observations: int = 1  # a track needs this many observations before it is sent
+
+    def __post_init__(self) -> None:
+        if len(self.gate_m) != 3 or not all(math.isfinite(g) and g > 0 for g in self.gate_m):
+            raise PlanningConfigError(f"gate_m must be 3 positive numbers, got {self.gate_m}")
+        for name, s in self.sigma_at_1m:
+            if not (math.isfinite(s) and s > 0):
+                raise PlanningConfigError(f"sigma_at_1m[{name!r}] must be > 0, got {s}")
+        if self.max_attempts < 1:
+            raise PlanningConfigError(f"max_attempts must be >= 1, got {self.max_attempts}")
+        if self.min_observations < 1:
+            raise PlanningConfigError(f"min_observations must be >= 1, got {self.min_observations}")
+        if not 0.0 <= self.min_confidence <= 1.0:
+            raise PlanningConfigError(f"min_confidence must be in [0, 1], got {self.min_confidence}")
+
+    def sigma(self, source: str, range_m: float) -> float:
+        table = dict(self.sigma_at_1m)
+        if source not in table:
+            raise PlanningError(f"unknown fruit source {source!r} (known: {sorted(table)})")
+        return table[source] * max(range_m, MIN_RANGE_FOR_SIGMA_M) ** 2
+
+
+@dataclass(frozen=True)
+class Observation:
+    position: tuple[float, float, float]  # map (m)
+    stage: int
+    ripeness: float
+    confidence: float
+    diameter: float
+    source: str
+    range_m: float  # distance from the robot when seen (m): weights the fusion
+
+
+@dataclass
+class Track:
+    id: str
+    position: NDArray[np.float64]
+    weight: float
+    n_obs: int
+    stage_votes: dict[int, float]
+    ripeness: float
+    diameter: float
+    confidence: float
+    sources: set[str]
+    first_seen_s: float
+    last_seen_s: float
+    status: TrackStatus = TrackStatus.PENDING
+    attempts: int = 0
+    reasons: list[str] = field(default_factory=list)
+
+    @property
+    def stage(self) -> int:
+        """Confidence-weighted majority; RIPE only with a strict majority of the vote."""
+        total = sum(self.stage_votes.values())
+        ripe = self.stage_votes.get(RIPE, 0.0)
+        if total > 0 and ripe > 0.5 * total:
+            return RIPE
+        return max((UNRIPE, TURNING), key=lambda s: self.stage_votes.get(s, 0.0))
+
+    @property
+    def last_reason(self) -> str:
+        return self.reasons[-1] if self.reasons else ""
+
+
+@dataclass(frozen=True)
+class IngestReport:
+    created: tuple[str, ...]
+    updated: tuple[str, ...]
+    ignored: int  # low confidence, bad values
+
+
+class FruitMap:
+    """All tracks of a run; ids are 'fruit_0001', ... in creation order (deterministic)."""
+
+    def __init__(self, config: FusionConfig | None = None) -> None:
+        self.config = config if config is not None else FusionConfig()
+        self._tracks: dict[str, Track] = {}
+        self._next = 1
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def __getitem__(self, track_id: str) -> Track:
+        try:
+            return self._tracks[track_id]
+        except KeyError:
+            raise PlanningError(f"unknown fruit track {track_id!r}") from None
+
+    def tracks(self) -> list[Track]:
+        return list(self._tracks.values())
+
+    def _valid(self, o: Observation) -> bool:
+        vals = (*o.position, o.ripeness, o.confidence, o.range_m)
+        return all(math.isfinite(v) for v in vals) and o.confidence >= self.config.min_confidence
+
+    def ingest(self, t_s: float, frame: Sequence[Observation]) -> IngestReport:
+        """One frame of detections (one FruitArray, already in map)."""
+        obs = [o for o in frame if self._valid(o)]
+        ignored = len(frame) - len(obs)
+        gate = np.asarray(self.config.gate_m)
+        ids = list(self._tracks)
+        created: list[str] = []
+        updated: list[str] = []
+        pairs: list[tuple[float, int, int]] = []
+        if ids and obs:
+            tp = np.stack([self._tracks[i].position for i in ids])
+            op = np.asarray([o.position for o in obs])
+            d = np.sqrt((((op[:, None, :] - tp[None, :, :]) / gate) ** 2).sum(axis=2))
+            oi, ti = np.nonzero(d <= 1.0)
+            pairs = sorted((float(d[a, b]), int(a), int(b)) for a, b in zip(oi, ti))
+        used_o: set[int] = set()
+        used_t: set[int] = set()
+        for _, a, b in pairs:  # greedy nearest-first, one-to-one within the frame
+            if a in used_o or b in used_t:
+                continue
+            used_o.add(a)
+            used_t.add(b)
+            self._update(self._tracks[ids[b]], obs[a], t_s)
+            updated.append(ids[b])
+        for a, o in enumerate(obs):
+            if a not in used_o:
+                created.append(self._create(o, t_s))
+        return IngestReport(tuple(created), tuple(updated), ignored)
+
+    def _weight(self, o: Observation) -> float:
+        return o.confidence / self.config.sigma(o.source, o.range_m) ** 2
+
+    def _create(self, o: Observation, t_s: float) -> str:
+        tid = f"fruit_{self._next:04d}"
+        self._next += 1
+        self._tracks[tid] = Track(
+            id=tid, position=np.asarray(o.position, dtype=float), weight=self._weight(o), n_obs=1,
+            stage_votes={int(o.stage): o.confidence}, ripeness=o.ripeness, diameter=o.diameter,
+            confidence=o.confidence, sources={o.source}, first_seen_s=t_s, last_seen_s=t_s,
+        )
+        return tid
+
+    def _update(self, tr: Track, o: Observation, t_s: float) -> None:
+        w = self._weight(o)
+        total = tr.weight + w
+        tr.position = (tr.weight * tr.position + w * np.asarray(o.position, dtype=float)) / total
+        tr.ripeness = (tr.weight * tr.ripeness + w * o.ripeness) / total
+        tr.diameter = (tr.weight * tr.diameter + w * o.diameter) / total
+        tr.weight = total
+        tr.n_obs += 1
+        tr.stage_votes[int(o.stage)] = tr.stage_votes.get(int(o.stage), 0.0) + o.confidence
+        tr.confidence = max(tr.confidence, o.confidence)
+        tr.sources.add(o.source)
+        tr.last_seen_s = t_s
+
+    # ------------------------------------------------------------------ life cycle
+    def pickable(self, tr: Track) -> bool:
+        return (tr.status == TrackStatus.PENDING and tr.stage == RIPE
+                and tr.n_obs >= self.config.min_observations and tr.attempts < self.config.max_attempts)
+
+    def record_attempt(self, track_id: str, success: bool, reason: str,
+                       retryable: bool = True) -> TrackStatus:
+        """After a Pick result: PICKED, PENDING (retry allowed), or FAILED with the reason."""
+        tr = self[track_id]
+        if tr.status != TrackStatus.PENDING:
+            raise PlanningError(f"{track_id} is {tr.status.value}, not pending: cannot record an attempt")
+        tr.attempts += 1
+        tr.reasons.append(reason)
+        if success:
+            tr.status = TrackStatus.PICKED
+        elif not retryable or tr.attempts >= self.config.max_attempts:
+            tr.status = TrackStatus.FAILED
+        return tr.status
+
+    def skip(self, track_id: str, reason: str) -> None:
+        tr = self[track_id]
+        if tr.status == TrackStatus.PENDING:
+            tr.status = TrackStatus.SKIPPED
+            tr.reasons.append(reason)
+
+    def counts(self) -> dict[str, int]:
+        out = {s.value: 0 for s in TrackStatus}
+        for tr in self._tracks.values():
+            out[tr.status.value] += 1
+        out["ripe_seen"] = sum(1 for tr in self._tracks.values() if tr.stage == RIPE)
+        out["unripe_seen"] = sum(1 for tr in self._tracks.values() if tr.stage != RIPE)
+        out["tracks"] = len(self._tracks)
+        return out

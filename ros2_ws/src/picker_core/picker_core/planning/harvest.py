@@ -1,0 +1,674 @@
+"""Harvest manager: the mission state machine of the chassis planner (Shi §2), pure and clock-free.
+
+Cycle per aisle: survey at the aisle start (lift sweep so the stereo camera on the lift platform sees every
+fruit height ahead; one capture for the fixed camera) -> plan the next stop with Shi's rule on the fruit
+map -> drive there (never further than `survey_spacing_m` past the last survey, so the surveys' reliable
+views overlap) -> pick the window's fruit one by one -> survey -> plan ... ; at the aisle end drive the
+transfer leg to the next aisle; after the last aisle DONE.
+
+Inputs (times `t_s` in seconds of one clock, e.g. ROS time): `on_odom` (base_link pose in map; the odom
+frame is taken as the map frame), `on_lift` (lift joint, m), `on_fruits` (one FruitArray, positions in
+base_link or map), `on_pick_result`, `start`, `stop`. Output: `step(t_s) -> Command` at the control rate.
+Perception estimates are the only fruit input; no simulator truth enters here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from picker_core.planning.chassis import DriveConfig, DriveController
+from picker_core.planning.cruise import Leg, Polyline, Pose2D
+from picker_core.planning.errors import PlanningConfigError, PlanningError
+from picker_core.planning.fruit_map import RIPE, FruitMap, FusionConfig, Observation, Track, TrackStatus
+from picker_core.planning.stop_rule import (
+    Candidate,
+    JointMap,
+    PickBox,
+    choose_lift,
+    lift_interval,
+    optimised_order,
+    plan_next_stop,
+    window_at,
+)
+
+SOURCES = ("stereo", "fixed")
+PICK_CODES = ("OK", "UNREACHABLE", "LOST_TARGET", "TIMEOUT", "GRIP_FAILED", "DROPPED", "CANCELED", "REJECTED")
+# Results that do not count as an attempt: the planner itself cancelled (stop), or the server was absent.
+NOT_AN_ATTEMPT = ("PLANNER_CANCELED", "SERVER_UNAVAILABLE")
+MAX_DECISIONS_PER_STEP = 8  # decide() chains (survey done -> plan -> drive) within one step, capped
+
+ReachCheck = Callable[[NDArray[np.float64]], "str | None"]
+
+
+class Phase(Enum):
+    IDLE = "idle"
+    DRIVE = "drive"
+    SURVEY = "survey"
+    PICK = "pick"
+    STOPPED = "stopped"
+    DONE = "done"
+
+
+@dataclass(frozen=True)
+class HarvestConfig:
+    box: PickBox = PickBox()
+    lift_range: tuple[float, float] = (0.0, 1.2)  # m
+    arm_base_in_base_link: tuple[float, float, float] = (0.0, 0.0, 0.15)  # at lift = 0 (robot.yaml)
+    survey_lifts: tuple[float, ...] = (0.35, 0.80, 1.20)  # m; stereo camera at 0.15 + lift
+    sources: tuple[str, ...] = ("stereo",)  # global sources to wait for (global_source)
+    lift_sources: tuple[str, ...] = ("stereo",)  # sources whose camera rides on the lift platform
+    survey_spacing_m: float = 0.75  # max travel between two surveys
+    max_observation_range_m: float = 2.2  # ignore detections farther ahead of the arm base (m)
+    lateral_slack_m: float = 0.03  # accept fruit this far outside the box's |y| range (estimate error)
+    # Plan windows on the pick box shrunk by this much in x at both ends, so that a fruit that Shi's rule
+    # puts exactly on the box edge (A at start) stays inside it despite estimate and stop errors.
+    window_margin_m: float = 0.02
+    lift_tolerance_m: float = 0.01
+    lift_settle_s: float = 0.3
+    lift_timeout_s: float = 6.0
+    survey_timeout_s: float = 4.0  # per lift height, waiting for fresh arrays
+    odom_timeout_s: float = 0.5
+    stop_tolerance_m: float = 0.01
+    pick_order: str = "shi"  # "shi" | "optimised"
+    retry_codes: tuple[str, ...] = ("LOST_TARGET", "TIMEOUT", "GRIP_FAILED", "DROPPED")
+    pick_timeout_s: float = 120.0
+    server_retry_s: float = 2.0
+    drive_timeout_margin_s: float = 30.0
+    lift_keep_band_m: float = 0.05
+    arm_start: tuple[float, ...] = (0.4, 0.0, 2.2, -2.2, 0.0)  # joint vector the tour starts from
+    arm_via: tuple[float, ...] = ()  # e.g. over the bin (NaN = keep), empty = direct moves
+    joint_max_speed: tuple[float, ...] = (0.5, 1.5, 1.2, 1.5, 2.0)
+
+    @property
+    def planning_box(self) -> PickBox:
+        """The pick box with x shrunk by window_margin_m: the window Shi's rule is applied to."""
+        b, m = self.box, self.window_margin_m
+        return PickBox(b.x_min + m, b.x_max - m, b.y_min, b.y_max, b.z_min, b.z_max)
+
+    def __post_init__(self) -> None:
+        if not self.sources or any(s not in SOURCES for s in self.sources):
+            raise PlanningConfigError(f"sources must be a non-empty subset of {SOURCES}, got {self.sources}")
+        if any(s not in SOURCES for s in self.lift_sources):
+            raise PlanningConfigError(f"lift_sources must be a subset of {SOURCES}, got {self.lift_sources}")
+        lo, hi = self.lift_range
+        if not lo < hi:
+            raise PlanningConfigError(f"lift_range must be increasing, got {self.lift_range}")
+        if not self.survey_lifts or any(not lo <= h <= hi for h in self.survey_lifts):
+            raise PlanningConfigError(
+                f"survey_lifts {self.survey_lifts} must lie in lift_range {self.lift_range}")
+        if self.pick_order not in ("shi", "optimised"):
+            raise PlanningConfigError(f"pick_order must be 'shi' or 'optimised', got {self.pick_order!r}")
+        if any(c not in PICK_CODES for c in self.retry_codes):
+            raise PlanningConfigError(
+                f"retry_codes {self.retry_codes} must be Pick result codes {PICK_CODES}")
+        if not 0.0 < self.stop_tolerance_m <= 0.05:
+            raise PlanningConfigError(f"stop_tolerance_m must be in (0, 0.05], got {self.stop_tolerance_m}")
+        if not 0.0 <= self.window_margin_m < 0.5 * (self.box.x_max - self.box.x_min):
+            raise PlanningConfigError(f"window_margin_m {self.window_margin_m} must be >= 0 and leave a window")
+        if not self.survey_spacing_m > self.stop_tolerance_m:
+            raise PlanningConfigError("survey_spacing_m must exceed stop_tolerance_m")
+        for name in ("max_observation_range_m", "lift_tolerance_m", "lift_timeout_s", "survey_timeout_s",
+                     "odom_timeout_s", "pick_timeout_s", "server_retry_s", "drive_timeout_margin_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise PlanningConfigError(f"{name} must be finite and > 0, got {v}")
+        if len(self.arm_start) != 5 or len(self.joint_max_speed) != 5 or len(self.arm_via) not in (0, 5):
+            raise PlanningConfigError("arm_start and joint_max_speed need 5 values, arm_via 0 or 5")
+
+
+@dataclass(frozen=True)
+class PickRequest:
+    fruit_id: str
+    position_base: tuple[float, float, float]  # base_link at the current pose (m)
+    lift_hint: float | None  # lift (m) that centres the fruit in the pick box (Shi eq. 7)
+    diameter: float
+    ripeness: float
+    confidence: float
+    source: str
+    attempt: int  # 1-based
+
+
+@dataclass(frozen=True)
+class Command:
+    phase: Phase
+    v: float = 0.0  # m/s
+    w: float = 0.0  # rad/s
+    lift_target: float | None = None  # m, for a survey; None = leave the lift alone
+    pick: PickRequest | None = None  # send this goal now (emitted once)
+    cancel_pick: bool = False  # cancel the outstanding goal now (emitted once)
+    stop_point: Pose2D | None = None  # current drive target (map)
+
+
+@dataclass
+class _Survey:
+    heights: list[float | None]
+    index: int = 0
+    stage: str = "lift"  # lift -> settle -> capture
+    t_stage: float = 0.0
+    fresh_after: float = 0.0
+    got: set[str] = field(default_factory=set)
+    arrays: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _Pending:
+    fruit_id: str
+    t_sent: float
+    cancel_reason: str = ""  # set when the planner cancels (stop or timeout)
+    cancel_sent: bool = False
+
+
+class HarvestManager:
+    def __init__(self, legs: Sequence[Leg], config: HarvestConfig | None = None,
+                 fusion: FusionConfig | None = None, drive: DriveConfig | None = None,
+                 joint_map: JointMap | None = None, reach_check: ReachCheck | None = None) -> None:
+        if not any(leg.aisle is not None for leg in legs):
+            raise PlanningConfigError("the cruise path has no aisle leg")
+        self.config = config if config is not None else HarvestConfig()
+        if self.config.pick_order == "optimised" and joint_map is None:
+            raise PlanningConfigError("pick_order 'optimised' needs a joint map (arm IK)")
+        self.legs = list(legs)
+        self.fruit_map = FruitMap(fusion)
+        self.drive = DriveController(drive)
+        self._joint_map = joint_map
+        self._reach_check = reach_check
+        self.phase = Phase.IDLE
+        self._leg = -1  # index into legs; -1 = the drive from wherever the robot is to the first leg
+        self._start_leg: Leg | None = None
+        self._pose: Pose2D | None = None
+        self._t_odom: float | None = None
+        self._lift: float | None = None
+        self._t_last: float | None = None
+        self._last_survey_s: float | None = None
+        self._target_s: float | None = None
+        self._picks_on_arrival: list[str] = []
+        self._queue: list[str] = []
+        self._pending: _Pending | None = None
+        self._pick_blocked_until = 0.0
+        self._emit_pick: PickRequest | None = None
+        self._survey: _Survey | None = None
+        self._lift_command: float | None = None
+        self._t_drive_start = 0.0
+        self._drive_budget_s = math.inf
+        self._odom_ok = False
+        self._needs_begin = False
+        self.message = "waiting for start"
+        self.stops = 0
+        self.surveys = 0
+        self.phase_time_s: dict[str, float] = {p.value: 0.0 for p in Phase}
+        self.failed_by_reason: dict[str, int] = {}
+        self.attempts_log: list[tuple[float, str, str, str]] = []  # (t, fruit, code, message)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def current_leg(self) -> Leg | None:
+        if self._leg == -1:
+            return self._start_leg
+        return self.legs[self._leg] if 0 <= self._leg < len(self.legs) else None
+
+    @property
+    def aisle_s(self) -> float | None:
+        leg = self.current_leg
+        if leg is None or self._pose is None:
+            return None
+        return leg.line.project(self._pose.x, self._pose.y).s
+
+    # ------------------------------------------------------------------ inputs
+    def start(self, t_s: float) -> tuple[bool, str]:
+        """planner/start: begin (IDLE) or resume (STOPPED) where the robot stands."""
+        if self.phase == Phase.DONE:
+            return False, "harvest already complete"
+        if self.phase not in (Phase.IDLE, Phase.STOPPED) or self._needs_begin:
+            return False, f"already running ({self.phase.value})"
+        resumed = self.phase == Phase.STOPPED
+        self.phase = Phase.IDLE
+        self._needs_begin = True
+        self.message = "starting: waiting for odom" if self._t_odom is None else "starting"
+        return True, "harvest resumed" if resumed else "harvest started"
+
+    def stop(self, t_s: float) -> tuple[bool, str]:
+        """planner/stop: stand still, cancel the outstanding goal; start() resumes."""
+        if self._needs_begin:
+            self._needs_begin = False
+            self.phase = Phase.STOPPED
+            self.message = "stopped before starting"
+            return True, "harvest stopped"
+        if self.phase in (Phase.IDLE, Phase.STOPPED, Phase.DONE):
+            return True, f"not running ({self.phase.value})"
+        resume = [] if self._pending is None else [self._pending.fruit_id]
+        if self._pending is not None and not self._pending.cancel_reason:
+            self._pending.cancel_reason = "PLANNER_CANCELED"
+        # Fruit still to pick here are picked on resumption, after driving back to this target.
+        self._picks_on_arrival = resume + self._queue + [f for f in self._picks_on_arrival if f not in resume]
+        self._queue = []
+        self.drive.halt(t_s)
+        self._survey = None
+        self.phase = Phase.STOPPED
+        self.message = "stopped by request"
+        return True, "harvest stopped"
+
+    def on_odom(self, t_s: float, pose: Pose2D) -> None:
+        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
+            raise PlanningError(f"odom pose must be finite, got {pose}")
+        self._pose = pose
+        self._t_odom = t_s
+
+    def on_lift(self, t_s: float, lift_m: float) -> None:
+        if math.isfinite(lift_m):
+            self._lift = float(lift_m)
+
+    def on_fruits(self, t_s: float, source: str, stamp_s: float, in_map: bool,
+                  positions: NDArray[np.float64], stages: Sequence[int], ripeness: Sequence[float],
+                  confidence: Sequence[float], diameter: Sequence[float]) -> int:
+        """One FruitArray. Used only during the capture stage of a survey and when taken after the lift
+        settled (stamp >= fresh_after); returns how many detections were ingested."""
+        sv = self._survey
+        if source not in SOURCES:
+            raise PlanningError(f"unknown fruit source {source!r}")
+        if (self.phase != Phase.SURVEY or sv is None or sv.stage != "capture"
+                or source not in self.config.sources or stamp_s < sv.fresh_after or self._pose is None):
+            return 0
+        p = np.asarray(positions, dtype=float).reshape(-1, 3)
+        n = len(p)
+        if not (len(stages) == len(ripeness) == len(confidence) == len(diameter) == n):
+            raise PlanningError("fruit array fields have different lengths")
+        pose = self._pose
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        if in_map:
+            p_map = p
+            d = p[:, :2] - np.array([pose.x, pose.y])
+            p_base = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], p[:, 2]])
+        else:
+            p_base = p
+            p_map = np.column_stack([pose.x + c * p[:, 0] - s * p[:, 1],
+                                     pose.y + s * p[:, 0] + c * p[:, 1], p[:, 2]])
+        ax, ay, az = self.config.arm_base_in_base_link
+        obs: list[Observation] = []
+        for i in range(n):
+            ahead = p_base[i, 0] - ax
+            if not math.isfinite(ahead) or ahead > self.config.max_observation_range_m:
+                continue
+            rng = float(np.linalg.norm(p_base[i] - np.array([ax, ay, az])))
+            obs.append(Observation(position=(float(p_map[i, 0]), float(p_map[i, 1]), float(p_map[i, 2])),
+                                   stage=int(stages[i]), ripeness=float(ripeness[i]),
+                                   confidence=float(confidence[i]), diameter=float(diameter[i]),
+                                   source=source, range_m=rng))
+        report = self.fruit_map.ingest(t_s, obs)
+        sv.got.add(source)
+        sv.arrays += 1
+        return len(report.created) + len(report.updated)
+
+    def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str) -> None:
+        """Result of the goal for `fruit_id`: a Pick result code name, or one of NOT_AN_ATTEMPT."""
+        pend = self._pending
+        if pend is None or pend.fruit_id != fruit_id:
+            raise PlanningError(f"pick result for {fruit_id!r} but the outstanding goal is "
+                                f"{None if pend is None else pend.fruit_id!r}")
+        self._pending = None
+        if code == "CANCELED" and pend.cancel_reason:
+            code = pend.cancel_reason
+        if code in NOT_AN_ATTEMPT:
+            if code == "SERVER_UNAVAILABLE":
+                self._pick_blocked_until = t_s + self.config.server_retry_s
+                self._queue.insert(0, fruit_id)
+            self.message = f"{fruit_id}: {code} ({message})"
+            return
+        if code not in PICK_CODES:
+            raise PlanningError(f"unknown pick result code {code!r}")
+        self.attempts_log.append((t_s, fruit_id, code, message))
+        status = self.fruit_map.record_attempt(fruit_id, code == "OK", f"{code}: {message}",
+                                               retryable=code in self.config.retry_codes)
+        if status == TrackStatus.PENDING:
+            self._queue.insert(0, fruit_id)  # retry at once, from the same stop
+        elif status == TrackStatus.FAILED:
+            self.failed_by_reason[code] = self.failed_by_reason.get(code, 0) + 1
+        self.message = f"{fruit_id}: {code} ({message})"
+
+    # ------------------------------------------------------------------ the control step
+    def step(self, t_s: float) -> Command:
+        dt = 0.0 if self._t_last is None else max(0.0, t_s - self._t_last)
+        self._t_last = t_s
+        self.phase_time_s[self.phase.value] += dt
+        self._odom_ok = self._t_odom is not None and t_s - self._t_odom <= self.config.odom_timeout_s
+        cancel = False
+        if self._pending is not None and self._pending.cancel_reason and not self._pending.cancel_sent:
+            self._pending.cancel_sent = True
+            cancel = True
+        if self._needs_begin and self._odom_ok:
+            self._needs_begin = False
+            self._begin(t_s)
+        if self.phase in (Phase.IDLE, Phase.DONE, Phase.STOPPED):
+            return Command(self.phase, cancel_pick=cancel)
+        if not self._odom_ok:
+            # odom silent: stand still, keep the plan, resume when it returns.
+            self.drive.halt(t_s)
+            self.message = "odom silent: stopped"
+            return Command(self.phase, cancel_pick=cancel)
+        v = w = 0.0
+        for _ in range(MAX_DECISIONS_PER_STEP):
+            if self.phase == Phase.DRIVE:
+                v, w, done = self._drive_step(t_s)
+                if not done:
+                    break
+                self._arrived(t_s)
+                continue
+            if self.phase == Phase.SURVEY:
+                if not self._survey_step(t_s):
+                    break
+                continue
+            if self.phase == Phase.PICK:
+                if not self._pick_step(t_s):
+                    break
+                continue
+            break
+        pick, self._emit_pick = self._emit_pick, None
+        lift = self._lift_command if self.phase == Phase.SURVEY else None
+        return Command(self.phase, v, w, lift, pick, cancel, self._stop_pose())
+
+    # ------------------------------------------------------------------ phases
+    def _begin(self, t_s: float) -> None:
+        """Start or resume: re-drive to the current target, or to the first aisle."""
+        assert self._pose is not None
+        if self._target_s is not None and self.current_leg is not None:
+            self._start_drive(t_s, self._target_s, self._picks_on_arrival)  # resume
+            return
+        first = self.legs[0].line
+        if math.dist((self._pose.x, self._pose.y), first.start) > self.config.stop_tolerance_m:
+            self._leg = -1
+            self._start_leg = Leg(Polyline([(self._pose.x, self._pose.y), first.start]), None, "to start")
+            self._start_drive(t_s, self._start_leg.line.length, [])
+        else:
+            self._enter_leg(t_s, 0)
+
+    def _enter_leg(self, t_s: float, index: int) -> None:
+        if index >= len(self.legs):
+            self._finish(t_s)
+            return
+        self._leg = index
+        leg = self.legs[index]
+        self._last_survey_s = None
+        # Drive to the leg's start first (aligns the heading), then the leg itself.
+        target = 0.0 if leg.aisle is not None else leg.line.length
+        self._start_drive(t_s, target, [])
+
+    def _finish(self, t_s: float) -> None:
+        for tr in self.fruit_map.tracks():
+            if self.fruit_map.pickable(tr):
+                self.fruit_map.skip(tr.id, "never inside a pick window")
+        self.phase = Phase.DONE
+        self._target_s = None
+        self.drive.halt(t_s)
+        self.message = "harvest complete"
+
+    def _start_drive(self, t_s: float, target_s: float, picks: list[str]) -> None:
+        leg = self.current_leg
+        assert leg is not None and self._pose is not None
+        self._target_s = target_s
+        self._picks_on_arrival = list(picks)
+        self.drive.set_goal(leg.line, target_s, t_s)
+        s_now = leg.line.project(self._pose.x, self._pose.y).s
+        v_max = self.drive.config.max_speed
+        self._drive_budget_s = abs(target_s - s_now) / v_max + self.config.drive_timeout_margin_s
+        self._t_drive_start = t_s
+        self.phase = Phase.DRIVE
+        self.message = f"driving to s={target_s:.3f} m on {leg.name}"
+
+    def _drive_step(self, t_s: float) -> tuple[float, float, bool]:
+        assert self._pose is not None
+        if t_s - self._t_drive_start > self._drive_budget_s:
+            self.drive.halt(t_s)
+            self.phase = Phase.STOPPED
+            self.message = f"drive timeout after {t_s - self._t_drive_start:.1f} s (stuck?)"
+            return 0.0, 0.0, False
+        cmd = self.drive.step(t_s, self._pose)
+        return cmd.v, cmd.w, cmd.arrived
+
+    def _arrived(self, t_s: float) -> None:
+        leg = self.current_leg
+        assert leg is not None
+        if leg.aisle is None:
+            self._target_s = None
+            self._enter_leg(t_s, self._leg + 1)
+            return
+        self.stops += 1
+        self._queue = self._order(self._picks_on_arrival)
+        self._picks_on_arrival = []
+        if self._queue:
+            self.phase = Phase.PICK
+        else:
+            self._decide(t_s)
+
+    def _decide(self, t_s: float) -> None:
+        """At rest on an aisle: survey, pick here, drive to the next stop, or leave the aisle."""
+        leg = self.current_leg
+        assert leg is not None and leg.aisle is not None and self._pose is not None
+        c = self.config
+        s = leg.line.project(self._pose.x, self._pose.y).s
+        end = leg.line.length
+        if self._last_survey_s is None or s >= self._last_survey_s + c.survey_spacing_m - c.stop_tolerance_m:
+            self._start_survey(t_s)
+            return
+        cands = self.candidates(leg, s)
+        box = c.planning_box
+        plan = plan_next_stop(cands, box)
+        survey_limit = self._last_survey_s + c.survey_spacing_m
+        if plan is not None:
+            stop_abs = s + plan.stop_x
+            window = plan
+            if stop_abs > max(end, s):  # clamp to the aisle end (or here, beyond it)
+                stop_abs = max(end, s)
+                window = window_at(cands, stop_abs - s, box)
+            elif stop_abs < s:  # A lies in the margin behind the planning box: pick it from here
+                stop_abs = s
+                window = window_at(cands, 0.0, c.box, c.stop_tolerance_m)
+            if abs(stop_abs - s) <= c.stop_tolerance_m:
+                self._queue = self._order(list(window.shi_order))
+                if self._queue:
+                    self.phase = Phase.PICK
+                    return
+                # Clamped at the aisle end with nothing in reach: as if there were no plan.
+            else:
+                target = min(stop_abs, survey_limit)
+                if target <= s + c.stop_tolerance_m:
+                    self._start_survey(t_s)
+                    return
+                self._start_drive(t_s, target, list(window.shi_order) if target == stop_abs else [])
+                return
+        # No fruit to plan for: advance by the survey spacing, or leave the aisle.
+        if s >= end - c.stop_tolerance_m:
+            self._target_s = None
+            self._enter_leg(t_s, self._leg + 1)
+            return
+        target = min(s + c.survey_spacing_m, survey_limit, end)
+        if target > s + c.stop_tolerance_m:
+            self._start_drive(t_s, target, [])
+        else:
+            self._start_survey(t_s)
+
+    def candidates(self, leg: Leg, s_robot: float) -> list[Candidate]:
+        """Pickable tracks in the current aisle's pick band, ahead of the pick box's rear edge, in the arm
+        base frame at the robot's current s (x along the aisle, y left, z above the arm base at lift 0)."""
+        c = self.config
+        ax, ay, az = c.arm_base_in_base_link
+        out: list[Candidate] = []
+        for tr in self.fruit_map.tracks():
+            if not self.fruit_map.pickable(tr):
+                continue
+            pr = leg.line.project(float(tr.position[0]), float(tr.position[1]))
+            x, y, z = pr.s - s_robot - ax, pr.lateral - ay, float(tr.position[2]) - az
+            if not c.box.lateral_ok(y, c.lateral_slack_m):
+                continue
+            if x < c.box.x_min - c.stop_tolerance_m or pr.s > leg.line.length + c.box.x_max:
+                continue  # passed, or beyond the aisle end
+            if lift_interval(z, c.box, c.lift_range) is None:
+                continue
+            out.append(Candidate(tr.id, x, y, z))
+        return out
+
+    def _order(self, ids: list[str]) -> list[str]:
+        if self.config.pick_order == "shi" or len(ids) < 2:
+            return ids
+        assert self._joint_map is not None and self._pose is not None
+        configs: list[NDArray[np.float64]] = []
+        reachable: list[str] = []
+        unreachable: list[str] = []
+        for fid in ids:
+            q = self._joint_map(self._base_position(self.fruit_map[fid]))
+            if q is None:
+                unreachable.append(fid)
+            else:
+                reachable.append(fid)
+                configs.append(np.asarray(q, dtype=float))
+        via = np.asarray(self.config.arm_via, dtype=float) if self.config.arm_via else None
+        idx = optimised_order(configs, np.asarray(self.config.arm_start),
+                              np.asarray(self.config.joint_max_speed), via)
+        # Unreachable ones go last: the reach check before sending records why.
+        return [reachable[i] for i in idx] + unreachable
+
+    # ------------------------------------------------------------------ survey
+    def _start_survey(self, t_s: float) -> None:
+        c = self.config
+        if any(src in c.lift_sources for src in c.sources):
+            heights = sorted(c.survey_lifts)
+            if self._lift is not None and abs(self._lift - heights[-1]) < abs(self._lift - heights[0]):
+                heights.reverse()  # sweep from the nearer end: less lift travel
+            hs: list[float | None] = list(heights)
+        else:
+            hs = [None]
+        self._survey = _Survey(hs, t_stage=t_s)
+        self._lift_command = hs[0]
+        self.phase = Phase.SURVEY
+        self.surveys += 1
+        self.message = f"survey {self.surveys}: {len(hs)} view(s)"
+
+    def _survey_step(self, t_s: float) -> bool:
+        """Advance the survey; True when it finished and a decision was taken."""
+        sv = self._survey
+        c = self.config
+        assert sv is not None
+        h = sv.heights[sv.index]
+        if sv.stage == "lift":
+            self._lift_command = h
+            if h is None or (self._lift is not None and abs(self._lift - h) <= c.lift_tolerance_m):
+                sv.stage, sv.t_stage = "settle", t_s
+            elif t_s - sv.t_stage > c.lift_timeout_s:
+                sv.warnings.append(f"lift did not reach {h:.2f} m (at {self._lift})")
+                sv.stage, sv.t_stage = "settle", t_s
+            return False
+        if sv.stage == "settle":
+            if t_s - sv.t_stage >= (c.lift_settle_s if h is not None else 0.0):
+                sv.stage, sv.t_stage, sv.fresh_after = "capture", t_s, t_s
+                sv.got = set()
+            return False
+        # capture
+        if set(c.sources) <= sv.got or t_s - sv.t_stage > c.survey_timeout_s:
+            missing = sorted(set(c.sources) - sv.got)
+            if missing:
+                sv.warnings.append(f"no fresh array from {', '.join(missing)} at lift {h}")
+            sv.index += 1
+            if sv.index < len(sv.heights):
+                sv.stage, sv.t_stage = "lift", t_s
+                self._lift_command = sv.heights[sv.index]
+                return False
+            self._survey = None
+            if sv.arrays == 0:
+                # Perception silent: do not drive blind; survey again (the status says why).
+                self.message = f"no fruit arrays from {', '.join(c.sources)}: surveying again"
+                self._start_survey(t_s)
+                return False
+            leg = self.current_leg
+            assert leg is not None and self._pose is not None
+            self._last_survey_s = leg.line.project(self._pose.x, self._pose.y).s
+            self.message = "survey done" + (f" ({'; '.join(sv.warnings)})" if sv.warnings else "")
+            self._decide(t_s)
+            return True
+        return False
+
+    # ------------------------------------------------------------------ picking
+    def _base_position(self, tr: Track) -> NDArray[np.float64]:
+        assert self._pose is not None
+        p = self._pose
+        dx, dy = float(tr.position[0]) - p.x, float(tr.position[1]) - p.y
+        c, s = math.cos(p.yaw), math.sin(p.yaw)
+        return np.array([c * dx + s * dy, -s * dx + c * dy, float(tr.position[2])])
+
+    def _pick_step(self, t_s: float) -> bool:
+        """True when the queue is empty and a decision was taken."""
+        c = self.config
+        if self._pending is not None:
+            if t_s - self._pending.t_sent > c.pick_timeout_s and not self._pending.cancel_reason:
+                self._pending.cancel_reason = "TIMEOUT"
+            return False
+        if t_s < self._pick_blocked_until:
+            return False
+        while self._queue:
+            fid = self._queue.pop(0)
+            tr = self.fruit_map[fid]
+            if not self.fruit_map.pickable(tr):
+                continue
+            p_base = self._base_position(tr)
+            if self._reach_check is not None:
+                why = self._reach_check(p_base)
+                if why is not None:
+                    self.fruit_map.record_attempt(fid, False, f"UNREACHABLE: {why}", retryable=False)
+                    self.failed_by_reason["UNREACHABLE"] = self.failed_by_reason.get("UNREACHABLE", 0) + 1
+                    self.attempts_log.append((t_s, fid, "UNREACHABLE", f"not sent: {why}"))
+                    continue
+            ax, ay, az = c.arm_base_in_base_link
+            lift = choose_lift(float(p_base[2]) - az, c.box, c.lift_range, self._lift, c.lift_keep_band_m)
+            self._pending = _Pending(fid, t_s)
+            self._emit_pick = PickRequest(
+                fruit_id=fid, position_base=(float(p_base[0]), float(p_base[1]), float(p_base[2])),
+                lift_hint=lift, diameter=tr.diameter, ripeness=tr.ripeness, confidence=tr.confidence,
+                source="+".join(sorted(tr.sources)), attempt=tr.attempts + 1,
+            )
+            assert tr.stage == RIPE  # pickable() guarantees it; unripe fruit are never sent
+            self.message = f"picking {fid} (attempt {tr.attempts + 1})"
+            return False
+        self._decide(t_s)
+        return True
+
+    # ------------------------------------------------------------------ status
+    def _stop_pose(self) -> Pose2D | None:
+        leg = self.current_leg
+        if leg is None or self._target_s is None:
+            return None
+        x, y = leg.line.point_at(self._target_s)
+        return Pose2D(x, y, leg.line.heading_at(self._target_s))
+
+    def status(self) -> dict[str, object]:
+        counts = self.fruit_map.counts()
+        leg = self.current_leg
+        total = sum(self.phase_time_s.values())
+        return {
+            "phase": self.phase.value,
+            "message": self.message,
+            "leg": None if leg is None else leg.name,
+            "aisle": None if leg is None else leg.aisle,
+            "s": self.aisle_s,
+            "target_s": self._target_s,
+            "odom_ok": self._odom_ok,
+            "current_fruit": None if self._pending is None else self._pending.fruit_id,
+            "queue": list(self._queue),
+            "stops": self.stops,
+            "surveys": self.surveys,
+            "tracks": counts["tracks"],
+            "ripe_seen": counts["ripe_seen"],
+            "unripe_seen": counts["unripe_seen"],
+            "picked": counts[TrackStatus.PICKED.value],
+            "failed": counts[TrackStatus.FAILED.value],
+            "skipped": counts[TrackStatus.SKIPPED.value],
+            "pending_ripe": sum(1 for tr in self.fruit_map.tracks() if self.fruit_map.pickable(tr)),
+            "attempts": len(self.attempts_log),
+            "failed_by_reason": dict(self.failed_by_reason),
+            "phase_time_s": {k: round(v, 3) for k, v in self.phase_time_s.items()},
+            "driving_share": (self.phase_time_s[Phase.DRIVE.value] / total) if total > 0 else 0.0,
+        }
+

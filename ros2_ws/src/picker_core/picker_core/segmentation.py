@@ -1,0 +1,425 @@
+"""Colour segmentation of fruit, shared by the stereo, fixed and hand cameras (Shi 2020 §3.3).
+
+Pipeline: median filter -> HSV -> hue bands (per ripeness stage; red wraps around 0/180) -> morphology
+-> connected components with a minimum area -> per blob: stage (majority band), ripeness score (mean of a
+per-pixel hue score), area, contour, sub-pixel edge points, ellipse fit and visibility.
+
+Edge points are the "cracks" between an inside and an outside pixel (midpoint of the two pixel centres):
+unbiased for the true edge, unlike the boundary pixel centres of cv2.findContours (half a pixel inside).
+Occlusion (App. A of Mehta & Burks 2014): a convex occluder (leaf, stem) dents the fruit blob, and a
+straight one cuts a chord. Only edge points on the blob's convex hull and not on a long hull edge (a
+chord or a bridge over a dent) are kept for fitting; the fitted ellipse centre, not the raw centroid,
+is the fruit centre; visibility = visible area / fitted ellipse area.
+
+Images are RGB uint8 (H, W, 3); hue is OpenCV's 0..179 scale. No rclpy import.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from picker_core.silhouette import Ellipse
+
+UNRIPE = 0
+TURNING = 1
+RIPE = 2
+STAGE_NAMES = {UNRIPE: "unripe", TURNING: "turning", RIPE: "ripe"}
+
+
+def _u8(a: object) -> NDArray[np.uint8]:
+    """OpenCV results as typed uint8 arrays (no copy)."""
+    return np.asarray(a, dtype=np.uint8)
+
+
+class SegmentationError(ValueError):
+    """Bad input image or inconsistent segmentation parameters."""
+
+
+@dataclass(frozen=True)
+class HueBand:
+    """Pixels with hue in [hue_lo, hue_hi] (wrapping through 180 if hue_lo > hue_hi), S and V in limits."""
+
+    stage: int
+    hue_lo: int
+    hue_hi: int
+    sat_min: int = 90
+    val_min: int = 40
+    sat_max: int = 255
+    val_max: int = 255
+
+    def __post_init__(self) -> None:
+        if self.stage not in STAGE_NAMES:
+            raise SegmentationError(f"band stage must be one of {sorted(STAGE_NAMES)}, got {self.stage}")
+        for name in ("hue_lo", "hue_hi"):
+            if not 0 <= getattr(self, name) <= 179:
+                raise SegmentationError(f"band {name} must be in 0..179, got {getattr(self, name)}")
+        if not (0 <= self.sat_min <= self.sat_max <= 255 and 0 <= self.val_min <= self.val_max <= 255):
+            raise SegmentationError(f"band saturation/value limits are inconsistent: {self}")
+
+    def mask(self, hsv: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        lo_sv = (self.sat_min, self.val_min)
+        hi_sv = (self.sat_max, self.val_max)
+        if self.hue_lo <= self.hue_hi:
+            return _u8(cv2.inRange(hsv, (self.hue_lo, *lo_sv), (self.hue_hi, *hi_sv)))
+        a = cv2.inRange(hsv, (self.hue_lo, *lo_sv), (179, *hi_sv))
+        b = cv2.inRange(hsv, (0, *lo_sv), (self.hue_hi, *hi_sv))
+        return _u8(cv2.bitwise_or(a, b))
+
+
+# Tomato defaults: ripe = Shi's 160-180 widened to 155 and wrapped to 3 (the simulator's turning colours
+# start at OpenCV hue 7, so the near-0 ripe band stops short of it); turning = orange to yellow; unripe =
+# the lit part of green fruit (foliage shares its hue in the simulator but is darker; the shape gate
+# below removes the leaves that pass). See config/stereo_ripeness.yaml.
+TOMATO_BANDS: tuple[HueBand, ...] = (
+    HueBand(RIPE, 155, 3, sat_min=90, val_min=30),
+    HueBand(TURNING, 4, 28, sat_min=100, val_min=40),
+    HueBand(UNRIPE, 33, 56, sat_min=100, val_min=95),
+)
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    """Segmentation parameters (pixels, OpenCV hue units 0..179)."""
+
+    median_ksize: int = 3  # odd; 1 disables the median filter (5 costs ~8x more than 3)
+    bands: tuple[HueBand, ...] = TOMATO_BANDS
+    open_px: int = 3  # morphological opening kernel (removes specks); 1 disables
+    close_px: int = 5  # closing kernel (fills highlights and thin gaps); 1 disables
+    min_area_px: int = 60
+    max_blobs: int = 64  # largest blobs first; the rest are ignored
+    # Per-pixel ripeness score: 1 on the red side (hue >= red_hue_start or <= red_hue_end, wrapping through
+    # 180), falling linearly through orange and yellow to 0 at green_hue and beyond.
+    red_hue_start: float = 155.0
+    red_hue_end: float = 3.0
+    green_hue: float = 40.0
+    # Edge selection for fitting (occlusion handling).
+    hull_tol_px: float = 1.0  # edge points farther than this inside the convex hull are occlusion edges
+    # A hull edge of length L over a circle of radius r has sagitta L^2 / (8 r). On a digitised outline the
+    # hull edges stay within about a pixel of the arc they span; longer edges are chords or bridges over a
+    # dent (occlusion): hull edges longer than sqrt(8 r chord_sagitta_px) lose their points.
+    chord_sagitta_px: float = 1.5
+    chord_min_px: float = 6.0  # never shorter than this
+    min_fit_points: int = 12
+    # After the hull test, edge points more than trim_px inside the fitted ellipse (what remains of an
+    # occluder's edge) are dropped and the ellipse refitted, at most trim_iterations times.
+    trim_px: float = 1.0
+    trim_outside_px: float = 2.0  # ... and points this far outside it (a stem or a leaf tip on the outline)
+    trim_iterations: int = 3
+    # > 0: outlines come from the unfiltered pixels within this many px of the filtered blob; 0: filtered.
+    raw_edge_margin_px: int = 2
+    # Shape gate for the unripe (green) stage, which is closest to foliage.
+    unripe_min_solidity: float = 0.85
+    unripe_max_axis_ratio: float = 1.6
+    unripe_max_fit_rms: float = 0.06  # RMS distance of the kept edge points to the ellipse / its radius
+
+    def __post_init__(self) -> None:
+        if self.median_ksize < 1 or self.median_ksize % 2 == 0:
+            raise SegmentationError(f"median_ksize must be odd and >= 1, got {self.median_ksize}")
+        if not self.bands:
+            raise SegmentationError("at least one hue band is required")
+        if self.min_area_px < 5:
+            raise SegmentationError(f"min_area_px must be >= 5, got {self.min_area_px}")
+        if not 0 <= self.red_hue_end < self.green_hue < self.red_hue_start <= 180:
+            raise SegmentationError("need 0 <= red_hue_end < green_hue < red_hue_start <= 180")
+        if self.max_blobs < 1:
+            raise SegmentationError("max_blobs must be >= 1")
+
+
+@dataclass(frozen=True)
+class Blob:
+    """One fruit candidate. Pixel coordinates follow camera.py (pixel centres at integers)."""
+
+    label: int  # index of the outer contour in the fruit mask
+    stage: int
+    ripeness: float  # 0 (green) .. 1 (red): mean per-pixel hue score
+    mean_hue: float  # circular mean, OpenCV units 0..180
+    area_px: int  # visible area (holes filled)
+    centroid_uv: tuple[float, float]  # raw centroid of the visible pixels
+    bbox: tuple[int, int, int, int]  # x, y, w, h
+    contour: NDArray[np.int32]  # outer contour (N, 2), boundary pixel centres
+    edge_uv: NDArray[np.float64]  # sub-pixel edge points kept for fitting (M, 2)
+    n_edge_total: int  # edge points before occlusion filtering
+    ellipse: Ellipse | None  # fit to edge_uv; None when the fit failed
+    visibility: float  # area_px / ellipse area in 0..1; NaN without an ellipse
+    solidity: float  # area / convex hull area
+    touches_border: bool
+    mask: NDArray[np.bool_]  # filled visible pixels in the ROI starting at mask_origin
+    mask_origin: tuple[int, int]  # (u, v) of mask[0, 0]
+    stage_fractions: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0))  # unripe, turning, ripe
+
+    @property
+    def center_uv(self) -> tuple[float, float]:
+        """Fitted ellipse centre (occlusion-robust); the raw centroid only if no ellipse could be fit."""
+        if self.ellipse is not None:
+            return self.ellipse.center
+        return self.centroid_uv
+
+    @property
+    def radius_px(self) -> float:
+        if self.ellipse is not None:
+            return float(np.sqrt(self.ellipse.semi_major * self.ellipse.semi_minor))
+        return float(np.sqrt(self.area_px / np.pi))
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    blobs: tuple[Blob, ...]
+    fruit_mask: NDArray[np.uint8]  # 255 where any band matched, after median filter and morphology
+    n_candidates: int  # outer contours of the fruit mask before the area/shape gates
+
+
+def _kernel(size: int) -> NDArray[np.uint8]:
+    return _u8(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+
+
+def _score_lut(params: SegmentationParams) -> NDArray[np.float64]:
+    h = np.arange(180, dtype=float)
+    ramp = 1.0 - (h - params.red_hue_end) / (params.green_hue - params.red_hue_end)
+    return np.where(h >= params.red_hue_start, 1.0, np.clip(ramp, 0.0, 1.0))
+
+
+def crack_points(mask: NDArray[np.bool_], offset_xy: tuple[int, int] = (0, 0)) -> NDArray[np.float64]:
+    """Midpoints between 4-neighbour inside/outside pixel centres (M, 2) in (u, v), shifted by offset."""
+    m = mask.astype(bool)
+    hy, hx = np.nonzero(m[:, :-1] != m[:, 1:])
+    vy, vx = np.nonzero(m[:-1, :] != m[1:, :])
+    u = np.concatenate([hx + 0.5, vx.astype(float)]) + offset_xy[0]
+    v = np.concatenate([hy.astype(float), vy + 0.5]) + offset_xy[1]
+    return np.stack([u, v], axis=1)
+
+
+def select_fruit_edges(
+    points: NDArray[np.float64], radius_px: float, params: SegmentationParams
+) -> NDArray[np.float64]:
+    """Keep the edge points that lie on the convex hull and not along a chord or a bridge over a dent."""
+    if len(points) < 3:
+        return points
+    hull = cv2.convexHull(points.astype(np.float32)).reshape(-1, 2).astype(float)
+    if len(hull) < 3:
+        return points
+    # Orientation-independent inward distances to every hull edge line; the nearest line holds the point.
+    a = hull
+    b = np.roll(hull, -1, axis=0)
+    edge = b - a
+    length = np.linalg.norm(edge, axis=1)
+    good = length > 1e-9
+    a, edge, length = a[good], edge[good], length[good]
+    normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / length[:, None]
+    dist = np.abs(np.einsum("nhk,hk->nh", points[:, None, :] - a[None, :, :], normal))
+    nearest = np.argmin(dist, axis=1)
+    dmin = dist[np.arange(len(points)), nearest]
+    chord_len = max(params.chord_min_px, float(np.sqrt(8.0 * radius_px * params.chord_sagitta_px)))
+    keep = (dmin <= params.hull_tol_px) & (length[nearest] <= chord_len)
+    return points[keep]
+
+
+def ellipse_inset_px(ell: Ellipse, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Approximate distance (px) of points inside the ellipse boundary (negative outside)."""
+    ca, sa = np.cos(ell.angle_rad), np.sin(ell.angle_rad)
+    dx, dy = points[:, 0] - ell.cx, points[:, 1] - ell.cy
+    x = ca * dx + sa * dy
+    y = -sa * dx + ca * dy
+    rho = np.sqrt((x / ell.semi_major) ** 2 + (y / ell.semi_minor) ** 2)
+    # Radial scale at each point's direction: distance from the centre to the boundary along that ray.
+    r_boundary = np.hypot(x, y) / np.maximum(rho, 1e-12)
+    return np.asarray((1.0 - rho) * r_boundary, dtype=float)
+
+
+def _fit_ellipse(points: NDArray[np.float64], min_points: int) -> Ellipse | None:
+    if len(points) < max(min_points, 5):
+        return None
+    try:
+        rect = cv2.fitEllipse(points.astype(np.float32))
+    except cv2.error:
+        return None
+    ell = Ellipse.from_cv2(rect)
+    if not (
+        np.isfinite(ell.semi_major) and ell.semi_minor > 0.5 and np.isfinite(ell.cx) and np.isfinite(ell.cy)
+    ):
+        return None
+    return ell
+
+
+def _circular_mean_hue(hues: NDArray[np.uint8]) -> float:
+    ang = hues.astype(float) * (np.pi / 90.0)
+    m = float(np.arctan2(np.sin(ang).mean(), np.cos(ang).mean()))
+    return float(np.mod(m * 90.0 / np.pi, 180.0))
+
+
+def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams) -> Segmentation:
+    """Find fruit blobs in an RGB image. Deterministic: ordered by decreasing area, then position."""
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+        raise SegmentationError(f"expected an (H, W, 3) uint8 RGB image, got shape {img.shape} {img.dtype}")
+    height, width = img.shape[:2]
+    med = _u8(cv2.medianBlur(img, params.median_ksize)) if params.median_ksize > 1 else img
+    hsv = _u8(cv2.cvtColor(med, cv2.COLOR_RGB2HSV))
+    band_masks = [band.mask(hsv) for band in params.bands]
+    fruit = band_masks[0].copy()
+    for bm in band_masks[1:]:
+        cv2.bitwise_or(fruit, bm, dst=fruit)
+    if params.open_px > 1:
+        fruit = _u8(cv2.morphologyEx(fruit, cv2.MORPH_OPEN, _kernel(params.open_px)))
+    if params.close_px > 1:
+        fruit = _u8(cv2.morphologyEx(fruit, cv2.MORPH_CLOSE, _kernel(params.close_px)))
+    # Outer contours = 8-connected components with their holes filled (much cheaper than labelling).
+    contours, _ = cv2.findContours(fruit, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    cand: list[tuple[float, int, int, int]] = []
+    for k, c in enumerate(contours):
+        area = cv2.contourArea(c)  # polygon through boundary pixel centres: below the pixel count
+        if area + 0.5 * len(c) >= params.min_area_px:
+            x, y, _, _ = cv2.boundingRect(c)
+            cand.append((-area, y, x, k))
+    cand.sort()
+    lut = _score_lut(params)
+    blobs: list[Blob] = []
+    for _, _, _, k in cand:
+        if len(blobs) >= params.max_blobs:
+            break
+        contour = np.asarray(contours[k], dtype=np.int32)
+        blob = _describe_blob(k, contour, (height, width), band_masks, hsv, img, lut, params)
+        if blob is not None:
+            blobs.append(blob)
+    return Segmentation(blobs=tuple(blobs), fruit_mask=fruit, n_candidates=len(contours))
+
+
+def _describe_blob(
+    lab: int,
+    contour: NDArray[np.int32],
+    shape_hw: tuple[int, int],
+    band_masks: list[NDArray[np.uint8]],
+    hsv: NDArray[np.uint8],
+    raw_rgb: NDArray[np.uint8],
+    lut: NDArray[np.float64],
+    params: SegmentationParams,
+) -> Blob | None:
+    height, width = shape_hw
+    x, y, w, h = cv2.boundingRect(contour)
+    # ROI larger than the bbox where the image allows, so that every visible edge has a crack.
+    mg = 1 + params.raw_edge_margin_px
+    x0, y0 = max(x - mg, 0), max(y - mg, 0)
+    x1, y1 = min(x + w + mg, width), min(y + h + mg, height)
+    comp = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+    cv2.drawContours(comp, [contour], -1, 1, thickness=cv2.FILLED, offset=(-x0, -y0))
+    if params.raw_edge_margin_px > 0:
+        # The median filter and the opening round the corners where an occluder meets the outline; take
+        # the outline from the unfiltered pixels near the filtered blob instead.
+        roi_hsv = _u8(cv2.cvtColor(np.ascontiguousarray(raw_rgb[y0:y1, x0:x1]), cv2.COLOR_RGB2HSV))
+        roi_masks = [band.mask(roi_hsv) for band in params.bands]
+        near = _u8(cv2.dilate(comp, _kernel(2 * params.raw_edge_margin_px + 1)))
+        shape = np.zeros_like(comp)
+        for bm in roi_masks:
+            shape |= (bm > 0).astype(np.uint8)
+        shape &= near
+    else:
+        roi_hsv = hsv[y0:y1, x0:x1]
+        roi_masks = [bm[y0:y1, x0:x1] for bm in band_masks]
+        shape = comp
+    contours, _ = cv2.findContours(shape, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return None
+    outer = max(contours, key=cv2.contourArea)
+    filled = np.zeros_like(comp)
+    cv2.drawContours(filled, [outer], -1, 1, thickness=cv2.FILLED)
+    inside = filled.astype(bool)
+    area = int(inside.sum())
+    if area < params.min_area_px:
+        return None
+    # Per-pixel stage inside the blob: the first band that matches wins.
+    free = inside.copy()
+    counts = np.zeros(3)
+    for band, bm in zip(params.bands, roi_masks):
+        hit = free & (bm > 0)
+        counts[band.stage] += np.count_nonzero(hit)
+        free &= ~hit
+    if counts.sum() <= 0:
+        return None
+    fractions = counts / counts.sum()
+    stage = int(np.argmax(counts))  # ties -> the less ripe stage (argmax takes the first)
+    hues = roi_hsv[:, :, 0][inside & ~free]
+    ripeness = float(lut[hues].mean())
+    mean_hue = _circular_mean_hue(hues)
+    hull_area = float(cv2.contourArea(cv2.convexHull(outer)))
+    solidity = float(area / hull_area) if hull_area > 0 else 0.0
+    all_edges = crack_points(inside, (x0, y0))
+    radius_px = float(np.sqrt(max(hull_area, area) / np.pi))
+    edges = select_fruit_edges(all_edges, radius_px, params)
+    ell = _fit_ellipse(edges, params.min_fit_points)
+    for _ in range(params.trim_iterations):
+        if ell is None:
+            break
+        inset = ellipse_inset_px(ell, edges)
+        inner = (inset > params.trim_px) | (inset < -params.trim_outside_px)
+        if not inner.any() or len(edges) - int(inner.sum()) < params.min_fit_points:
+            break
+        edges = edges[~inner]
+        ell = _fit_ellipse(edges, params.min_fit_points)
+    if ell is None:  # too little clean arc: fall back to every edge point
+        edges = all_edges
+        ell = _fit_ellipse(edges, params.min_fit_points)
+    visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
+    if stage == UNRIPE:
+        if ell is None:
+            return None
+        ratio = ell.semi_major / ell.semi_minor
+        rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) / np.sqrt(
+            ell.semi_major * ell.semi_minor
+        )
+        if (
+            solidity < params.unripe_min_solidity
+            or ratio > params.unripe_max_axis_ratio
+            or rms > params.unripe_max_fit_rms
+        ):
+            return None  # foliage-like green shape
+    mom = cv2.moments(filled, binaryImage=True)
+    centroid = (mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0)
+    touches = x == 0 or y == 0 or x + w >= width or y + h >= height
+    return Blob(
+        label=lab,
+        stage=stage,
+        ripeness=ripeness,
+        mean_hue=mean_hue,
+        area_px=area,
+        centroid_uv=(float(centroid[0]), float(centroid[1])),
+        bbox=(x, y, w, h),
+        contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
+        edge_uv=edges,
+        n_edge_total=len(all_edges),
+        ellipse=ell,
+        visibility=visibility,
+        solidity=solidity,
+        touches_border=bool(touches),
+        mask=inside,
+        mask_origin=(x0, y0),
+        stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
+    )
+
+
+_STAGE_BGR = {UNRIPE: (0, 200, 0), TURNING: (0, 165, 255), RIPE: (0, 0, 255)}
+
+
+def draw_blobs(
+    image_rgb: NDArray[np.uint8], blobs: tuple[Blob, ...] | list[Blob], labels: list[str] | None = None
+) -> NDArray[np.uint8]:
+    """Annotated copy of an RGB image: contours, fitted ellipses, centres and optional text per blob."""
+    out = np.ascontiguousarray(image_rgb[:, :, ::-1].copy())  # draw in BGR, return RGB
+    for i, b in enumerate(blobs):
+        colour = _STAGE_BGR.get(b.stage, (255, 255, 255))
+        cv2.polylines(out, [b.contour.reshape(-1, 1, 2)], True, (255, 255, 255), 1)
+        if b.ellipse is not None:
+            e = b.ellipse
+            cv2.ellipse(
+                out,
+                ((e.cx, e.cy), (2 * e.semi_major, 2 * e.semi_minor), float(np.rad2deg(e.angle_rad))),
+                colour,
+                2,
+            )
+        cu, cv_ = b.center_uv
+        cv2.drawMarker(out, (int(round(cu)), int(round(cv_))), colour, cv2.MARKER_CROSS, 10, 2)
+        text = labels[i] if labels is not None and i < len(labels) else STAGE_NAMES.get(b.stage, "?")
+        cv2.putText(out, text, (b.bbox[0], max(12, b.bbox[1] - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1)
+    return np.ascontiguousarray(out[:, :, ::-1])

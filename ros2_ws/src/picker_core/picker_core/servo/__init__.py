@@ -1,0 +1,1 @@
+"""Visual-servo laws, their joint mapping, the shared servo loop and the papers reproduction (no rclpy)."""

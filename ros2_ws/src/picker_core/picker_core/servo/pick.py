@@ -1,0 +1,114 @@
+"""Joint-space poses of a pick around the servo (pure, no rclpy): pre-position, detach, store, home.
+
+- Pre-position (the rotation stage of Shi's scheme): the global estimate on the horizontal, radial
+  approach axis at `pre_standoff_m` in front of the palm, lift chosen by kinematics.plan_pick so the fruit
+  is 0.15-0.45 m above the arm base; the contact pose (standoff = fruit radius + beam distance) must be
+  reachable at the same lift, otherwise the goal is UNREACHABLE before anything moves.
+- Detach: pull the palm straight back along the approach axis (the stem breaks under the pull) and bend
+  the wrist; the arm cannot roll about the approach axis, so "twist" is a wrist pitch.
+- Store: palm pointing down over the bin on the chassis (waist at +-135 deg on the fruit's side).
+- Home: a tucked pose on the fruit's side.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from picker_core.kinematics import (
+    ArmGeometry,
+    KinematicsError,
+    PickPlan,
+    UnreachableError,
+    as_joint_vector,
+    forward,
+    plan_pick,
+    planar_ik,
+)
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PickParams:
+    """Distances in m, angles in rad."""
+
+    pre_standoff_m: float = 0.10
+    beam_distance_m: float = 0.01  # photoelectric trigger distance (Shi l = 1 cm)
+    default_diameter_m: float = 0.07  # when the goal carries no diameter
+    detach_pull_m: float = 0.07
+    detach_wrist_bend_rad: float = 0.35
+    bin_xy: tuple[float, float] = (-0.21, 0.0)  # bin centre in base_link (sim/picker_world/urdf.py)
+    store_radial_m: float = 0.22
+    store_min_palm_z_m: float = 0.60  # palm height over the bin (walls end at 0.45 m)
+    home_shoulder_rad: float = math.radians(120.0)
+    home_elbow_rad: float = math.radians(-120.0)
+
+
+def contact_standoff(diameter_m: float, params: PickParams) -> float:
+    d = diameter_m if math.isfinite(diameter_m) and diameter_m > 0 else params.default_diameter_m
+    return 0.5 * d + params.beam_distance_m
+
+
+def plan_for_target(
+    geom: ArmGeometry, target_base: ArrayLike, diameter_m: float, params: PickParams
+) -> PickPlan:
+    """Pre-position and contact both reachable at one lift; raises UnreachableError with the reason."""
+    return plan_pick(geom, target_base, [params.pre_standoff_m, contact_standoff(diameter_m, params)])
+
+
+def side_of(geom: ArmGeometry, target_base: ArrayLike) -> float:
+    """+1 for a target on the left of the arm base (y > 0), -1 on the right."""
+    p = np.asarray(target_base, dtype=float).reshape(3)
+    return 1.0 if p[1] - geom.waist_axis_xy[1] >= 0.0 else -1.0
+
+
+def detach_configuration(geom: ArmGeometry, q_contact: ArrayLike, params: PickParams) -> FloatArray:
+    """Palm pulled back `detach_pull_m` along its approach axis (same pitch), wrist bent upwards."""
+    q = as_joint_vector(q_contact)
+    t = forward(geom, q)
+    approach = t[:3, 2]
+    pitch = math.asin(float(np.clip(approach[2], -1.0, 1.0)))
+    p = t[:3, 3] - params.detach_pull_m * approach
+    rel = p[:2] - geom.waist_axis_xy
+    radial = float(rel @ np.array([math.cos(q[1]), math.sin(q[1])]))
+    height = float(p[2] - geom.arm_base_z(float(q[0])))
+    sol = planar_ik(geom, radial, height, pitch)
+    if sol is None:
+        raise KinematicsError(f"detach pose out of reach (radial {radial:.3f} m, height {height:.3f} m)")
+    out = np.array([q[0], q[1], *sol])
+    out[4] += params.detach_wrist_bend_rad
+    return np.clip(out, geom.lower_array, geom.upper_array)
+
+
+def store_configuration(geom: ArmGeometry, side: float, params: PickParams, lift_now: float) -> FloatArray:
+    """Palm pointing down over the bin, waist at side * 135 deg (inside the waist range), the lift as close
+    to `lift_now` as the height constraint allows."""
+    waist = float(np.clip(side * math.radians(135.0), geom.lower[1] + 1e-3, geom.upper[1] - 1e-3))
+    best: tuple[float, FloatArray] | None = None
+    for lift in np.linspace(geom.lower[0], geom.upper[0], 49):
+        for z_palm in (
+            params.store_min_palm_z_m,
+            params.store_min_palm_z_m + 0.05,
+            params.store_min_palm_z_m + 0.1,
+        ):
+            sol = planar_ik(geom, params.store_radial_m, z_palm - geom.arm_base_z(float(lift)), -math.pi / 2)
+            if sol is None:
+                continue
+            q = np.array([lift, waist, *sol])
+            if np.any(q < geom.lower_array) or np.any(q > geom.upper_array):
+                continue
+            cost = abs(float(lift) - lift_now)
+            if best is None or cost < best[0]:
+                best = (cost, q)
+    if best is None:
+        raise UnreachableError((*params.bin_xy, params.store_min_palm_z_m), "no store pose over the bin")
+    return best[1]
+
+
+def home_configuration(geom: ArmGeometry, side: float, lift: float, params: PickParams) -> FloatArray:
+    q = np.array([lift, side * math.pi / 2, params.home_shoulder_rad, params.home_elbow_rad, 0.0])
+    return np.clip(q, geom.lower_array, geom.upper_array)

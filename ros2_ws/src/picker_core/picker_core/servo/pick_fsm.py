@@ -1,0 +1,263 @@
+"""The whole Pick action as a clock-free state machine (pure, no rclpy); arm_servo_node only does I/O.
+
+    PRE_POSITION -> (ROTATION) -> SERVO -> GRASP -> DETACH -> STORE -> RELEASE -> RETREAT -> DONE
+Every `tick(t, inputs)` returns the commands of that control step: a joint trajectory to send (once, on
+entering a move phase), joint velocities (servo phases; zeros while holding), gripper requests, and the
+result once finished. Failure codes are the Pick.action constants:
+- UNREACHABLE: raised as UnreachableError by the constructor (IK of pre-position and contact), before moving.
+- LOST_TARGET: the target left the hand camera for > lost_timeout twice (one re-run of the rotation stage).
+- TIMEOUT: a move or the servo took too long. GRIP_FAILED: no HOLDING after contact (or a gripper FAULT).
+- DROPPED: the gripper lost the fruit during detach/store. CANCELED: `cancel()`.
+The gripper is armed when the servo starts, so the beam closes it (gripper node) at contact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from picker_core.camera import PinholeCamera
+from picker_core.kinematics import ArmGeometry, as_joint_vector
+from picker_core.servo.laws import ServoController
+from picker_core.servo.loop import LoopParams, LoopStep, Phase, ServoLoop
+from picker_core.servo.pick import (
+    PickParams,
+    detach_configuration,
+    home_configuration,
+    plan_for_target,
+    side_of,
+    store_configuration,
+)
+from picker_core.servo.types import ImageFeatures, ServoError
+
+FloatArray = NDArray[np.float64]
+
+# Pick.action result codes.
+OK, UNREACHABLE, LOST_TARGET, TIMEOUT, GRIP_FAILED, DROPPED, CANCELED, REJECTED = range(8)
+# GripperState constants.
+G_OPEN, G_ARMED, G_CLOSING, G_HOLDING, G_RELEASING, G_FAULT = range(6)
+
+
+class PickPhase(str, Enum):
+    PRE_POSITION = "pre_position"
+    ROTATION = "rotation"
+    SERVO = "servo"
+    GRASP = "grasp"
+    DETACH = "detach"
+    STORE = "store"
+    RELEASE = "release"
+    RETREAT = "retreat"
+    DONE = "done"
+
+
+MOVE_PHASES = (PickPhase.PRE_POSITION, PickPhase.DETACH, PickPhase.STORE, PickPhase.RETREAT)
+
+
+@dataclass(frozen=True)
+class SequencerParams:
+    """Times in s, tolerance in rad (m for the lift)."""
+
+    pick: PickParams = field(default_factory=PickParams)
+    loop: LoopParams = field(default_factory=LoopParams)
+    trajectory_speed_fraction: float = 0.5  # of each joint's max speed
+    min_move_time_s: float = 0.5
+    position_tolerance: float = 0.01
+    move_timeout_margin_s: float = 3.0  # a move may take this much longer than planned
+    grasp_timeout_s: float = 3.0
+    release_timeout_s: float = 2.0
+    max_reruns: int = 1
+    control_period_s: float = 1.0 / 30.0
+
+
+@dataclass(frozen=True)
+class PickInputs:
+    q: FloatArray | None  # joint positions (None: no joint_states yet)
+    features: ImageFeatures | None  # latest hand-camera features (None: target not seen)
+    last_image_t: float | None  # time of the latest hand-camera image
+    fills_view: bool  # the fruit covers the whole hand image
+    beam_blocked: bool
+    gripper_state: int | None  # latest GripperState.state (None: unknown)
+
+
+@dataclass(frozen=True)
+class PickOutputs:
+    phase: PickPhase
+    trajectory: tuple[FloatArray, float] | None = None  # (joint targets, duration s): send once
+    joint_velocity: FloatArray | None = None  # servo phases: command this (zeros = stop)
+    arm_gripper: bool | None = None  # call gripper/arm with this value
+    release_gripper: bool = False  # call gripper/release
+    servo: LoopStep | None = None  # for arm/servo_state
+    result: tuple[int, str] | None = None  # (code, message) once finished
+
+
+class PickSequencer:
+    def __init__(
+        self,
+        geom: ArmGeometry,
+        camera: PinholeCamera,
+        controller: ServoController,
+        target_base: ArrayLike,
+        diameter_m: float,
+        params: SequencerParams | None = None,
+    ) -> None:
+        self.geom = geom
+        self.params = params or SequencerParams()
+        self.target = np.asarray(target_base, dtype=float).reshape(3)
+        self.diameter = diameter_m
+        # Raises UnreachableError before anything moves.
+        self.plan = plan_for_target(geom, self.target, diameter_m, self.params.pick)
+        self.side = side_of(geom, self.target)
+        self.loop = ServoLoop(geom, camera, controller, self.target, self.params.loop)
+        self.phase = PickPhase.PRE_POSITION
+        self._entered = False
+        self._t_phase = math.nan
+        self._move_target: FloatArray | None = None
+        self._move_deadline = math.nan
+        self._armed_requested = False
+        self._release_requested = False
+        self._contact_q: FloatArray | None = None
+        self.result: tuple[int, str] | None = None
+
+    @property
+    def q_pre(self) -> FloatArray:
+        return np.asarray(self.plan.solutions[0].q, dtype=float)
+
+    # -------------------------------------------------------------------------------------- helpers
+
+    def _move_time(self, q_from: FloatArray, q_to: FloatArray) -> float:
+        speeds = self.params.trajectory_speed_fraction * self.geom.max_speed_array
+        return max(self.params.min_move_time_s, float(np.max(np.abs(q_to - q_from) / speeds)))
+
+    def _finish(self, code: int, message: str) -> PickOutputs:
+        self.result = (code, message)
+        self.phase = PickPhase.DONE
+        return PickOutputs(
+            self.phase,
+            joint_velocity=np.zeros(5),
+            result=self.result,
+            arm_gripper=False if code not in (OK,) and self._armed_requested else None,
+        )
+
+    def _goto(self, phase: PickPhase, t: float) -> None:
+        self.phase = phase
+        self._entered = False
+        self._t_phase = t
+
+    def _move(
+        self, t: float, q: FloatArray, target_fn: Callable[[], FloatArray], nxt: PickPhase
+    ) -> PickOutputs:
+        """Send the trajectory on entry (target computed once), then wait until the joints are there."""
+        if not self._entered:
+            self._entered = True
+            target = target_fn()
+            dur = self._move_time(q, target)
+            self._move_target = target
+            self._move_deadline = t + dur + self.params.move_timeout_margin_s
+            return PickOutputs(self.phase, trajectory=(target.copy(), dur))
+        assert self._move_target is not None
+        if float(np.max(np.abs(q - self._move_target))) <= self.params.position_tolerance:
+            self._goto(nxt, t)
+            return PickOutputs(self.phase)
+        if t > self._move_deadline:
+            return self._finish(TIMEOUT, f"{self.phase.value}: joints did not reach the target in time")
+        return PickOutputs(self.phase)
+
+    # -------------------------------------------------------------------------------------- public
+
+    def cancel(self) -> PickOutputs:
+        return self._finish(CANCELED, f"canceled during {self.phase.value}")
+
+    def tick(self, t: float, inp: PickInputs) -> PickOutputs:
+        """One control step at time t (s)."""
+        if self.result is not None:
+            return PickOutputs(self.phase, result=self.result)
+        if inp.q is None:
+            return PickOutputs(self.phase, joint_velocity=np.zeros(5))
+        q = as_joint_vector(inp.q)
+        ph = self.phase
+        if ph == PickPhase.PRE_POSITION:
+            return self._move(t, q, lambda: self.q_pre, PickPhase.SERVO)
+        if ph in (PickPhase.ROTATION, PickPhase.SERVO):
+            return self._servo(t, q, inp)
+        if ph == PickPhase.GRASP:
+            if inp.gripper_state == G_HOLDING:
+                self._goto(PickPhase.DETACH, t)
+                return PickOutputs(self.phase, joint_velocity=np.zeros(5))
+            if inp.gripper_state == G_FAULT or t - self._t_phase > self.params.grasp_timeout_s:
+                return self._finish(
+                    GRIP_FAILED, f"gripper state {inp.gripper_state} after contact, no HOLDING"
+                )
+            return PickOutputs(self.phase, joint_velocity=np.zeros(5))
+        if ph in (PickPhase.DETACH, PickPhase.STORE) and inp.gripper_state not in (G_HOLDING, None):
+            return self._finish(
+                DROPPED, f"gripper left HOLDING (state {inp.gripper_state}) during {ph.value}"
+            )
+        if ph == PickPhase.DETACH:
+            assert self._contact_q is not None
+            cq = self._contact_q
+            return self._move(
+                t, q, lambda: detach_configuration(self.geom, cq, self.params.pick), PickPhase.STORE
+            )
+        if ph == PickPhase.STORE:
+            return self._move(
+                t,
+                q,
+                lambda: store_configuration(self.geom, self.side, self.params.pick, float(q[0])),
+                PickPhase.RELEASE,
+            )
+        if ph == PickPhase.RELEASE:
+            if not self._release_requested:
+                self._release_requested = True
+                return PickOutputs(self.phase, release_gripper=True)
+            if inp.gripper_state == G_OPEN or t - self._t_phase > self.params.release_timeout_s:
+                self._goto(PickPhase.RETREAT, t)
+            return PickOutputs(self.phase)
+        if ph == PickPhase.RETREAT:
+            out = self._move(
+                t,
+                q,
+                lambda: home_configuration(self.geom, self.side, float(q[0]), self.params.pick),
+                PickPhase.DONE,
+            )
+            if self.phase == PickPhase.DONE:
+                return self._finish(OK, "picked and stored")
+            return out
+        raise ServoError(f"tick in unexpected phase {ph}")
+
+    def _servo(self, t: float, q: FloatArray, inp: PickInputs) -> PickOutputs:
+        arm = None
+        if not math.isfinite(self.loop.t_start) or self.loop.phase == Phase.LOST:
+            self.loop.start(t)
+            if not self._armed_requested:
+                self._armed_requested = True
+                arm = True
+        step = self.loop.step(
+            t,
+            q,
+            self.params.control_period_s,
+            inp.features,
+            inp.last_image_t,
+            inp.beam_blocked,
+            inp.fills_view,
+        )
+        self.phase = PickPhase.ROTATION if step.phase == Phase.ROTATION else PickPhase.SERVO
+        if step.phase == Phase.CONTACT:
+            self._contact_q = q.copy()
+            self._goto(PickPhase.GRASP, t)
+            return PickOutputs(self.phase, joint_velocity=np.zeros(5), servo=step, arm_gripper=arm)
+        if step.phase == Phase.LOST:
+            if self.loop.reruns >= self.params.max_reruns:
+                return self._finish(
+                    LOST_TARGET, "target lost in the hand camera after re-running the rotation stage"
+                )
+            # Re-run the rotation stage: back to the pre-position pose, then servo again.
+            self._goto(PickPhase.PRE_POSITION, t)
+            return PickOutputs(self.phase, joint_velocity=np.zeros(5), servo=step, arm_gripper=arm)
+        if step.phase == Phase.TIMEOUT:
+            return self._finish(TIMEOUT, f"servo did not reach the fruit ({step.note})")
+        return PickOutputs(self.phase, joint_velocity=step.joint_velocity, servo=step, arm_gripper=arm)

@@ -1,0 +1,333 @@
+"""Binocular ripeness and ranging by blob matching (Shi et al. 2020 §3.3, eq. 10-11).
+
+Each fruit blob is segmented in both rectified images (picker_core.segmentation), matched left<->right
+(epipolar tolerance, disparity range, size and colour similarity, one-to-one), and ranged with
+z = fx*B/d, x = B*(u_l - cx)/d, y = B*(v - cy)/d (picker_core.camera.StereoCamera.triangulate).
+
+The pixel pair (u_l, u_r) is the projection of the sphere centre in each camera, found from the viewing
+cone of the visible silhouette (picker_core.silhouette): blob centroids or ellipse centres are biased by
+perspective (the silhouette is not centred on the projected centre) and by occlusion; the cone axis is
+neither. A residual range error model error(z) = a * z^b (Shi eq. 11) is fitted on the depth_sweep
+scenario (picker_tools.calibrate_stereo_range) and subtracted.
+
+Only pixels enter: nothing here knows the simulator. Units: metres, pixels. No rclpy import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from picker_core.camera import StereoCamera
+from picker_core.segmentation import Blob, Segmentation, SegmentationParams, segment
+from picker_core.silhouette import SilhouetteFitError, ViewCone, fit_view_cone
+from picker_core.transforms import Matrix4, apply
+
+
+class StereoError(ValueError):
+    """Inconsistent stereo input (image sizes, parameters, calibration)."""
+
+
+@dataclass(frozen=True)
+class StereoMatchParams:
+    """Left<->right blob association limits (pixels, OpenCV hue units)."""
+
+    epipolar_tol_px: float = 3.0  # |v_left - v_right| limit ...
+    epipolar_tol_frac: float = 0.15  # ... widened to this fraction of the blob radius (occluded fits)
+    min_disparity_px: float = 2.0
+    max_disparity_px: float = 800.0
+    max_radius_ratio: float = 1.5
+    max_hue_diff: float = 12.0
+    min_visibility: float = 0.15  # blobs showing less of their fitted ellipse are not ranged
+    min_arc_coverage: float = 0.25  # cone fits on less of the outline fall back to ellipse centres
+
+    def __post_init__(self) -> None:
+        if not 0 < self.min_disparity_px < self.max_disparity_px:
+            raise StereoError(f"need 0 < min_disparity_px < max_disparity_px, got {self}")
+        if self.max_radius_ratio < 1.0 or self.epipolar_tol_px <= 0 or self.max_hue_diff <= 0:
+            raise StereoError(f"invalid match tolerances: {self}")
+
+
+@dataclass(frozen=True)
+class RangeCorrection:
+    """Shi eq. 11 error model: error_m = a * z_m ** b, subtracted from the measured depth z (m)."""
+
+    a: float = 0.0
+    b: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.a) and np.isfinite(self.b)):
+            raise StereoError(f"range correction must be finite, got a={self.a} b={self.b}")
+
+    def error_m(self, z_m: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        return self.a * np.power(np.asarray(z_m, dtype=float), self.b)
+
+    def apply(self, points_cam: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Correct (N,3) optical-frame points along their rays so that z becomes z - error(z)."""
+        p = np.atleast_2d(np.asarray(points_cam, dtype=float))
+        z = p[:, 2]
+        scale = (z - self.error_m(z)) / z
+        return p * scale[:, None]
+
+    @classmethod
+    def fit(
+        cls, z_m: NDArray[np.float64], error_m: NDArray[np.float64], b_grid: NDArray[np.float64] | None = None
+    ) -> RangeCorrection:
+        """Least squares over a grid of exponents b, with the closed-form a for each b (deterministic)."""
+        z = np.asarray(z_m, dtype=float).reshape(-1)
+        e = np.asarray(error_m, dtype=float).reshape(-1)
+        if len(z) < 3 or len(z) != len(e) or np.any(z <= 0):
+            raise StereoError(f"need >= 3 positive depths with one error each, got {len(z)} / {len(e)}")
+        grid = np.arange(0.0, 4.0001, 0.01) if b_grid is None else np.asarray(b_grid, dtype=float)
+        best = (np.inf, 0.0, 1.0)
+        for b in grid:
+            zb = np.power(z, b)
+            a = float(zb @ e / (zb @ zb))
+            sse = float(np.sum((e - a * zb) ** 2))
+            if sse < best[0] - 1e-18:
+                best = (sse, a, float(b))
+        return cls(a=best[1], b=best[2])
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, object]) -> RangeCorrection:
+        """From the `model` mapping of config/stereo_range_correction.yaml ({a, b}, z and error in m)."""
+        try:
+            return cls(a=float(d["a"]), b=float(d["b"]))  # type: ignore[arg-type]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise StereoError(f"range correction needs numeric keys a and b, got {dict(d)!r}") from exc
+
+
+@dataclass(frozen=True)
+class StereoFruit:
+    """One ranged fruit. Positions in metres; `position_base` is None without a base transform."""
+
+    position_left: NDArray[np.float64]  # left optical frame, after range correction
+    position_left_raw: NDArray[np.float64]  # before range correction
+    position_base: NDArray[np.float64] | None
+    diameter_m: float
+    disparity_px: float
+    uv_left: tuple[float, float]  # projection of the fruit centre in the left image
+    stage: int
+    ripeness: float
+    confidence: float  # 0..1: least visible-area ratio of the two views times the match quality
+    left_index: int
+    right_index: int
+    used_cone: bool  # False when an ellipse-centre fallback ranged this fruit
+
+
+@dataclass(frozen=True)
+class StereoResult:
+    fruits: tuple[StereoFruit, ...]
+    left: Segmentation
+    right: Segmentation
+    n_dropped: int  # matched pairs that could not be ranged (disparity, fit)
+
+
+def _hue_diff(a: float, b: float) -> float:
+    d = abs(a - b) % 180.0
+    return min(d, 180.0 - d)
+
+
+def match_blobs(
+    left: Sequence[Blob], right: Sequence[Blob], params: StereoMatchParams
+) -> list[tuple[int, int, float]]:
+    """One-to-one (left index, right index, cost) pairs, greedy on increasing cost (ties by index)."""
+    cands: list[tuple[float, int, int]] = []
+    for i, bl in enumerate(left):
+        ul, vl = bl.center_uv
+        rl = bl.radius_px
+        for j, br in enumerate(right):
+            ur, vr = br.center_uv
+            rr = br.radius_px
+            tol = max(params.epipolar_tol_px, params.epipolar_tol_frac * max(rl, rr))
+            dv = abs(vl - vr)
+            d = ul - ur
+            if dv > tol or not params.min_disparity_px <= d <= params.max_disparity_px:
+                continue
+            ratio = max(rl, rr) / max(min(rl, rr), 1e-9)
+            dh = _hue_diff(bl.mean_hue, br.mean_hue)
+            if ratio > params.max_radius_ratio or dh > params.max_hue_diff:
+                continue
+            cost = dv / tol + np.log(ratio) / np.log(params.max_radius_ratio) + dh / params.max_hue_diff
+            cands.append((float(cost), i, j))
+    cands.sort()
+    used_l: set[int] = set()
+    used_r: set[int] = set()
+    out: list[tuple[int, int, float]] = []
+    for cost, i, j in cands:
+        if i in used_l or j in used_r:
+            continue
+        used_l.add(i)
+        used_r.add(j)
+        out.append((i, j, cost))
+    return out
+
+
+def _cone_or_none(blob: Blob, cam_fit: StereoCamera, left: bool, min_cov: float) -> ViewCone | None:
+    cam = cam_fit.left if left else cam_fit.right
+    try:
+        cone = fit_view_cone(blob.edge_uv, cam)
+    except SilhouetteFitError:
+        return None
+    return cone if cone.arc_coverage >= min_cov else None
+
+
+def range_pair(
+    bl: Blob,
+    br: Blob,
+    stereo: StereoCamera,
+    params: StereoMatchParams,
+    correction: RangeCorrection,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, tuple[float, float], bool] | None:
+    """(corrected point, raw point, diameter m, disparity px, uv_left, used_cone) or None if not rangeable."""
+    cl = _cone_or_none(bl, stereo, True, params.min_arc_coverage)
+    cr = _cone_or_none(br, stereo, False, params.min_arc_coverage)
+    used_cone = cl is not None and cr is not None
+    if cl is not None and cr is not None:
+        ul, vl = cl.centre_uv(stereo.left)
+        ur, vr = cr.centre_uv(stereo.right)
+    else:
+        (ul, vl), (ur, vr) = bl.center_uv, br.center_uv
+    d = (ul - stereo.left.cx) - (ur - stereo.right.cx)
+    if not np.isfinite(d) or d < params.min_disparity_px or d > params.max_disparity_px:
+        return None
+    v = 0.5 * (vl + vr)
+    raw = stereo.triangulate(np.array([[ul, v]]), np.array([d]))[0]
+    corrected = correction.apply(raw)[0]
+    if not np.all(np.isfinite(corrected)) or corrected[2] <= 0:
+        return None
+    if used_cone and cl is not None and cr is not None:
+        right_centre = corrected - np.array([stereo.baseline_m, 0.0, 0.0])
+        diam = float(
+            np.linalg.norm(corrected) * np.sin(cl.half_angle_rad)
+            + np.linalg.norm(right_centre) * np.sin(cr.half_angle_rad)
+        )
+    else:
+        diam = float(corrected[2] * (bl.radius_px + br.radius_px) / stereo.left.fx)
+    return corrected, raw, diam, float(d), (float(ul), float(vl)), used_cone
+
+
+def range_fruits(
+    left: Segmentation,
+    right: Segmentation,
+    stereo: StereoCamera,
+    params: StereoMatchParams,
+    correction: RangeCorrection,
+    base_T_left: Matrix4 | None = None,
+) -> tuple[list[StereoFruit], int]:
+    """Match and range the blobs of a segmented pair; (fruits, number of matched pairs dropped)."""
+
+    def usable(blobs: Sequence[Blob]) -> list[int]:
+        return [
+            k
+            for k, b in enumerate(blobs)
+            if np.isfinite(b.visibility) and b.visibility >= params.min_visibility
+        ]
+
+    li, ri = usable(left.blobs), usable(right.blobs)
+    lb = [left.blobs[k] for k in li]
+    rb = [right.blobs[k] for k in ri]
+    fruits: list[StereoFruit] = []
+    dropped = 0
+    for i, j, cost in match_blobs(lb, rb, params):
+        bl, br = lb[i], rb[j]
+        r = range_pair(bl, br, stereo, params, correction)
+        if r is None:
+            dropped += 1
+            continue
+        p, raw, diam, d, uv, used_cone = r
+        pb = apply(base_T_left, p) if base_T_left is not None else None
+        vis = min(bl.visibility, br.visibility)
+        conf = float(np.clip(vis, 0.0, 1.0) * np.exp(-cost / 3.0) * (1.0 if used_cone else 0.5))
+        # Ripeness from the left and right pixel statistics (area-weighted), stage by the stronger view.
+        w = bl.area_px + br.area_px
+        ripeness = (bl.ripeness * bl.area_px + br.ripeness * br.area_px) / w
+        fr = np.add(bl.stage_fractions, br.stage_fractions)
+        stage = int(np.argmax(fr))
+        fruits.append(
+            StereoFruit(p, raw, pb, diam, d, uv, stage, float(ripeness), conf, li[i], ri[j], used_cone)
+        )
+    fruits.sort(key=lambda f: (f.position_left[2], f.left_index))
+    return fruits, dropped
+
+
+class StereoRipenessRanger:
+    """Segment a rectified RGB pair, then match and range the fruit (one call per frame)."""
+
+    def __init__(
+        self,
+        stereo: StereoCamera,
+        seg: SegmentationParams,
+        match: StereoMatchParams,
+        correction: RangeCorrection | None = None,
+    ) -> None:
+        self.stereo = stereo
+        self.seg = seg
+        self.match = match
+        self.correction = correction if correction is not None else RangeCorrection()
+
+    def process(
+        self, left_rgb: NDArray[np.uint8], right_rgb: NDArray[np.uint8], base_T_left: Matrix4 | None = None
+    ) -> StereoResult:
+        h, w = self.stereo.left.height, self.stereo.left.width
+        for name, img in (("left", left_rgb), ("right", right_rgb)):
+            if img.shape[:2] != (h, w):
+                raise StereoError(f"{name} image is {img.shape[1]}x{img.shape[0]}, camera_info says {w}x{h}")
+        sl = segment(left_rgb, self.seg)
+        sr = segment(right_rgb, self.seg)
+        fruits, dropped = range_fruits(sl, sr, self.stereo, self.match, self.correction, base_T_left)
+        return StereoResult(tuple(fruits), sl, sr, dropped)
+
+
+@dataclass(frozen=True)
+class SgbmParams:
+    """OpenCV StereoSGBM baseline (dense disparity), used only for comparison in the benchmark."""
+
+    num_disparities: int = 192  # multiple of 16
+    block_size: int = 5
+    uniqueness_ratio: int = 5
+    min_valid_fraction: float = 0.2  # of the blob's pixels
+
+
+def sgbm_disparity(
+    left_rgb: NDArray[np.uint8], right_rgb: NDArray[np.uint8], params: SgbmParams
+) -> NDArray[np.float32]:
+    """Dense disparity (px, NaN where invalid) of a rectified pair with OpenCV StereoSGBM."""
+    if params.num_disparities % 16 != 0 or params.num_disparities <= 0:
+        raise StereoError(f"num_disparities must be a positive multiple of 16, got {params.num_disparities}")
+    gl = cv2.cvtColor(left_rgb, cv2.COLOR_RGB2GRAY)
+    gr = cv2.cvtColor(right_rgb, cv2.COLOR_RGB2GRAY)
+    bs = params.block_size
+    sgbm = cv2.StereoSGBM.create(
+        minDisparity=0,
+        numDisparities=params.num_disparities,
+        blockSize=bs,
+        P1=8 * bs * bs,
+        P2=32 * bs * bs,
+        uniquenessRatio=params.uniqueness_ratio,
+        mode=cv2.STEREO_SGBM_MODE_SGBM,
+    )
+    disp = sgbm.compute(gl, gr).astype(np.float32) / 16.0
+    disp[disp <= 0] = np.nan
+    return disp
+
+
+def sgbm_range_blobs(
+    left: Segmentation, disparity: NDArray[np.float32], stereo: StereoCamera, params: SgbmParams
+) -> list[tuple[int, NDArray[np.float64]]]:
+    """Baseline: median dense disparity over each left blob, at the blob centre (left optical frame)."""
+    out: list[tuple[int, NDArray[np.float64]]] = []
+    for k, b in enumerate(left.blobs):
+        x0, y0 = b.mask_origin
+        m = b.mask
+        d = disparity[y0 : y0 + m.shape[0], x0 : x0 + m.shape[1]][m]
+        d = d[np.isfinite(d)]
+        if len(d) < params.min_valid_fraction * max(int(m.sum()), 1):
+            continue
+        dm = float(np.median(d))
+        out.append((k, stereo.triangulate(np.array([b.center_uv]), np.array([dm]))[0]))
+    return out

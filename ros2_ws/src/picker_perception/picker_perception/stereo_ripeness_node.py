@@ -1,0 +1,241 @@
+"""stereo_ripeness: rectified stereo pair -> ripe/turning/unripe fruit ranged in base_link (Shi §3.3).
+
+Subscribes stereo/{left,right}/{image_raw,camera_info}; pairs the two images by header stamp; looks up
+base_link <- left optical frame on /tf + /tf_static; publishes global/stereo/fruits (FruitArray in
+base_frame) for every processed pair (empty when nothing is seen) and global/stereo/debug_image (annotated
+left image) only while someone subscribes. All image math is in picker_core.stereo / segmentation.
+
+Bad input never becomes a point: unsupported encodings (rgb8/bgr8 only), mismatched image sizes, missing
+or inconsistent camera_info, or a missing transform skip the frame with a throttled warning; fruit with
+zero, negative or out-of-range disparity are dropped by the core.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+from picker_common import qos
+from picker_common.images import ImageEncodingError, camera_from_info, image_to_rgb, numpy_to_image
+from picker_common.node_main import run_node
+from picker_common.params import ParameterError, declare_params, param
+from picker_common.tf import TfListener
+from picker_core.camera import CameraModelError, StereoCamera
+from picker_core.segmentation import STAGE_NAMES, draw_blobs
+from picker_core.stereo import RangeCorrection, StereoError, StereoMatchParams, StereoResult, StereoRipenessRanger
+from picker_core.transforms import TransformError
+from picker_interfaces.msg import FruitArray
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
+
+from picker_perception.perception_common import (
+    SegmentationNodeParams,
+    fruit_array,
+    resolve_config_path,
+    segmentation_params,
+)
+
+THROTTLE_S = 5.0
+
+
+@dataclass(frozen=True)
+class StereoRipenessParams(SegmentationNodeParams):
+    base_frame: str = field(default="base_link", metadata=param("frame of the published fruit"))
+    max_stamp_skew_s: float = field(
+        default=0.002, metadata=param("left/right stamps closer than this form a pair (s)", range=(0.0, 0.1))
+    )
+    max_pending: int = field(default=4, metadata=param("unpaired images kept per side", range=(1, 30)))
+    max_rate_hz: float = field(
+        default=10.0, metadata=param("process at most this many pairs per second (Hz)", range=(0.1, 100.0))
+    )
+    epipolar_tol_px: float = field(default=3.0, metadata=param("|v_l - v_r| tolerance (px)", range=(0.1, 50.0)))
+    min_disparity_px: float = field(default=2.0, metadata=param("least disparity (px)", range=(0.01, 1000.0)))
+    max_disparity_px: float = field(default=800.0, metadata=param("largest disparity (px)", range=(1.0, 5000.0)))
+    max_radius_ratio: float = field(
+        default=1.5, metadata=param("largest left/right blob radius ratio", range=(1.0, 5.0))
+    )
+    max_hue_diff: float = field(
+        default=12.0, metadata=param("largest left/right mean hue difference (OpenCV units)", range=(0.5, 90.0))
+    )
+    min_visibility: float = field(
+        default=0.15, metadata=param("least visible fraction of a blob's fitted outline", range=(0.0, 1.0))
+    )
+    range_correction_file: str = field(
+        default="stereo_range_correction.yaml",
+        metadata=param("Shi eq. 11 model file (relative: $PICKER_ROOT/config); empty = no correction"),
+    )
+
+
+def load_range_correction(path: str) -> RangeCorrection:
+    if not path:
+        return RangeCorrection()
+    p = resolve_config_path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+        return RangeCorrection.from_mapping(data["model"])
+    except (OSError, yaml.YAMLError, KeyError, TypeError, StereoError) as exc:
+        raise ParameterError(f"parameter 'range_correction_file': cannot load {p}: {exc}") from exc
+
+
+def _stamp_ns(msg: Image) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+class StereoRipenessNode(Node):
+    def __init__(self) -> None:
+        super().__init__("stereo_ripeness")
+        self.cfg = declare_params(self, StereoRipenessParams)
+        self.seg = segmentation_params(self.cfg)
+        try:
+            self.match = StereoMatchParams(
+                epipolar_tol_px=self.cfg.epipolar_tol_px,
+                min_disparity_px=self.cfg.min_disparity_px,
+                max_disparity_px=self.cfg.max_disparity_px,
+                max_radius_ratio=self.cfg.max_radius_ratio,
+                max_hue_diff=self.cfg.max_hue_diff,
+                min_visibility=self.cfg.min_visibility,
+            )
+        except StereoError as exc:
+            raise ParameterError(f"parameter 'min_disparity_px': must be below max_disparity_px ({exc})") from exc
+        self.correction = load_range_correction(self.cfg.range_correction_file)
+        self.tf = TfListener(self)
+        self._info: dict[str, CameraInfo | None] = {"left": None, "right": None}
+        self._ranger: StereoRipenessRanger | None = None
+        self._ranger_key: tuple | None = None
+        self._pending: dict[str, dict[int, Image]] = {"left": {}, "right": {}}
+        self._last_processed = -np.inf
+        self._latency_ms: deque[float] = deque(maxlen=100)
+        self._last_report = time.monotonic()
+        self.pub = self.create_publisher(FruitArray, "global/stereo/fruits", qos.STATE)
+        self.debug_pub = self.create_publisher(Image, "global/stereo/debug_image", qos.SENSOR)
+        for side in ("left", "right"):
+            self.create_subscription(
+                CameraInfo, f"stereo/{side}/camera_info", lambda m, s=side: self._on_info(s, m), qos.CAMERA_INFO
+            )
+            self.create_subscription(
+                Image, f"stereo/{side}/image_raw", lambda m, s=side: self._on_image(s, m), qos.SENSOR
+            )
+        self.get_logger().info(
+            f"stereo_ripeness ready: correction a={self.correction.a:.4g} b={self.correction.b:.3f}, "
+            f"{len(self.seg.bands)} colour bands, fruit in {self.cfg.base_frame}"
+        )
+
+    # ---- inputs ------------------------------------------------------------------------------------
+
+    def _on_info(self, side: str, msg: CameraInfo) -> None:
+        self._info[side] = msg
+
+    def _on_image(self, side: str, msg: Image) -> None:
+        pend = self._pending[side]
+        pend[_stamp_ns(msg)] = msg
+        while len(pend) > self.cfg.max_pending:
+            del pend[min(pend)]
+        other = self._pending["right" if side == "left" else "left"]
+        stamp = _stamp_ns(msg)
+        skew = int(self.cfg.max_stamp_skew_s * 1e9)
+        match = min((s for s in other if abs(s - stamp) <= skew), key=lambda s: abs(s - stamp), default=None)
+        if match is None:
+            return
+        left = msg if side == "left" else other[match]
+        right = other[match] if side == "left" else msg
+        newest = max(stamp, match)
+        for p in self._pending.values():  # everything up to this pair is consumed or stale
+            for s in [s for s in p if s <= newest]:
+                del p[s]
+        now = time.monotonic()
+        if now - self._last_processed < 1.0 / self.cfg.max_rate_hz:
+            return
+        self._last_processed = now
+        self._process(left, right)
+
+    def _stereo_ranger(self) -> StereoRipenessRanger | None:
+        li, ri = self._info["left"], self._info["right"]
+        if li is None or ri is None:
+            self.get_logger().warning("waiting for stereo camera_info on both sides", throttle_duration_sec=THROTTLE_S)
+            return None
+        key = (tuple(li.p), tuple(ri.p), li.width, li.height, ri.width, ri.height)
+        if key != self._ranger_key:
+            try:
+                stereo = StereoCamera(camera_from_info(li), camera_from_info(ri))
+            except (CameraModelError, ValueError) as exc:
+                self.get_logger().warning(f"unusable stereo camera_info: {exc}", throttle_duration_sec=THROTTLE_S)
+                return None
+            self._ranger = StereoRipenessRanger(stereo, self.seg, self.match, self.correction)
+            self._ranger_key = key
+            self.get_logger().info(
+                f"stereo model {stereo.left.width}x{stereo.left.height}, fx={stereo.left.fx:.2f}, "
+                f"B={stereo.baseline_m * 1000:.1f} mm"
+            )
+        return self._ranger
+
+    # ---- processing --------------------------------------------------------------------------------
+
+    def _process(self, left_msg: Image, right_msg: Image) -> None:
+        log = self.get_logger()
+        ranger = self._stereo_ranger()
+        if ranger is None:
+            return
+        if left_msg.encoding not in ("rgb8", "bgr8") or right_msg.encoding not in ("rgb8", "bgr8"):
+            log.warning(
+                f"unsupported encodings {left_msg.encoding!r}/{right_msg.encoding!r} (need rgb8 or bgr8): skipped",
+                throttle_duration_sec=THROTTLE_S,
+            )
+            return
+        try:
+            left = image_to_rgb(left_msg)
+            right = image_to_rgb(right_msg)
+        except ImageEncodingError as exc:
+            log.warning(f"bad stereo image: {exc}", throttle_duration_sec=THROTTLE_S)
+            return
+        try:
+            base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id)
+        except (TransformError, LookupError) as exc:
+            log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
+            return
+        t0 = time.perf_counter()
+        try:
+            result = ranger.process(left, right, base_T_left)
+        except StereoError as exc:
+            log.warning(f"stereo pair skipped: {exc}", throttle_duration_sec=THROTTLE_S)
+            return
+        self._latency_ms.append((time.perf_counter() - t0) * 1e3)
+        header = Header(stamp=left_msg.header.stamp, frame_id=self.cfg.base_frame)
+        fr = [f for f in result.fruits if f.position_base is not None]
+        self.pub.publish(
+            fruit_array(
+                header,
+                "stereo",
+                [f.position_base for f in fr if f.position_base is not None],
+                [f.diameter_m for f in fr],
+                [f.stage for f in fr],
+                [f.ripeness for f in fr],
+                [f.confidence for f in fr],
+            )
+        )
+        if self.debug_pub.get_subscription_count() > 0:
+            self._publish_debug(left, left_msg, result)
+        self._report()
+
+    def _publish_debug(self, left: np.ndarray, msg: Image, result: StereoResult) -> None:
+        blobs = [result.left.blobs[f.left_index] for f in result.fruits]
+        labels = [f"{STAGE_NAMES[f.stage]} {f.position_left[2]:.2f} m" for f in result.fruits]
+        img = draw_blobs(left, blobs, labels)
+        self.debug_pub.publish(numpy_to_image(img, "rgb8", msg.header.stamp, msg.header.frame_id))
+
+    def _report(self) -> None:
+        now = time.monotonic()
+        if now - self._last_report >= 10.0 and self._latency_ms:
+            self._last_report = now
+            self.get_logger().info(f"pair processing median {np.median(self._latency_ms):.1f} ms")
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(StereoRipenessNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

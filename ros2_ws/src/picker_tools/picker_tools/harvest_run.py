@@ -1,0 +1,174 @@
+"""Drive one harvest run from the terminal: wait for the graph, start the planner, show progress, finish.
+
+Used by scripts/harvest.sh (not a node of the graph). Progress comes from `planner/status` (the planner's
+own bookkeeping) and, for the terminal display only, from `sim/events` (fruit in the bin) and `diagnostics`
+(achieved RTF). Exit codes: 0 the run completed, 1 it failed or timed out, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+DONE_STATES = {"done", "finished", "complete", "completed"}
+
+
+def _alive_nodes(logdir: Path) -> dict[str, bool]:
+    out = {}
+    for pid_file in sorted(logdir.glob("*.pid")):
+        try:
+            os.kill(int(pid_file.read_text().strip()), 0)
+            out[pid_file.stem] = True
+        except (OSError, ValueError):
+            out[pid_file.stem] = False
+    return out
+
+
+def _tail(path: Path, n: int = 5) -> str:
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-n:])
+    except OSError:
+        return ""
+
+
+def print_summary(metrics_path: Path) -> int:
+    try:
+        m = json.loads(metrics_path.read_text())
+    except (OSError, ValueError) as exc:
+        print(f"harvest: no report metrics ({exc})", file=sys.stderr)
+        return 1
+    h = m.get("harvest", m)
+
+    def g(k: str, fmt: str = "{}") -> str:
+        v = h.get(k)
+        return "n/a" if v is None else fmt.format(v)
+
+    print("harvest summary:")
+    print(f"  success rate      {g('success_rate', '{:.3f}')}  ({g('picked')} picked of "
+          f"{g('fruits_ripe_reachable')} ripe reachable)")
+    print(f"  mean cycle        {g('mean_cycle_s', '{:.2f}')} s per picked fruit (sim time, incl. driving)")
+    print(f"  unripe picked     {g('unripe_picked')}")
+    print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
+    return 0
+
+
+def monitor(args: argparse.Namespace) -> int:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from picker_common import qos
+    from picker_interfaces.action import Pick
+    from picker_interfaces.msg import Event
+    from rclpy.action import ActionClient
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    rclpy.init()
+    node = rclpy.create_node("harvest_run")
+    status: dict[str, Any] = {}
+    counts = {"in_bin": 0, "dropped": 0}
+    rtf = [float("nan")]
+
+    def on_status(msg: String) -> None:
+        try:
+            status.update(json.loads(msg.data))
+        except ValueError:
+            status["state"] = msg.data
+
+    def on_event(ev: Event) -> None:
+        if ev.kind == "fruit_in_bin":
+            counts["in_bin"] += 1
+        elif ev.kind == "fruit_dropped":
+            counts["dropped"] += 1
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            for kv in st.values:
+                if kv.key in ("rtf", "achieved_rtf"):
+                    try:
+                        rtf[0] = float(kv.value)
+                    except ValueError:
+                        pass
+
+    node.create_subscription(String, "planner/status", on_status, qos.STATE)
+    node.create_subscription(Event, "sim/events", on_event, qos.STATE)
+    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, qos.STATE)
+    start = node.create_client(Trigger, "planner/start")
+    pick = ActionClient(node, Pick, "arm/pick")
+    logdir = Path(args.logdir)
+    t0 = time.monotonic()
+    code = 1
+    tty = sys.stdout.isatty()
+    try:
+        # 1. Graph up: planner service, arm action server, a /clock-driven planner status.
+        while not (start.service_is_ready() and pick.server_is_ready()):
+            rclpy.spin_once(node, timeout_sec=0.1)
+            dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
+            if dead:
+                raise RuntimeError(f"node {dead[0]} exited during start-up:\n{_tail(logdir / (dead[0] + '.log'))}")
+            if time.monotonic() - t0 > 120:
+                raise RuntimeError("graph not up after 120 s (planner/start or arm/pick missing)")
+        print(f"harvest: graph up after {time.monotonic() - t0:.1f} s, starting the planner", flush=True)
+        fut = start.call_async(Trigger.Request())
+        while not fut.done():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if not fut.result().success:
+            raise RuntimeError(f"planner/start refused: {fut.result().message}")
+        t_start = time.monotonic()
+        last_print = 0.0
+        while True:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            now = time.monotonic()
+            state = str(status.get("state", "")).lower()
+            if now - last_print > (0.5 if tty else 10.0):
+                last_print = now
+                line = (f"[{now - t_start:6.0f} s wall | sim {status.get('sim_time', float('nan')):7.1f} s | "
+                        f"rtf {rtf[0]:.2f}] state {state or '?':10s} picked {status.get('picked', counts['in_bin'])}"
+                        f" attempted {status.get('attempted', '?')} remaining {status.get('remaining', '?')}"
+                        f" failed {status.get('failed', '?')}")
+                print(("\r" + line + "   ") if tty else line, end="" if tty else "\n", flush=True)
+            if state in DONE_STATES:
+                print(f"\nharvest: run completed in {now - t_start:.0f} s wall", flush=True)
+                code = 0
+                break
+            if state in ("error", "failed", "aborted"):
+                print(f"\nharvest: planner reports {state}: {status.get('detail', '')}", file=sys.stderr)
+                break
+            dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
+            if dead:
+                print(f"\nharvest: node {dead[0]} died:\n{_tail(logdir / (dead[0] + '.log'))}", file=sys.stderr)
+                break
+            if now - t_start > args.timeout:
+                print(f"\nharvest: timed out after {args.timeout:.0f} s wall", file=sys.stderr)
+                break
+    except RuntimeError as exc:
+        print(f"harvest: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        code = 130
+    finally:
+        if args.summary:
+            Path(args.summary).write_text(json.dumps({"status": status, "events": counts, "rtf": rtf[0]}) + "\n")
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="harvest_run")
+    p.add_argument("--run", required=True)
+    p.add_argument("--logdir", default="")
+    p.add_argument("--timeout", type=float, default=840.0, help="wall seconds for the harvest")
+    p.add_argument("--summary", default="")
+    p.add_argument("--print-summary", type=Path, default=None)
+    args = p.parse_args(argv)
+    if args.print_summary is not None:
+        return print_summary(args.print_summary)
+    return monitor(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

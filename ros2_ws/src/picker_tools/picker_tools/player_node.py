@@ -1,0 +1,302 @@
+"""player: replay a bag's recorded bytes with the original timing and QoS, and publish /clock.
+
+Usage (what `scripts/replay.sh` runs; `ros2 run picker_tools player` takes the same options):
+    player BAG [--rate R] [--loop] [--topics T ...] [--start S] [--delay D] [--step] [--no-clock]
+or with ROS parameters: -p bag:=bags/NAME -p rate:=0.5 -p topics:=/a,/b ...
+
+- Each topic is published with the recorded publishers' reliability and durability (so `/tf_static`
+  is transient local again, with a queue deep enough for all its recorded messages).
+- /clock: the bag's own /clock is replayed when it has one (a simulator's: header stamps and /clock
+  stay in the same time base); otherwise /clock is synthesised from the log time at `clock_rate_hz`.
+- `--start S` skips S seconds, but first publishes the latched messages recorded before that point.
+- Stepping: `--step` starts paused; Enter publishes the next message (`c` + Enter continues, `p` + Enter
+  pauses). Services `~/pause` (std_srvs/SetBool: true pauses, false resumes) and `~/step` (Trigger).
+The thin node delegates timing to picker_tools.bag.playback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import rclpy.utilities
+from picker_common.node_main import run_node
+from picker_common.params import declare_params, param
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool, Trigger
+
+from picker_tools.bag.playback import (
+    CLOCK_TOPIC,
+    PlaybackClock,
+    PlaybackError,
+    PlaybackOptions,
+    PlaybackPlan,
+    plan_topics,
+)
+from picker_tools.bag.qos import QosSpec
+from picker_tools.bag.reader import BagReadError, iter_messages, read_info
+
+# A transient-local queue never needs to be deeper than this (it only re-serves late joiners).
+_MAX_LATCHED_DEPTH = 1000
+# Sleep granularity while waiting for a message's due time (responsive to pause/step/shutdown).
+_WAIT_SLICE_S = 0.02
+
+
+@dataclass(frozen=True)
+class PlayerParams:
+    bag: str = field(default="", metadata=param("bag directory to replay"))
+    rate: float = field(default=1.0, metadata=param("playback rate factor", range=(0.01, 100.0)))
+    loop: bool = field(default=False, metadata=param("replay again and again until stopped"))
+    topics: str = field(default="", metadata=param("comma-separated topics to replay (empty: all)"))
+    start_s: float = field(
+        default=0.0, metadata=param("skip this many seconds of the bag (s)", range=(0.0, 1e9))
+    )
+    delay_s: float = field(
+        default=0.0, metadata=param("wait before the first message, for discovery (s)", range=(0.0, 3600.0))
+    )
+    clock: bool = field(default=True, metadata=param("publish /clock (recorded or synthesised)"))
+    clock_rate_hz: float = field(
+        default=100.0, metadata=param("synthesised /clock rate (Hz)", range=(1.0, 1000.0))
+    )
+    step: bool = field(default=False, metadata=param("start paused; step with Enter or ~/step"))
+    exit_when_done: bool = field(default=True, metadata=param("shut down after the last message (no loop)"))
+
+
+def rclpy_qos(spec: QosSpec, count: int) -> QoSProfile:
+    depth = max(1, spec.depth)
+    if spec.transient_local:
+        depth = min(max(depth, count), _MAX_LATCHED_DEPTH)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy(spec.reliability),
+        durability=DurabilityPolicy(spec.durability),
+    )
+
+
+def _msg_class(msgtype: str) -> Any:
+    pkg, kind, name = msgtype.split("/")
+    module = __import__(f"{pkg}.{kind}", fromlist=[name])
+    return getattr(module, name)
+
+
+class PlayerNode(Node):
+    def __init__(self, overrides: Sequence[Parameter] = ()) -> None:
+        super().__init__("player", parameter_overrides=list(overrides))
+        self.cfg = declare_params(self, PlayerParams)
+        if not self.cfg.bag:
+            raise PlaybackError("no bag given (player BAG, or -p bag:=DIR)")
+        self.bag = Path(self.cfg.bag)
+        self.info = read_info(self.bag)
+        topics = tuple(t.strip() for t in self.cfg.topics.split(",") if t.strip()) or None
+        self.options = PlaybackOptions(
+            rate=self.cfg.rate,
+            loop=self.cfg.loop,
+            topics=topics,
+            start_offset_s=self.cfg.start_s,
+            clock_rate_hz=self.cfg.clock_rate_hz,
+            publish_clock=self.cfg.clock,
+            step=self.cfg.step,
+        )
+        self.plan: PlaybackPlan = plan_topics(self.info, self.options)
+        self.pubs: dict[str, Publisher] = {}
+        for t in self.plan.topics:
+            try:
+                cls = _msg_class(t.msgtype)
+            except (ImportError, AttributeError, ValueError):
+                self.get_logger().warning(f"not replaying {t.name}: type {t.msgtype} is not importable here")
+                continue
+            self.pubs[t.name] = self.create_publisher(cls, t.name, rclpy_qos(t.qos, t.count))
+        self.clock = PlaybackClock(self.options.rate, time.monotonic_ns)
+        self.clock.anchor(self.plan.start_ns)
+        if self.options.step:
+            self.clock.pause()
+        self._wake = threading.Event()
+        self._step_tokens = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.published = 0
+        self._clock_pub: Publisher | None = None
+        if self.options.publish_clock and not self.plan.recorded_clock:
+            self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+            self.create_timer(1.0 / self.options.clock_rate_hz, self._publish_clock)
+        self.create_service(SetBool, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/step", self._srv_step)
+        clock_note = (
+            "recorded /clock"
+            if self.plan.recorded_clock
+            else ("synthesised /clock" if self._clock_pub else "no /clock")
+        )
+        self.get_logger().info(
+            f"replaying {self.bag} ({len(self.pubs)} topics, {self.info.duration_ns / 1e9:.2f} s at rate "
+            f"{self.options.rate:g}, {clock_note}{', paused: Enter steps' if self.options.step else ''})"
+        )
+        self._thread = threading.Thread(target=self._play, name="player", daemon=True)
+        self._thread.start()
+        if self.options.step and sys.stdin is not None and sys.stdin.isatty():
+            threading.Thread(target=self._read_keys, name="player-keys", daemon=True).start()
+
+    # ---- controls -------------------------------------------------------------------------------------
+    def pause(self, paused: bool) -> None:
+        with self._lock:
+            if paused:
+                self.clock.pause()
+            else:
+                self.clock.resume()
+        self._wake.set()
+
+    def step(self) -> None:
+        with self._lock:
+            self._step_tokens += 1
+        self._wake.set()
+
+    def _srv_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.pause(bool(req.data))
+        res.success, res.message = True, "paused" if req.data else "playing"
+        return res
+
+    def _srv_step(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.step()
+        res.success, res.message = True, "stepped"
+        return res
+
+    def _read_keys(self) -> None:
+        for line in sys.stdin:
+            cmd = line.strip().lower()
+            if cmd == "c":
+                self.pause(False)
+            elif cmd == "p":
+                self.pause(True)
+            else:
+                self.step()
+            if self._stop.is_set():
+                return
+
+    def _publish_clock(self) -> None:
+        if self._clock_pub is None:
+            return
+        ns = self.clock.bag_now_ns()
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        self._clock_pub.publish(msg)
+
+    # ---- playback thread ----------------------------------------------------------------------------
+    def _wait_until_due(self, t_ns: int) -> bool:
+        """Block until `t_ns` (bag time) is due or a step token is available; False on shutdown."""
+        while not self._stop.is_set():
+            with self._lock:
+                if self.clock.paused:
+                    if self._step_tokens > 0:
+                        self._step_tokens -= 1
+                        self.clock.anchor(t_ns)  # time continues from the stepped message
+                        return True
+                    remaining = None
+                else:
+                    remaining = (self.clock.due_wall_ns(t_ns) - time.monotonic_ns()) / 1e9
+            if remaining is not None and remaining <= 0.0:
+                return True
+            self._wake.wait(_WAIT_SLICE_S if remaining is None else min(remaining, _WAIT_SLICE_S))
+            self._wake.clear()
+        return False
+
+    def _messages(self, start_ns: int | None) -> Iterator[tuple[str, str, int, bytes]]:
+        return iter_messages(self.bag, topics=list(self.pubs), start_ns=start_ns)
+
+    def _play(self) -> None:
+        try:
+            if self.cfg.delay_s > 0.0:
+                self._stop.wait(self.cfg.delay_s)
+            latched = [t for t in self.plan.latched_topics if t in self.pubs]
+            if latched and self.plan.start_ns > self.info.start_ns:
+                for topic, _typ, t_ns, data in iter_messages(self.bag, topics=latched):
+                    if t_ns >= self.plan.start_ns:
+                        break
+                    self.pubs[topic].publish(data)
+            while not self._stop.is_set():
+                with self._lock:
+                    self.clock.anchor(self.plan.start_ns)  # each loop starts at the start point, now
+                for topic, _typ, t_ns, data in self._messages(self.plan.start_ns):
+                    if not self._wait_until_due(t_ns):
+                        return
+                    self.pubs[topic].publish(data)
+                    self.published += 1
+                if not self.options.loop:
+                    break
+        except BagReadError as exc:
+            self.get_logger().error(str(exc))
+        finally:
+            self.get_logger().info(f"player: published {self.published} messages")
+            if self.cfg.exit_when_done and not self._stop.is_set():
+                # Let reliable readers fetch the last samples before the publishers go away.
+                time.sleep(0.3)
+                self.context.try_shutdown()
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        super().destroy_node()
+
+
+def _cli_overrides(argv: Sequence[str]) -> list[Parameter]:
+    p = argparse.ArgumentParser(prog="player", description="Replay a rosbag2 bag.")
+    p.add_argument("bag", nargs="?", help="bag directory")
+    p.add_argument("-r", "--rate", type=float, help="playback rate factor (default 1)")
+    p.add_argument("-l", "--loop", action="store_true", help="loop until stopped")
+    p.add_argument("--topics", nargs="+", help="only these topics")
+    p.add_argument("--start", "--start-offset", dest="start", type=float, help="skip this many seconds")
+    p.add_argument("-d", "--delay", type=float, help="wait this long before playing (s)")
+    p.add_argument("--step", action="store_true", help="start paused; Enter steps one message")
+    p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    p.add_argument("--clock-rate", type=float, help="synthesised /clock rate (Hz)")
+    a = p.parse_args(list(argv))
+    out: list[Parameter] = []
+    if a.bag:
+        out.append(Parameter("bag", value=a.bag))
+    if a.rate is not None:
+        out.append(Parameter("rate", value=float(a.rate)))
+    if a.loop:
+        out.append(Parameter("loop", value=True))
+    if a.topics:
+        out.append(Parameter("topics", value=",".join(a.topics)))
+    if a.start is not None:
+        out.append(Parameter("start_s", value=float(a.start)))
+    if a.delay is not None:
+        out.append(Parameter("delay_s", value=float(a.delay)))
+    if a.step:
+        out.append(Parameter("step", value=True))
+    if a.no_clock:
+        out.append(Parameter("clock", value=False))
+    if a.clock_rate is not None:
+        out.append(Parameter("clock_rate_hz", value=float(a.clock_rate)))
+    return out
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    overrides = _cli_overrides(rclpy.utilities.remove_ros_args(argv)[1:])
+
+    def build() -> PlayerNode:
+        try:
+            return PlayerNode(overrides)
+        except (PlaybackError, BagReadError) as exc:
+            print(f"player: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+
+    return run_node(build, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,305 @@
+"""recorder: record topics (raw CDR) into a rosbag2 bag (metadata.yaml v9 + zstd-chunked MCAP).
+
+Usage (what `scripts/record.sh` runs; `ros2 run picker_tools recorder` takes the same options):
+    recorder [-o bags/NAME] [--all | TOPIC ...] [--exclude REGEX] [--overwrite] [--ros-args ...]
+or with ROS parameters only (what `scripts/start_node.sh recorder` passes):
+    -p output:=bags/NAME -p topics:=/a,/b -p all_topics:=false -p use_sim_time:=true
+
+Topics that appear later are found by polling the graph; each is subscribed (raw bytes) once it has a
+publisher, with a QoS that matches every publisher's offer (reliable / transient local only when all
+publishers offer it; `/tf_static` therefore latched). SIGINT/SIGTERM drain the queue and close the bag;
+after a SIGKILL run `scripts/bag_recover.sh BAG`. Log time = the DDS reception time (system clock), or
+the node's clock (sim time) with use_sim_time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import rclpy.utilities
+from picker_common.node_main import run_node
+from picker_common.params import declare_params, param
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+
+from picker_tools.bag.qos import QosSpec, recorder_request
+from picker_tools.bag.recorder import RecorderCore, TopicSelection
+from picker_tools.bag.types import InvalidMessageTypeError, TypeRegistry, UnknownMessageTypeError
+from picker_tools.bag.writer import BagWriteError, BagWriter, TopicSpec, WriterOptions
+
+_INFINITE_NS = 2**63 - 1
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    output: str = field(
+        default="", metadata=param("bag directory to create (default bags/rosbag2_<date-time>)")
+    )
+    all_topics: bool = field(default=True, metadata=param("record every topic (minus `exclude`)"))
+    topics: str = field(
+        default="", metadata=param("comma-separated topics to record when all_topics is false")
+    )
+    exclude: str = field(default="", metadata=param("regex of topics not to record (empty: none)"))
+    overwrite: bool = field(default=False, metadata=param("replace an existing bag directory"))
+    discovery_period_s: float = field(
+        default=0.25, metadata=param("graph polling period for new topics (s)", range=(0.02, 10.0))
+    )
+    chunk_max_age_s: float = field(
+        default=1.0,
+        metadata=param("close a chunk after this long (bounds the loss on SIGKILL, s)", range=(0.05, 60.0)),
+    )
+    zstd_level: int = field(default=1, metadata=param("zstd level of the chunks", range=(1, 19)))
+    max_bag_mb: float = field(
+        default=0.0,
+        metadata=param(
+            "stop (validly) when the .mcap reaches this size, 0 = no limit (MiB)", range=(0.0, 1e7)
+        ),
+    )
+    stats_file: str = field(
+        default="", metadata=param("write per-topic received/recorded counts here at exit (JSON)")
+    )
+
+
+def qos_spec_from_rclpy(q: Any) -> QosSpec:
+    """rclpy QoSProfile (as reported by the graph) -> QosSpec."""
+
+    def ns(d: Any) -> int:
+        n = int(getattr(d, "nanoseconds", 0))
+        return _INFINITE_NS if n <= 0 or n >= _INFINITE_NS else n
+
+    return QosSpec(
+        history=int(q.history.value),
+        depth=int(q.depth),
+        reliability=int(q.reliability.value),
+        durability=int(q.durability.value),
+        deadline_ns=ns(q.deadline),
+        lifespan_ns=ns(q.lifespan),
+        liveliness=int(q.liveliness.value),
+        liveliness_lease_ns=ns(q.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions),
+    )
+
+
+def rclpy_qos(spec: QosSpec) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy(spec.history),
+        depth=max(1, spec.depth),
+        reliability=ReliabilityPolicy(spec.reliability),
+        durability=DurabilityPolicy(spec.durability),
+    )
+
+
+def default_output(root: Path) -> Path:
+    return root / "bags" / dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+class RecorderNode(Node):
+    def __init__(self, overrides: Sequence[Parameter] = ()) -> None:
+        super().__init__("recorder", parameter_overrides=list(overrides))
+        self.cfg = declare_params(self, RecorderParams)
+        topics = tuple(t.strip() for t in self.cfg.topics.split(",") if t.strip())
+        self.selection = TopicSelection(
+            all_topics=self.cfg.all_topics or not topics,
+            topics=tuple(self._expand(t) for t in topics),
+            exclude_regex=self.cfg.exclude or None,
+        )
+        root = Path(os.environ.get("PICKER_ROOT", Path.cwd()))
+        self.output = Path(self.cfg.output) if self.cfg.output else default_output(root)
+        self.registry = TypeRegistry()
+        options = WriterOptions(
+            overwrite=self.cfg.overwrite,
+            chunk_max_age_s=self.cfg.chunk_max_age_s,
+            zstd_level=self.cfg.zstd_level,
+            max_bytes=int(self.cfg.max_bag_mb * 1024 * 1024) if self.cfg.max_bag_mb > 0 else None,
+        )
+        self.writer = BagWriter(self.output, self.registry, options)
+        self.writer.on_stop = self._on_writer_stop
+        self.core = RecorderCore(self.writer, on_error=self._on_writer_error)
+        self.core.start()  # raises BagExistsError before any subscription exists
+        self._subs: dict[str, tuple[Subscription, QosSpec]] = {}
+        self._skipped: set[str] = set()
+        self._closed = False
+        self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.create_timer(self.cfg.discovery_period_s, self._discover)
+        self.get_logger().info(
+            f"recording to {self.output} ({'all topics' if self.selection.all_topics else ', '.join(topics)})"
+        )
+        self._discover()
+
+    def _expand(self, topic: str) -> str:
+        return topic if topic.startswith("/") else (self.get_namespace().rstrip("/") + "/" + topic)
+
+    def _on_writer_stop(self, reason: str) -> None:
+        self.get_logger().error(f"recording stopped: {reason}")
+
+    def _on_writer_error(self, reason: str) -> None:
+        self.get_logger().fatal(reason)
+
+    def _discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher; re-match QoS when publishers change."""
+        if self.core.stopped_reason is not None:
+            return
+        for name, types in self.get_topic_names_and_types():
+            if not self.selection.wants(name) or name in self._skipped:
+                continue
+            pubs = [p for p in self.get_publishers_info_by_topic(name) if not self._is_self(p)]
+            if not pubs:
+                continue
+            if len(types) != 1:
+                self._skip(name, f"has {len(types)} types ({', '.join(types)})")
+                continue
+            offers = [qos_spec_from_rclpy(p.qos_profile) for p in pubs]
+            request = recorder_request(offers)
+            current = self._subs.get(name)
+            if current is not None:
+                if (current[1].reliability, current[1].durability) != (
+                    request.reliability,
+                    request.durability,
+                ):
+                    self.get_logger().warning(f"{name}: publishers changed QoS; re-subscribing ({request})")
+                    self.destroy_subscription(current[0])
+                    self._subscribe(name, types[0], request)
+                continue
+            try:
+                spec = self._topic_spec(name, types[0], offers, pubs)
+            except (UnknownMessageTypeError, InvalidMessageTypeError) as exc:
+                self._skip(name, str(exc))
+                continue
+            self.core.add_topic(spec)
+            self._subscribe(name, types[0], request)
+
+    def _is_self(self, info: Any) -> bool:
+        return info.node_name == self.get_name() and info.node_namespace == self.get_namespace()
+
+    def _skip(self, name: str, why: str) -> None:
+        self._skipped.add(name)
+        self.get_logger().warning(f"not recording {name}: {why}")
+
+    def _topic_spec(self, name: str, msgtype: str, offers: list[QosSpec], pubs: list[Any]) -> TopicSpec:
+        computed = self.registry.rihs01(msgtype)
+        offered = {str(p.topic_type_hash) for p in pubs} - {"INVALID", ""}
+        if offered and computed not in offered:
+            self.get_logger().warning(
+                f"{name}: publishers offer type hash {sorted(offered)}, the definition found here hashes to "
+                f"{computed}; recording the publishers' hash"
+            )
+        type_hash = sorted(offered)[0] if offered else computed
+        return TopicSpec(
+            name, msgtype, tuple(offers), type_hash=type_hash, msgdef=self.registry.msgdef(msgtype)
+        )
+
+    def _subscribe(self, name: str, msgtype: str, request: QosSpec) -> None:
+        pkg, kind, typ = msgtype.split("/")
+        module = __import__(f"{pkg}.{kind}", fromlist=[typ])
+        msg_class = getattr(module, typ)
+        submit = self.core.submit
+        clock = self.get_clock()
+        use_sim = self._use_sim_time
+
+        def on_message(data: bytes, info: Any) -> None:
+            t_ns = (
+                clock.now().nanoseconds
+                if use_sim
+                else int(info.get("received_timestamp", 0)) or time.time_ns()
+            )
+            submit(name, t_ns, data)
+
+        sub = self.create_subscription(msg_class, name, on_message, rclpy_qos(request), raw=True)
+        self._subs[name] = (sub, request)
+        self.get_logger().info(
+            f"recording {name} [{msgtype}] ({'reliable' if request.reliable else 'best effort'}, "
+            f"{'transient local' if request.transient_local else 'volatile'})"
+        )
+
+    def close(self) -> None:
+        """Stop subscribing, drain, close the bag; print one summary line."""
+        if self._closed:
+            return
+        self._closed = True
+        for sub, _ in self._subs.values():
+            self.destroy_subscription(sub)
+        summary = self.core.stop()
+        stats = self.core.stats
+        line = (
+            f"recorder: {summary.path}: {summary.messages} messages on "
+            f"{len(summary.messages_per_topic)} topics, "
+            f"{summary.bytes_on_disk / 1048576:.1f} MiB"
+            + (f" ({summary.stopped_reason})" if summary.stopped_reason else "")
+        )
+        print(line, flush=True)
+        if self.cfg.stats_file:
+            Path(self.cfg.stats_file).write_text(
+                json.dumps(
+                    {
+                        "received": dict(stats.received),
+                        "recorded": summary.messages_per_topic,
+                        "max_backlog_bytes": stats.max_backlog_bytes,
+                        "stopped_reason": summary.stopped_reason,
+                        "bytes_on_disk": summary.bytes_on_disk,
+                    },
+                    indent=1,
+                )
+            )
+
+    def destroy_node(self) -> None:
+        try:
+            self.close()
+        finally:
+            super().destroy_node()
+
+
+def _cli_overrides(argv: Sequence[str]) -> list[Parameter]:
+    p = argparse.ArgumentParser(prog="recorder", description="Record topics into a rosbag2 (MCAP) bag.")
+    p.add_argument("topics", nargs="*", help="topics to record (default: all)")
+    p.add_argument("-o", "--output", help="bag directory to create")
+    p.add_argument("-a", "--all", action="store_true", help="record every topic")
+    p.add_argument("-x", "--exclude", help="regex of topics not to record")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
+    p.add_argument("--max-bag-size-mb", type=float, help="stop validly at this .mcap size (MiB)")
+    p.add_argument("--use-sim-time", action="store_true", help="stamp with the /clock time")
+    a = p.parse_args(list(argv))
+    out: list[Parameter] = []
+    if a.output:
+        out.append(Parameter("output", value=str(a.output)))
+    if a.topics and not a.all:
+        out += [Parameter("all_topics", value=False), Parameter("topics", value=",".join(a.topics))]
+    if a.exclude:
+        out.append(Parameter("exclude", value=a.exclude))
+    if a.overwrite:
+        out.append(Parameter("overwrite", value=True))
+    if a.max_bag_size_mb:
+        out.append(Parameter("max_bag_mb", value=float(a.max_bag_size_mb)))
+    if a.use_sim_time:
+        out.append(Parameter("use_sim_time", value=True))
+    return out
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    non_ros = rclpy.utilities.remove_ros_args(argv)[1:]
+    overrides = _cli_overrides(non_ros)
+
+    def build() -> RecorderNode:
+        try:
+            return RecorderNode(overrides)
+        except (BagWriteError, ValueError) as exc:
+            print(f"recorder: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+
+    return run_node(build, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

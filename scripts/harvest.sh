@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# The main job: harvest a seeded scenario end to end, record it, write the report, print a summary.
+# Usage: scripts/harvest.sh [--scenario greenhouse_tomato|citrus_tree|lab_hanger|lab_box] [--seed N]
+#          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
+#          [--aisles N] [--aisle-length M] [--timeout S] [--no-record] [--run NAME]
+# Exit code 0 only when the run completed (every planned stop visited); 2 on bad arguments.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+die() { echo "harvest.sh: $*" >&2; exit 2; }
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=1.0; RECORD=1; RUN=""; TIMEOUT=840
+AISLES=""; AISLE_LEN=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) SCENARIO="${2:?}"; shift 2 ;;
+    --seed) SEED="${2:?}"; shift 2 ;;
+    --controller) CONTROLLER="${2:?}"; shift 2 ;;
+    --global) GLOBAL="${2:?}"; shift 2 ;;
+    --rtf) RTF="${2:?}"; shift 2 ;;
+    --aisles) AISLES="${2:?}"; shift 2 ;;
+    --aisle-length) AISLE_LEN="${2:?}"; shift 2 ;;
+    --timeout) TIMEOUT="${2:?}"; shift 2 ;;
+    --no-record) RECORD=0; shift ;;
+    --run) RUN="${2:?}"; shift 2 ;;
+    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+    *) die "unknown option '$1' (try --help)" ;;
+  esac
+done
+case "$SCENARIO" in
+  greenhouse_tomato|lab_hanger|lab_box) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
+  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=fixed}" ;;
+  *) die "unknown scenario '$SCENARIO' (greenhouse_tomato, citrus_tree, lab_hanger, lab_box)" ;;
+esac
+case "$CONTROLLER" in shi_p|mehta_exp|mehta_tsmc) ;; *) die "unknown controller '$CONTROLLER'" ;; esac
+case "$GLOBAL" in stereo|fixed|both) ;; *) die "unknown global source '$GLOBAL' (stereo, fixed, both)" ;; esac
+[[ "$SEED" =~ ^[0-9]+$ ]] || die "--seed must be a non-negative integer, got '$SEED'"
+[[ "$RTF" =~ ^[0-9]*\.?[0-9]+$ ]] || die "--rtf must be a number >= 0, got '$RTF'"
+
+PICKER_QUIET=1 ./scripts/setup.sh
+# shellcheck source=/dev/null
+source scripts/env.sh
+RUN="${RUN:-harvest_${SCENARIO}_s${SEED}_$(date +%Y%m%d_%H%M%S)}"
+export PICKER_RUN="$RUN"
+# A private DDS domain for this run unless the user chose one: other graphs on this machine stay apart.
+if [ -z "${PICKER_KEEP_DOMAIN:-}" ]; then
+  ROS_DOMAIN_ID=$(python -c 'import sys; sys.path.insert(0, "tests"); from rosgraph import claim_domain; print(claim_domain(20, 100))')
+  export ROS_DOMAIN_ID
+fi
+LOGDIR="log/$RUN"; BAG="bags/$RUN"
+mkdir -p "$LOGDIR"
+cleanup() {
+  ./scripts/stop_all.sh --run "$RUN" > /dev/null 2>&1 || true
+}
+trap cleanup EXIT
+trap 'echo; echo "harvest.sh: interrupted, stopping the graph"; exit 130' INT TERM
+
+SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF")
+[ -n "$AISLES" ] && SIM_ARGS+=(-p "aisles:=$AISLES")
+[ -n "$AISLE_LEN" ] && SIM_ARGS+=(-p "aisle_length:=$AISLE_LEN")
+echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLLER, global $GLOBAL, rtf $RTF, domain $ROS_DOMAIN_ID)"
+./scripts/start_node.sh sim_bridge "${SIM_ARGS[@]}" > /dev/null
+if [ "$RECORD" = 1 ]; then
+  ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
+fi
+case "$GLOBAL" in
+  stereo) ./scripts/start_node.sh stereo_ripeness -p use_sim_time:=true > /dev/null ;;
+  fixed) ./scripts/start_node.sh fixed_depth -p use_sim_time:=true > /dev/null ;;
+  both) ./scripts/start_node.sh stereo_ripeness -p use_sim_time:=true > /dev/null
+        ./scripts/start_node.sh fixed_depth -p use_sim_time:=true > /dev/null ;;
+esac
+./scripts/start_node.sh gripper -p use_sim_time:=true > /dev/null
+./scripts/start_node.sh arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
+./scripts/start_node.sh chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" > /dev/null
+
+set +e
+python -m picker_tools.harvest_run --run "$RUN" --logdir "$LOGDIR" --timeout "$TIMEOUT" \
+  --summary "$LOGDIR/summary.json"
+rc=$?
+set -e
+cleanup
+trap - EXIT
+if [ "$RECORD" = 1 ] && [ -d "$BAG" ]; then
+  ./scripts/evaluate.sh "$BAG" --quiet || echo "harvest.sh: report failed (bag kept at $BAG)" >&2
+  python -m picker_tools.harvest_run --print-summary "$BAG/report/metrics.json" --run "$RUN" || true
+  echo "harvest.sh: bag $BAG, report $BAG/report/report.html"
+fi
+echo "harvest.sh: logs in $LOGDIR"
+exit "$rc"

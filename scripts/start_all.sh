@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Bring the whole graph up, idle, for users who drive it themselves (ros2 topic pub, their own node).
+# Usage: scripts/start_all.sh [--scenario S] [--seed N] [--controller C] [--global stereo|fixed|both] [--run RUN]
+# Stop with scripts/stop_all.sh [--run RUN]. Start a harvest with: ros2 service call planner/start std_srvs/srv/Trigger
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=shi_p; GLOBAL=stereo; RUN="${PICKER_RUN:-manual}"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) SCENARIO="${2:?}"; shift 2 ;;
+    --seed) SEED="${2:?}"; shift 2 ;;
+    --controller) CONTROLLER="${2:?}"; shift 2 ;;
+    --global) GLOBAL="${2:?}"; shift 2 ;;
+    --run) RUN="${2:?}"; shift 2 ;;
+    -h|--help) sed -n '2,4p' "$0"; exit 0 ;;
+    *) echo "start_all.sh: unknown option '$1'" >&2; exit 2 ;;
+  esac
+done
+export PICKER_RUN="$RUN"
+S="$ROOT/scripts/start_node.sh"
+"$S" sim_bridge -p "scenario:=$SCENARIO" -p "seed:=$SEED" > /dev/null
+[ "$GLOBAL" != fixed ] && "$S" stereo_ripeness -p use_sim_time:=true > /dev/null
+[ "$GLOBAL" != stereo ] && "$S" fixed_depth -p use_sim_time:=true > /dev/null
+"$S" gripper -p use_sim_time:=true > /dev/null
+"$S" arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
+"$S" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" > /dev/null
+echo "start_all.sh: graph '$RUN' up (logs in log/$RUN, domain ${ROS_DOMAIN_ID:-42}); stop with scripts/stop_all.sh --run $RUN"

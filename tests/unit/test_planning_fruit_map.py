@@ -1,0 +1,141 @@
+"""Issue 8: fruit bookkeeping across surveys (duplicates, fusion, ripeness votes, attempts)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from picker_core.planning.errors import PlanningConfigError, PlanningError
+from picker_core.planning.fruit_map import (
+    RIPE,
+    TURNING,
+    UNRIPE,
+    FruitMap,
+    FusionConfig,
+    Observation,
+    TrackStatus,
+)
+
+
+def ob(x: float, y: float = -0.4, z: float = 0.8, *, stage: int = RIPE, conf: float = 0.9,
+       source: str = "stereo", rng: float = 1.0) -> Observation:
+    return Observation((x, y, z), stage, 0.9 if stage == RIPE else 0.1, conf, 0.07, source, rng)
+
+
+def test_same_fruit_seen_from_several_stops_is_one_track() -> None:
+    m = FruitMap()
+    noise = np.random.default_rng(0)
+    truth = np.array([2.0, -0.42, 0.9])
+    for k, rng in enumerate([1.8, 1.4, 1.0]):  # approaching: three surveys
+        p = truth + noise.normal(0.0, [0.01 * rng**2, 0.003, 0.003])
+        rep = m.ingest(float(k), [Observation(tuple(p), RIPE, 0.9, 0.9, 0.07, "stereo", rng)])
+        assert len(rep.created) == (1 if k == 0 else 0)
+    assert len(m) == 1
+    tr = m.tracks()[0]
+    assert tr.n_obs == 3 and tr.id == "fruit_0001"
+    assert np.linalg.norm(tr.position - truth) < 0.02
+
+
+def test_fusion_weights_close_views_more() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(2.04, rng=2.0)])  # far view, 4 cm off along the depth axis
+    m.ingest(1.0, [ob(2.00, rng=1.0)])  # close view
+    (tr,) = m.tracks()
+    # Weights 1/(0.01*r^2)^2: the 1 m view counts 16x the 2 m one.
+    assert tr.position[0] == pytest.approx((2.04 / 16 + 2.00) / (1 / 16 + 1), abs=1e-9)
+
+
+def test_neighbouring_fruit_stay_separate() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(2.0), ob(2.0, z=0.87)])  # a truss: 7 cm apart vertically
+    m.ingest(1.0, [ob(2.005, z=0.872), ob(2.003, z=0.801)])
+    assert len(m) == 2
+    assert sorted(tr.n_obs for tr in m.tracks()) == [2, 2]
+
+
+def test_one_frame_never_merges_two_detections() -> None:
+    m = FruitMap()
+    rep = m.ingest(0.0, [ob(2.0), ob(2.02)])  # inside one gate, but one frame = two fruits
+    assert len(rep.created) == 2 and len(m) == 2
+    rep = m.ingest(1.0, [ob(2.001), ob(2.019)])
+    assert len(rep.updated) == 2 and len(m) == 2
+
+
+def test_outside_the_gate_is_a_new_fruit() -> None:
+    m = FruitMap(FusionConfig(gate_m=(0.05, 0.035, 0.035)))
+    m.ingest(0.0, [ob(2.0)])
+    m.ingest(1.0, [ob(2.06)])
+    assert len(m) == 2
+
+
+def test_stereo_and_fixed_sources_fuse_into_one_track() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(2.0, source="stereo")])
+    m.ingest(0.5, [ob(2.02, source="fixed", rng=1.5)])
+    (tr,) = m.tracks()
+    assert tr.sources == {"stereo", "fixed"}
+    assert 2.0 < tr.position[0] < 2.005  # fixed is less certain (sigma 2 cm at 1 m, seen at 1.5 m)
+    with pytest.raises(PlanningError, match="unknown fruit source"):
+        m.ingest(1.0, [ob(3.0, source="hand")])
+
+
+def test_unripe_and_turning_are_never_pickable_and_votes_need_a_majority() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(1.0, stage=UNRIPE), ob(2.0, stage=TURNING), ob(3.0, stage=RIPE)])
+    by_x = {round(float(t.position[0])): t for t in m.tracks()}
+    assert not m.pickable(by_x[1]) and not m.pickable(by_x[2]) and m.pickable(by_x[3])
+    m.ingest(1.0, [ob(3.0, stage=UNRIPE, conf=0.9)])  # 50/50: not a strict majority
+    assert by_x[3].stage != RIPE and not m.pickable(by_x[3])
+    m.ingest(2.0, [ob(3.0, stage=RIPE, conf=0.5)])
+    assert by_x[3].stage == RIPE and m.pickable(by_x[3])
+
+
+def test_low_confidence_and_nan_detections_are_ignored() -> None:
+    m = FruitMap(FusionConfig(min_confidence=0.2))
+    rep = m.ingest(0.0, [ob(1.0, conf=0.1), ob(float("nan")), ob(2.0)])
+    assert rep.ignored == 2 and len(m) == 1
+
+
+def test_at_most_two_attempts_then_failed() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(1.0)])
+    tid = m.tracks()[0].id
+    assert m.record_attempt(tid, False, "GRIP_FAILED: slipped") == TrackStatus.PENDING
+    assert m.pickable(m[tid])
+    assert m.record_attempt(tid, False, "LOST_TARGET: gone") == TrackStatus.FAILED
+    assert not m.pickable(m[tid]) and m[tid].attempts == 2
+    assert m[tid].last_reason == "LOST_TARGET: gone"
+    with pytest.raises(PlanningError, match="not pending"):
+        m.record_attempt(tid, True, "OK")
+
+
+def test_non_retryable_failure_fails_at_once_and_success_picks() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(1.0), ob(2.0)])
+    a, b = (t.id for t in m.tracks())
+    assert m.record_attempt(a, False, "UNREACHABLE: out of reach", retryable=False) == TrackStatus.FAILED
+    assert m.record_attempt(b, True, "OK: picked") == TrackStatus.PICKED
+    # A picked fruit seen again is absorbed by its track, never a new pickable fruit.
+    m.ingest(1.0, [ob(2.001)])
+    assert len(m) == 2 and not m.pickable(m[b])
+    counts = m.counts()
+    assert counts["picked"] == 1 and counts["failed"] == 1 and counts["tracks"] == 2
+
+
+def test_skip_and_unknown_ids() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(1.0)])
+    tid = m.tracks()[0].id
+    m.skip(tid, "beyond the aisle end")
+    assert m[tid].status == TrackStatus.SKIPPED and m[tid].last_reason == "beyond the aisle end"
+    with pytest.raises(PlanningError, match="unknown fruit track"):
+        m["fruit_9999"]
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"gate_m": (0.05, 0.0, 0.03)}, {"max_attempts": 0}, {"min_observations": 0},
+     {"sigma_at_1m": (("stereo", -1.0),)}, {"min_confidence": 1.5}],
+)
+def test_bad_fusion_config(kwargs: dict) -> None:
+    with pytest.raises(PlanningConfigError):
+        FusionConfig(**kwargs)

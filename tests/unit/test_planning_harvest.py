@@ -1,0 +1,307 @@
+"""Issue 8: the harvest manager in a closed loop with a small kinematic stand-in for the robot.
+
+The stand-in has the real camera geometry (stereo on the lift 0.20 m ahead of the arm base, 1280x720,
+fx 1199: +-28.1 deg horizontally, +-16.7 deg vertically) so the lift-sweep survey design is tested
+for coverage; its "perception" returns noisy positions of the fruit inside that view, its "arm" picks a
+fruit only when the goal position is within 3 cm of a real fruit inside the pick box.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from picker_core.planning.cruise import Pose2D, aisles_from_layout, cruise_legs, wrap_angle
+from picker_core.planning.errors import PlanningConfigError, PlanningError
+from picker_core.planning.fruit_map import RIPE, UNRIPE, TrackStatus
+from picker_core.planning.harvest import Command, HarvestConfig, HarvestManager, Phase
+
+DT = 0.05
+HALF_HFOV = math.atan(640 / 1199)
+HALF_VFOV = math.atan(360 / 1199)
+
+
+@dataclass
+class TrueFruit:
+    id: str
+    p: np.ndarray
+    ripe: bool
+    picked: bool = False
+
+
+class StandIn:
+    def __init__(self, fruits: list[TrueFruit], start: Pose2D, seed: int = 0, *, pick_fail: int = 0,
+                 lift: float = 0.4) -> None:
+        self.fruits = fruits
+        self.x, self.y, self.yaw = start.x, start.y, start.yaw
+        self.lift = lift
+        self.lift_target = lift
+        self.cmd = (0.0, 0.0)
+        self.rng = np.random.default_rng(seed)
+        self.pending: tuple[float, str, str, str] | None = None  # (t_done, fruit_id, code, message)
+        self._grasped: TrueFruit | None = None  # leaves the plant when the pick completes
+        self.sent: list[tuple[str, tuple[float, float, float]]] = []
+        self.pick_fail = pick_fail  # fail the first N picks with GRIP_FAILED
+        self.max_v = 0.0
+        self.max_a = 0.0
+        self._v_prev = 0.0
+
+    def pose(self) -> Pose2D:
+        return Pose2D(self.x, self.y, self.yaw)
+
+    def base_T(self, p_map: np.ndarray) -> np.ndarray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        d = p_map[:2] - [self.x, self.y]
+        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], p_map[2]])
+
+    def detections(self) -> tuple[np.ndarray, list[int], list[float], list[float], list[float]]:
+        cam = np.array([0.20, 0.0, 0.15 + self.lift])  # stereo camera in base_link
+        pts, stages = [], []
+        for f in self.fruits:
+            if f.picked:
+                continue
+            rel = self.base_T(f.p) - cam
+            d = rel[0]
+            if d < 0.3 or abs(rel[1]) > d * math.tan(HALF_HFOV) or abs(rel[2]) > d * math.tan(HALF_VFOV):
+                continue
+            noise = self.rng.normal(0.0, [0.003 * d * d, 0.002, 0.002])
+            pts.append(self.base_T(f.p) + noise)
+            stages.append(RIPE if f.ripe else UNRIPE)
+        n = len(pts)
+        return np.asarray(pts).reshape(-1, 3), stages, [0.9] * n, [0.9] * n, [0.07] * n
+
+    def arm(self, t: float, req) -> None:  # noqa: ANN001
+        self.sent.append((req.fruit_id, req.position_base))
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        pb = np.asarray(req.position_base)
+        p_map = np.array([self.x + c * pb[0] - s * pb[1], self.y + s * pb[0] + c * pb[1], pb[2]])
+        best = min((f for f in self.fruits if not f.picked), key=lambda f: np.linalg.norm(f.p - p_map),
+                   default=None)
+        code, msg = "LOST_TARGET", "no fruit there"
+        if best is not None and np.linalg.norm(best.p - p_map) < 0.03:
+            b = self.base_T(best.p)
+            if -0.21 <= b[0] <= 0.21 and 0.29 <= abs(b[1]) <= 0.51:
+                if self.pick_fail > 0:
+                    self.pick_fail -= 1
+                    code, msg = "GRIP_FAILED", "slipped"
+                else:
+                    self._grasped = best
+                    code, msg = "OK", f"picked {best.id}"
+                    assert best.ripe, "an unripe fruit was picked"
+            else:
+                code, msg = "UNREACHABLE", f"outside the box at {b.round(3).tolist()}"
+        self.pending = (t + 4.0, req.fruit_id, code, msg)
+
+    def result(self) -> tuple[str, str, str]:
+        assert self.pending is not None
+        _, fid, code, msg = self.pending
+        self.pending = None
+        if code == "OK" and self._grasped is not None:
+            self._grasped.picked = True
+        self._grasped = None
+        return fid, code, msg
+
+    def step(self, cmd: Command) -> None:
+        v, w = self.cmd
+        self.x += v * math.cos(self.yaw) * DT
+        self.y += v * math.sin(self.yaw) * DT
+        self.yaw = wrap_angle(self.yaw + w * DT)
+        self.max_v = max(self.max_v, abs(cmd.v))
+        self.max_a = max(self.max_a, abs(cmd.v - self._v_prev) / DT)
+        self._v_prev = cmd.v
+        self.cmd = (cmd.v, cmd.w)
+        if cmd.lift_target is not None:
+            self.lift_target = cmd.lift_target
+        self.lift += max(-0.5 * DT, min(0.5 * DT, self.lift_target - self.lift))
+
+
+def make_fruits(seed: int, n: int, x_range: tuple[float, float], rows_y: tuple[float, ...],
+                ripe_fraction: float = 0.6) -> list[TrueFruit]:
+    rng = np.random.default_rng(seed)
+    out: list[TrueFruit] = []
+    tries = 0
+    while len(out) < n and tries < 10_000:
+        tries += 1
+        row = rows_y[int(rng.integers(len(rows_y)))]
+        p = np.array([rng.uniform(*x_range), row + rng.uniform(-0.06, 0.06), rng.uniform(0.30, 1.60)])
+        if all(np.linalg.norm(p - f.p) > 0.09 for f in out):
+            out.append(TrueFruit(f"true_{len(out)}", p, bool(rng.random() < ripe_fraction)))
+    return out
+
+
+def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[float, float] | None = None,
+        stop_at: float | None = None, resume_at: float | None = None) -> dict:
+    t = 0.0
+    arrivals: list[tuple[float, float]] = []  # (reached s, target s)
+    prev_phase = mgr.phase
+    mgr.on_odom(t, world.pose())
+    assert mgr.start(t)[0]
+    next_frame = 0.0
+    odom_silent_cmds: list[tuple[float, float]] = []
+    while t < t_max and mgr.phase != Phase.DONE:
+        silent = odom_gap is not None and odom_gap[0] <= t < odom_gap[1]
+        if not silent:
+            mgr.on_odom(t, world.pose())
+        mgr.on_lift(t, world.lift)
+        if t >= next_frame:
+            next_frame = t + 0.2
+            pts, st, rp, cf, dm = world.detections()
+            mgr.on_fruits(t, "stereo", t, False, pts, st, rp, cf, dm)
+        if world.pending is not None and t >= world.pending[0]:
+            mgr.on_pick_result(t, *world.result())
+        if stop_at is not None and t >= stop_at:
+            stop_at = None
+            assert mgr.stop(t)[0]
+        if resume_at is not None and t >= resume_at and mgr.phase == Phase.STOPPED:
+            resume_at = None
+            assert mgr.start(t)[0]
+        goal = mgr.drive.goal
+        cmd = mgr.step(t)
+        if silent and t > odom_gap[0] + 0.6:
+            odom_silent_cmds.append((cmd.v, cmd.w))
+        if cmd.cancel_pick and world.pending is not None:
+            world.pending = (t + 0.1, world.pending[1], "CANCELED", "canceled")
+        if cmd.pick is not None:
+            assert world.pending is None, "two goals at once"
+            world.arm(t, cmd.pick)
+        if prev_phase == Phase.DRIVE and mgr.phase not in (Phase.DRIVE, Phase.DONE) and goal is not None \
+                and mgr.current_leg is not None and mgr.current_leg.aisle is not None:
+            arrivals.append((mgr.current_leg.line.project(world.x, world.y).s, goal[1]))
+        prev_phase = mgr.phase
+        world.step(cmd)
+        t += DT
+    return {"t": t, "arrivals": arrivals, "odom_silent_cmds": odom_silent_cmds}
+
+
+def single_aisle(**cfg) -> tuple[HarvestManager, list]:  # noqa: ANN003
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    return HarvestManager(legs, HarvestConfig(**cfg)), legs
+
+
+def test_harvests_every_ripe_fruit_of_a_short_aisle_and_never_sends_unripe() -> None:
+    fruits = make_fruits(1, 16, (0.1, 3.2), (-0.40, 0.40))
+    mgr, _ = single_aisle()
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=2)
+    out = run(mgr, world, 900.0)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    ripe = [f for f in fruits if f.ripe]
+    assert len(ripe) >= 6
+    assert all(f.picked for f in ripe), [f.id for f in ripe if not f.picked]
+    assert not any(f.picked for f in fruits if not f.ripe)
+    # Every goal was a ripe track; one track per fruit (no duplicates across surveys).
+    assert len(world.sent) == len(ripe)
+    assert mgr.fruit_map.counts()["tracks"] == len(fruits)
+    # Stops reached within 1 cm, with the speed/acceleration limits respected.
+    assert out["arrivals"] and all(abs(s - g) <= 0.01 for s, g in out["arrivals"])
+    assert world.max_v <= mgr.drive.config.max_speed + 1e-9
+    assert world.max_a <= mgr.drive.config.max_accel + 1e-6
+    st = mgr.status()
+    assert st["picked"] == len(ripe) and st["failed"] == 0 and 0.0 < st["driving_share"] < 1.0
+
+
+def test_two_aisles_serpentine_with_shared_row() -> None:
+    fruits = make_fruits(4, 20, (0.1, 2.4), (-0.40, 0.40, 1.20))
+    legs = cruise_legs(aisles_from_layout([0.0, 0.8], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig())
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=5)
+    run(mgr, world, 1500.0)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    assert all(f.picked for f in fruits if f.ripe)
+    assert not any(f.picked for f in fruits if not f.ripe)
+    assert abs(world.y - 0.8) < 0.02 and abs(world.x + 1.2) < 0.02  # ended at the far end of aisle 1
+    assert len({fid for fid, _ in world.sent}) == len(world.sent)  # no fruit sent twice (no failures here)
+
+
+def test_arm_failures_retry_once_then_fail_with_reason() -> None:
+    fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True),
+              TrueFruit("t1", np.array([1.1, 0.4, 0.9]), True)]
+    mgr, _ = single_aisle()
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), pick_fail=3)
+    run(mgr, world, 600.0)
+    assert mgr.phase == Phase.DONE
+    # First fruit: two GRIP_FAILED -> failed; second: one failure, then picked.
+    codes = [(fid, code) for _, fid, code, _ in mgr.attempts_log]
+    assert [c for _, c in codes] == ["GRIP_FAILED", "GRIP_FAILED", "GRIP_FAILED", "OK"]
+    assert codes[0][0] == codes[1][0] != codes[2][0] == codes[3][0]
+    assert mgr.failed_by_reason == {"GRIP_FAILED": 1}
+    failed = [tr for tr in mgr.fruit_map.tracks() if tr.status == TrackStatus.FAILED]
+    assert len(failed) == 1 and failed[0].attempts == 2 and failed[0].last_reason.startswith("GRIP_FAILED")
+
+
+def test_no_fruit_advances_by_the_survey_spacing_to_the_aisle_end() -> None:
+    mgr, legs = single_aisle(survey_spacing_m=0.75)
+    world = StandIn([], Pose2D(-1.2, 0.0, 0.0))
+    out = run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE and world.sent == []
+    reached = [s for s, _ in out["arrivals"]] + [legs[0].line.project(world.x, world.y).s]
+    steps = np.diff([0.0, *reached])  # the robot starts at the aisle start (s = 0)
+    assert len(steps) >= 6 and np.all(steps <= 0.75 + 0.011)
+    assert reached[-1] == pytest.approx(legs[0].line.length, abs=0.01)  # ended at the aisle end
+    # One survey at the start and at every stop but the last (nothing unseen is left ahead of it).
+    assert mgr.surveys == len(reached)
+
+
+def test_odom_silence_stops_the_chassis_and_resumes() -> None:
+    fruits = [TrueFruit("t0", np.array([1.5, -0.40, 0.8]), True)]
+    mgr, _ = single_aisle()
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0))
+    out = run(mgr, world, 600.0, odom_gap=(3.0, 6.0))  # the first drive starts at t ~ 0
+    assert out["odom_silent_cmds"] and all(c == (0.0, 0.0) for c in out["odom_silent_cmds"])
+    assert mgr.phase == Phase.DONE and fruits[0].picked
+
+
+def test_stop_cancels_the_pick_and_start_resumes_without_counting_an_attempt() -> None:
+    fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True)]
+    mgr, _ = single_aisle()
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0))
+    # Find when the goal is sent, then stop right after it in a second identical run.
+    probe = HarvestManager(mgr.legs, mgr.config)
+    w2 = StandIn([TrueFruit("t0", fruits[0].p.copy(), True)], Pose2D(-1.2, 0.0, 0.0))
+    run(probe, w2, 600.0)
+    t_sent = probe.attempts_log[0][0] - 4.0
+    out = run(mgr, world, 600.0, stop_at=t_sent + 1.0, resume_at=t_sent + 5.0)
+    assert mgr.phase == Phase.DONE and fruits[0].picked
+    assert [code for _, _, code, _ in mgr.attempts_log] == ["OK"]  # the cancelled goal is no attempt
+    assert len(world.sent) == 2
+    assert out["t"] > 0
+
+
+def test_fruit_arrays_outside_a_survey_or_stale_are_ignored() -> None:
+    mgr, _ = single_aisle()
+    mgr.on_odom(0.0, Pose2D(-1.2, 0.0, 0.0))
+    pts = np.array([[1.0, -0.4, 0.8]])
+    assert mgr.on_fruits(0.0, "stereo", 0.0, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 0  # idle
+    with pytest.raises(PlanningError, match="unknown fruit source"):
+        mgr.on_fruits(0.0, "truth", 0.0, False, pts, [RIPE], [0.9], [0.9], [0.07])
+    mgr.start(0.0)
+    t = 0.0
+    while mgr.phase != Phase.SURVEY and t < 10.0:
+        mgr.on_odom(t, Pose2D(-1.2, 0.0, 0.0))
+        mgr.on_lift(t, 0.35)
+        mgr.step(t)
+        t += DT
+    # Lift at the first survey height; wait for the capture stage.
+    for _ in range(20):
+        mgr.on_odom(t, Pose2D(-1.2, 0.0, 0.0))
+        mgr.on_lift(t, 0.35)
+        mgr.step(t)
+        t += DT
+    assert mgr.on_fruits(t, "stereo", t - 5.0, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 0  # stale stamp
+    assert mgr.on_fruits(t, "fixed", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 0  # source not selected
+    assert mgr.on_fruits(t, "stereo", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 1
+    far = np.array([[5.0, -0.4, 0.8]])
+    assert mgr.on_fruits(t, "stereo", t, False, far, [RIPE], [0.9], [0.9], [0.07]) == 0  # beyond 2.2 m
+
+
+def test_config_validation() -> None:
+    with pytest.raises(PlanningConfigError, match="sources"):
+        HarvestConfig(sources=("truth",))
+    with pytest.raises(PlanningConfigError, match="survey_lifts"):
+        HarvestConfig(survey_lifts=(2.0,))
+    with pytest.raises(PlanningConfigError, match="pick_order"):
+        HarvestConfig(pick_order="random")
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    with pytest.raises(PlanningConfigError, match="joint map"):
+        HarvestManager(legs, HarvestConfig(pick_order="optimised"))
