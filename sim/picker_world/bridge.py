@@ -81,10 +81,10 @@ def clamp_report(
 class TrajectoryPlan:
     """A validated joint trajectory: piecewise-linear positions over time since its start (sim)."""
 
-    joint_index: tuple[int, ...]           # indices into JOINT_NAMES of the commanded joints
-    times_s: NDArray[np.float64]           # (N,), strictly increasing, > 0, relative to start_s
-    positions: NDArray[np.float64]         # (N, len(joint_index)) within the joint ranges
-    start_q: NDArray[np.float64]           # (5,) joint positions when the plan started
+    joint_index: tuple[int, ...]  # indices into JOINT_NAMES of the commanded joints
+    times_s: NDArray[np.float64]  # (N,), strictly increasing, > 0, relative to start_s
+    positions: NDArray[np.float64]  # (N, len(joint_index)) within the joint ranges
+    start_q: NDArray[np.float64]  # (5,) joint positions when the plan started
     start_s: float
 
     def sample(self, now_s: float) -> NDArray[np.float64]:
@@ -123,7 +123,9 @@ def plan_trajectory(
         raise CommandRejected("empty", "trajectory has no joint names")
     unknown = [n for n in names if n not in JOINT_NAMES]
     if unknown:
-        raise CommandRejected("unknown_joint", f"trajectory names unknown joints {unknown} (known: {list(JOINT_NAMES)})")
+        raise CommandRejected(
+            "unknown_joint", f"trajectory names unknown joints {unknown} (known: {list(JOINT_NAMES)})"
+        )
     if len(set(names)) != len(names):
         raise CommandRejected("duplicate_joint", f"trajectory names a joint twice: {names}")
     n = len(times_s)
@@ -137,7 +139,9 @@ def plan_trajectory(
     if not np.all(np.isfinite(t)):
         raise CommandRejected("non_finite", "non-finite time_from_start")
     if t[0] < 0.0 or np.any(np.diff(t) <= 0.0):
-        raise CommandRejected("time_order", f"times must be >= 0 and strictly increasing, got {t.tolist()[:6]}")
+        raise CommandRejected(
+            "time_order", f"times must be >= 0 and strictly increasing, got {t.tolist()[:6]}"
+        )
     rows = []
     for i, row in enumerate(positions):
         r = np.asarray(row, dtype=float).reshape(-1)

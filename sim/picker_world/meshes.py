@@ -15,7 +15,9 @@ from numpy.typing import NDArray
 Triangles = tuple[NDArray[np.float64], NDArray[np.float64]]  # (vertices (3N, 3), normals (3N, 3))
 
 
-def _transform(v: NDArray[np.float64], n: NDArray[np.float64], world_T_local: NDArray[np.float64]) -> Triangles:
+def _transform(
+    v: NDArray[np.float64], n: NDArray[np.float64], world_T_local: NDArray[np.float64]
+) -> Triangles:
     r, t = world_T_local[:3, :3], world_T_local[:3, 3]
     return v @ r.T + t, n @ r.T
 
@@ -45,7 +47,9 @@ def box_triangles(size: tuple[float, float, float], world_T_local: NDArray[np.fl
     return _transform(np.array(verts), np.array(norms), world_T_local)
 
 
-def cylinder_triangles(radius: float, length: float, world_T_local: NDArray[np.float64], segments: int = 10) -> Triangles:
+def cylinder_triangles(
+    radius: float, length: float, world_T_local: NDArray[np.float64], segments: int = 10
+) -> Triangles:
     """Side and caps of a cylinder along local z, centred at the local origin."""
     verts, norms = [], []
     h = length / 2.0
@@ -79,24 +83,33 @@ def write_obj(path: Path, parts: list[Triangles]) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_unit_sphere(path: Path, n_lat: int = 14, n_lon: int = 24) -> None:
-    """Unit-radius UV sphere with smooth normals (scaled per fruit into a spheroid by meshScale)."""
-    verts = []
+def write_spheroid(path: Path, semi_axes: tuple[float, float, float], n_lat: int = 14, n_lon: int = 24) -> None:
+    """UV spheroid with semi-axes (a, b, c) m baked into the vertices and exact ellipsoid normals.
+
+    Baked rather than scaled with meshScale: the EGL plugin caches a mesh by file name and ignores the
+    meshScale of later shapes made from the same file (measured), so every size needs its own file.
+    """
+    a, b, c = semi_axes
+    verts, norms = [], []
     for i in range(n_lat + 1):
         th = math.pi * i / n_lat
         for j in range(n_lon):
             ph = 2 * math.pi * j / n_lon
-            verts.append((math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), math.cos(th)))
+            x, y, z = math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), math.cos(th)
+            verts.append((a * x, b * y, c * z))
+            nx, ny, nz = x / a, y / b, z / c
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            norms.append((nx / nn, ny / nn, nz / nn))
     faces = []
     for i in range(n_lat):
         for j in range(n_lon):
-            a, b = i * n_lon + j, i * n_lon + (j + 1) % n_lon
-            c, d = a + n_lon, b + n_lon
+            p0, p1 = i * n_lon + j, i * n_lon + (j + 1) % n_lon
+            p2, p3 = p0 + n_lon, p1 + n_lon
             if i > 0:
-                faces.append((a, b, d))
+                faces.append((p0, p1, p3))
             if i < n_lat - 1:
-                faces.append((a, d, c))
+                faces.append((p0, p3, p2))
     lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts]
-    lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts]
-    lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}" for a, b, c in faces]
+    lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in norms]
+    lines += [f"f {i + 1}//{i + 1} {j + 1}//{j + 1} {k + 1}//{k + 1}" for i, j, k in faces]
     path.write_text("\n".join(lines) + "\n")

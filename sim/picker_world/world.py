@@ -44,9 +44,11 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import ctypes
 import math
 import os
 import pkgutil
+import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -68,7 +70,7 @@ from picker_core.transforms import (
 from pybullet_utils import bullet_client
 
 from picker_world.errors import WorldCommandError, WorldConfigError
-from picker_world.meshes import Triangles, box_triangles, cylinder_triangles, write_obj, write_unit_sphere
+from picker_world.meshes import Triangles, box_triangles, cylinder_triangles, write_obj, write_spheroid
 from picker_world.robot_config import (
     FINGER_JOINT_NAMES,
     JOINT_NAMES,
@@ -134,6 +136,9 @@ NEAR_FAR_M = {
 }
 COLOUR_LEVELS = 12  # scenery colours are quantised to 1/12 steps to merge meshes
 EGL_MAX_STRIP_WIDTH = 1024  # px; wider EGL renders come back resampled (measured)
+ARM_ACCEL_TIME_S = 0.15  # s from rest to the speed limit (setpoint acceleration limit)
+BIN_HOLD_FORCE_N = 50.0  # a fruit at rest in the bin rides along with the chassis
+PARK_XYZ = (0.0, 0.0, -100.0)  # removed fruit wait here, out of every camera's view
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 
@@ -211,16 +216,20 @@ class _RobotState:
     q_sp: NDArray[np.float64] = field(default_factory=lambda: np.zeros(5))
     qd_cmd: NDArray[np.float64] = field(default_factory=lambda: np.zeros(5))
     q_target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(5))
+    qd_sp: NDArray[np.float64] = field(default_factory=lambda: np.zeros(5))
     closure_cmd: float = 0.0
 
 
 @dataclass(frozen=True)
 class _Token:
-    bullet_state: int
+    """An opaque World.save_state() snapshot."""
+
     time_s: float
     robot: _RobotState
     fruits: dict[str, dict[str, Any]]
     events: tuple[WorldEvent, ...]
+    joints: tuple[tuple[float, float], ...]
+    occluder: tuple[Any, Any] | None
 
 
 @contextlib.contextmanager
@@ -231,13 +240,18 @@ def _quiet_stdout() -> Iterator[None]:
     except OSError:
         yield
         return
+    sys.stdout.flush()
     try:
         with open(os.devnull, "w") as devnull:
             os.dup2(devnull.fileno(), 1)
             yield
     finally:
+        _LIBC.fflush(None)  # what C printed into its stdio buffer goes to /dev/null, not after our output
         os.dup2(fd, 1)
         os.close(fd)
+
+
+_LIBC = ctypes.CDLL(None)
 
 
 def _pose_to_T(pos: Sequence[float], quat: Sequence[float]) -> NDArray[np.float64]:
@@ -261,7 +275,9 @@ def _stem_prop(spec: FruitSpec) -> PropSpec | None:
         return None
     length = spec.stem_top[2] - top_z
     x, y = spec.position[0], spec.position[1]
-    return PropSpec("cylinder", (x, y, top_z + length / 2), (0, 0, 0), (0.0025, length, 0), (0.3, 0.45, 0.2, 1.0))
+    return PropSpec(
+        "cylinder", (x, y, top_z + length / 2), (0, 0, 0), (0.0025, length, 0), (0.3, 0.45, 0.2, 1.0)
+    )
 
 
 class World:
@@ -299,12 +315,12 @@ class World:
         p.setTimeStep(self.time_step)
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, numSolverIterations=50)
         self.renderer_name = self._init_renderer(renderer)
-        self._sphere_path = Path(self._tmp.name) / "unit_sphere.obj"
-        write_unit_sphere(self._sphere_path)
+        self._rendered = False
         self._mesh_count = 0
         self._bright = self.scenario.lighting.brightness
         self._build_robot()
         self._fruits: dict[str, _Fruit] = {}
+        self._parked: list[_Fruit] = []
         for spec in self.scenario.fruits:
             self._add_fruit(spec)
         stems = [st for st in (_stem_prop(f) for f in self.scenario.fruits) if st is not None]
@@ -428,7 +444,7 @@ class World:
         axes = np.asarray(spec.axes_m)
         rgba = list(hsv_to_rgba(spec.hsv, self._bright))
         vis = p.createVisualShape(
-            pybullet.GEOM_MESH, fileName=str(self._sphere_path), meshScale=list(axes / 2.0), rgbaColor=rgba
+            pybullet.GEOM_MESH, fileName=str(self._spheroid_file(axes / 2.0)), rgbaColor=rgba
         )
         col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=float(axes.mean() / 2.0))
         body = p.createMultiBody(self.physics.mass_kg, col, vis, basePosition=spec.position)
@@ -450,6 +466,14 @@ class World:
         self._attach_stem(fr)
         self._fruits[spec.id] = fr
         return fr
+
+    def _spheroid_file(self, semi_axes: NDArray[np.float64]) -> Path:
+        """One OBJ per fruit size (0.01 mm resolution), shared by fruit of that size."""
+        key = "_".join(f"{round(v * 1e5):d}" for v in semi_axes)
+        path = Path(self._tmp.name) / f"spheroid_{key}.obj"
+        if not path.exists():
+            write_spheroid(path, (float(semi_axes[0]), float(semi_axes[1]), float(semi_axes[2])))
+        return path
 
     def _attach_stem(self, fr: _Fruit) -> None:
         half_h = fr.spec.axes_m[2] / 2.0
@@ -616,23 +640,35 @@ class World:
         for j, v in zip(self._arm_j, qv):
             self._p.resetJointState(self._robot, j, float(v), 0.0)
         self._state.q_sp = qv.copy()
+        self._state.qd_sp = np.zeros(5)
         self._state.qd_cmd = np.zeros(5)
         self._state.arm_mode = "hold"
 
     def _step_arm(self) -> None:
+        """Setpoint generator (speed- and acceleration-limited) + the joints' PD motors tracking it."""
         s, dt = self._state, self.time_step
+        acc = self._qd_max / ARM_ACCEL_TIME_S
         if s.arm_mode == "velocity":
-            qd = s.qd_cmd.copy()
+            want = s.qd_cmd
         elif s.arm_mode == "position":
-            qd = np.clip((s.q_target - s.q_sp) / dt, -self._qd_max, self._qd_max)
+            err = s.q_target - s.q_sp
+            # Time-optimal braking: never faster than what still stops at the target.
+            want = np.sign(err) * np.minimum(self._qd_max, np.sqrt(2.0 * acc * np.abs(err)))
         else:
-            qd = np.zeros(5)
-        q_new = np.clip(s.q_sp + qd * dt, self._q_lo, self._q_hi)
+            want = np.zeros(5)
+        qd = np.clip(want, s.qd_sp - acc * dt, s.qd_sp + acc * dt)
+        q_new = s.q_sp + qd * dt
+        if s.arm_mode == "position":
+            # Snap onto the target once within one step (no limit cycle around it).
+            close = np.abs(s.q_target - s.q_sp) <= np.abs(qd) * dt + 1e-9
+            q_new = np.where(close, s.q_target, q_new)
+            qd = np.where(close, 0.0, qd)
+        q_new = np.clip(q_new, self._q_lo, self._q_hi)
         # Anti wind-up: a blocked joint must not accumulate a setpoint far ahead of it.
         q_now = self.joint_positions()
         q_new = np.clip(q_new, q_now - MAX_ARM_LAG, q_now + MAX_ARM_LAG)
-        qd = (q_new - s.q_sp) / dt
-        s.q_sp = q_new
+        qd = np.where(q_new == s.q_sp + qd * dt, qd, (q_new - s.q_sp) / dt)
+        s.q_sp, s.qd_sp = q_new, qd
         self._p.setJointMotorControlArray(
             self._robot,
             self._arm_j,
@@ -640,7 +676,7 @@ class World:
             targetPositions=q_new.tolist(),
             targetVelocities=qd.tolist(),
             forces=self._forces.tolist(),
-            positionGains=[0.5] * 5,
+            positionGains=[0.3] * 5,
             velocityGains=[1.0] * 5,
         )
 
@@ -729,19 +765,7 @@ class World:
         pos, quat = p.getBasePositionAndOrientation(fr.body)
         world_T_fruit = _pose_to_T(pos, quat)
         tool_T_fruit = invert(world_T_tool) @ world_T_fruit
-        q_rel = matrix_to_quaternion(tool_T_fruit[:3, :3])
-        cid = p.createConstraint(
-            self._robot,
-            self._tool,
-            fr.body,
-            -1,
-            pybullet.JOINT_FIXED,
-            [0, 0, 0],
-            tool_T_fruit[:3, 3].tolist(),
-            [0, 0, 0],
-            parentFrameOrientation=q_rel.tolist(),
-        )
-        p.changeConstraint(cid, maxForce=self.physics.grasp_max_force_n)
+        cid = self._fix(self._tool, fr.body, tool_T_fruit, self.physics.grasp_max_force_n)
         fr.grasp_cid = cid
         fr.grasp_tool_T_fruit = tool_T_fruit
         fr.grasp_world_R_fruit = world_T_fruit[:3, :3]
@@ -817,18 +841,7 @@ class World:
         if inside and rested:
             world_T_fruit = _pose_to_T(pos, quat)
             base_T_fruit = base_T_world @ world_T_fruit
-            cid = p.createConstraint(
-                self._robot,
-                -1,
-                fr.body,
-                -1,
-                pybullet.JOINT_FIXED,
-                [0, 0, 0],
-                base_T_fruit[:3, 3].tolist(),
-                [0, 0, 0],
-                parentFrameOrientation=matrix_to_quaternion(base_T_fruit[:3, :3]).tolist(),
-            )
-            p.changeConstraint(cid, maxForce=50.0)
+            cid = self._fix(-1, fr.body, base_T_fruit, BIN_HOLD_FORCE_N)
             fr.bin_cid, fr.bin_base_T_fruit, fr.state = cid, base_T_fruit, IN_BIN
             self._event("fruit_in_bin", fr, "")
         elif rested or now - fr.free_since_s > self.physics.max_free_time_s:
@@ -907,6 +920,56 @@ class World:
         fr.stem_pivot = (pos[0], pos[1], pos[2] + fr.spec.axes_m[2] / 2.0)
         self._p.changeConstraint(fr.stem_cid, list(fr.stem_pivot), maxForce=self.physics.stem_max_force_n)
 
+    def remove_fruit(self, fruit_id: str) -> None:
+        """Take a fruit out of the world. Its body is parked out of sight, not deleted: the EGL plugin
+        keeps drawing a deleted body's mesh for the next body that re-uses its id (measured)."""
+        fr = self._fruit(fruit_id)
+        self._drop_constraints(fr)
+        slot = len(self._parked)
+        park = (PARK_XYZ[0] + 0.2 * slot, PARK_XYZ[1], PARK_XYZ[2])
+        self._p.resetBasePositionAndOrientation(fr.body, park, (0, 0, 0, 1))
+        self._p.resetBaseVelocity(fr.body, (0, 0, 0), (0, 0, 0))
+        self._p.setCollisionFilterGroupMask(fr.body, -1, 0, 0)
+        fr.stem_cid = self._p.createConstraint(
+            fr.body, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], park
+        )
+        self._parked.append(fr)
+        del self._fruits[fruit_id]
+
+    def _unpark(self, fruit_id: str, body: int) -> _Fruit:
+        fr = next((f for f in self._parked if f.body == body), None)
+        if fr is None:
+            raise WorldCommandError(f"cannot restore fruit {fruit_id!r}: its body {body} is gone")
+        self._parked.remove(fr)
+        self._drop_constraints(fr)
+        self._p.setCollisionFilterGroupMask(fr.body, -1, 1, -1)
+        self._fruits[fruit_id] = fr
+        return fr
+
+    def _drop_constraints(self, fr: _Fruit) -> None:
+        for cid in (fr.stem_cid, fr.grasp_cid, fr.bin_cid):
+            if cid is not None:
+                self._p.removeConstraint(cid)
+        fr.stem_cid = fr.grasp_cid = fr.bin_cid = None
+
+    def _fix(
+        self, parent_link: int, child: int, parent_T_child: NDArray[np.float64], max_force: float
+    ) -> int:
+        """A fixed constraint holding body `child` at parent_T_child relative to a robot link (-1 = base)."""
+        cid = self._p.createConstraint(
+            self._robot,
+            parent_link,
+            child,
+            -1,
+            pybullet.JOINT_FIXED,
+            [0, 0, 0],
+            parent_T_child[:3, 3].tolist(),
+            [0, 0, 0],
+            parentFrameOrientation=matrix_to_quaternion(parent_T_child[:3, :3]).tolist(),
+        )
+        self._p.changeConstraint(cid, maxForce=max_force)
+        return cid
+
     def _fruit(self, fruit_id: str) -> _Fruit:
         try:
             return self._fruits[fruit_id]
@@ -949,6 +1012,9 @@ class World:
         w_T_o = self.link_transform(OPTICAL_FRAMES[vp.camera])
         p_opt = np.array([vp.lateral_m[0], vp.lateral_m[1], vp.distance_m])
         centre = w_T_o[:3, :3] @ p_opt + w_T_o[:3, 3]
+        old = self._fruits.get(fruit_id)
+        if old is not None and (tuple(old.spec.axes_m) != tuple(vp.axes_m) or old.spec.stage != vp.stage):
+            self.remove_fruit(fruit_id)
         if fruit_id in self._fruits:
             self.move_fruit(fruit_id, centre)
         else:
@@ -1074,7 +1140,12 @@ class World:
         w_T_gl = w_T_o @ np.diag([1.0, -1.0, -1.0, 1.0])
         view = invert(w_T_gl)
         near, far = NEAR_FAR_M[name]
-        rgb = self._render_pixels(cam, view, near, far)
+        if self._rendered:
+            rgb = self._render_pixels(cam, view, near, far)
+        else:
+            with _quiet_stdout():  # the EGL plugin prints its GL vendor on the first image
+                rgb = self._render_pixels(cam, view, near, far)
+            self._rendered = True
         return CameraFrame(name, rgb, cam, w_T_o, self.time_s)
 
     def _render_pixels(
@@ -1117,86 +1188,74 @@ class World:
                 flags=pybullet.ER_NO_SEGMENTATION_MASK,
                 **kwargs,
             )
-            out[:, u0:u1] = np.reshape(np.asarray(px, dtype=np.uint8), (strip.height, strip.width, 4))[:, :, :3]
+            out[:, u0:u1] = np.reshape(np.asarray(px, dtype=np.uint8), (strip.height, strip.width, 4))[
+                :, :, :3
+            ]
         return out
 
     # ---- save / restore ------------------------------------------------------------------------------
 
+    _SAVED_FIELDS = (
+        "state",
+        "on_plant",
+        "stem_pivot",
+        "grasp_tool_T_fruit",
+        "grasp_world_R_fruit",
+        "bin_base_T_fruit",
+        "free_since_s",
+        "slow_since_s",
+    )
+
     def save_state(self) -> _Token:
+        """Snapshot of everything that evolves: bodies' poses and velocities, joints, fruit life cycle,
+        chassis and commands, pending events. (Own snapshot, not PyBullet's saveState, which cannot
+        restore after bodies were added; contact warm-starting is not part of it.)"""
+        p = self._p
         fruits = {}
         for fid, fr in self._fruits.items():
-            fruits[fid] = {
-                k: copy.deepcopy(getattr(fr, k))
-                for k in (
-                    "state",
-                    "on_plant",
-                    "stem_pivot",
-                    "grasp_tool_T_fruit",
-                    "grasp_world_R_fruit",
-                    "bin_base_T_fruit",
-                    "free_since_s",
-                    "slow_since_s",
-                )
-            }
+            pos, orn = p.getBasePositionAndOrientation(fr.body)
+            lin, ang = p.getBaseVelocity(fr.body)
+            rec = {k: copy.deepcopy(getattr(fr, k)) for k in self._SAVED_FIELDS}
+            rec.update(body=fr.body, pose=(pos, orn), velocity=(lin, ang))
+            fruits[fid] = rec
+        joints = [p.getJointState(self._robot, j)[:2] for j in range(p.getNumJoints(self._robot))]
+        occ = p.getBasePositionAndOrientation(self._occluder) if self._occluder is not None else None
         return _Token(
-            self._p.saveState(), self.time_s, copy.deepcopy(self._state), fruits, tuple(self._events)
+            self.time_s, copy.deepcopy(self._state), fruits, tuple(self._events), tuple(joints), occ
         )
 
     def restore_state(self, token: _Token) -> None:
-        """Back to a saved state (bodies, joints, fruit constraints, chassis, commands, pending events)."""
+        """Back to a saved state. Fruit added since are parked; fruit removed since come back."""
         p = self._p
-        extra = [fid for fid in self._fruits if fid not in token.fruits]
-        for fid in extra:  # fruit placed after the save
-            fr = self._fruits.pop(fid)
-            for cid in (fr.stem_cid, fr.grasp_cid, fr.bin_cid):
-                if cid is not None:
-                    p.removeConstraint(cid)
-            p.removeBody(fr.body)
+        for fid in [f for f in self._fruits if f not in token.fruits]:
+            self.remove_fruit(fid)
         for fr in self._fruits.values():
-            for cid in (fr.stem_cid, fr.grasp_cid, fr.bin_cid):
-                if cid is not None:
-                    p.removeConstraint(cid)
-            fr.stem_cid = fr.grasp_cid = fr.bin_cid = None
-        p.restoreState(stateId=token.bullet_state)
-        self._steps = int(round(token.time_s / self.time_step))
-        self._state = copy.deepcopy(token.robot)
-        self._events = list(token.events)
+            self._drop_constraints(fr)
         for fid, saved in token.fruits.items():
-            fr = self._fruits[fid]
-            for k, v in saved.items():
-                setattr(fr, k, copy.deepcopy(v))
+            fr = self._fruits.get(fid)
+            if fr is None or fr.body != saved["body"]:
+                if fr is not None:
+                    self.remove_fruit(fid)
+                fr = self._unpark(fid, int(saved["body"]))
+            for k in self._SAVED_FIELDS:
+                setattr(fr, k, copy.deepcopy(saved[k]))
+            p.resetBasePositionAndOrientation(fr.body, *saved["pose"])
+            p.resetBaseVelocity(fr.body, *saved["velocity"])
             if fr.on_plant:
                 self._attach_stem(fr)
             if fr.grasp_tool_T_fruit is not None:
-                t = fr.grasp_tool_T_fruit
-                cid = p.createConstraint(
-                    self._robot,
-                    self._tool,
-                    fr.body,
-                    -1,
-                    pybullet.JOINT_FIXED,
-                    [0, 0, 0],
-                    t[:3, 3].tolist(),
-                    [0, 0, 0],
-                    parentFrameOrientation=matrix_to_quaternion(t[:3, :3]).tolist(),
+                fr.grasp_cid = self._fix(
+                    self._tool, fr.body, fr.grasp_tool_T_fruit, self.physics.grasp_max_force_n
                 )
-                p.changeConstraint(cid, maxForce=self.physics.grasp_max_force_n)
-                fr.grasp_cid = cid
             if fr.bin_base_T_fruit is not None:
-                t = fr.bin_base_T_fruit
-                cid = p.createConstraint(
-                    self._robot,
-                    -1,
-                    fr.body,
-                    -1,
-                    pybullet.JOINT_FIXED,
-                    [0, 0, 0],
-                    t[:3, 3].tolist(),
-                    [0, 0, 0],
-                    parentFrameOrientation=matrix_to_quaternion(t[:3, :3]).tolist(),
-                )
-                p.changeConstraint(cid, maxForce=50.0)
-                fr.bin_cid = cid
+                fr.bin_cid = self._fix(-1, fr.body, fr.bin_base_T_fruit, BIN_HOLD_FORCE_N)
+        for j, (q, qd) in enumerate(token.joints):
+            p.resetJointState(self._robot, j, q, qd)
+        self._steps = int(round(token.time_s / self.time_step))
+        self._state = copy.deepcopy(token.robot)
+        self._events = list(token.events)
+        if self._occluder is not None:
+            p.resetBasePositionAndOrientation(self._occluder, *(token.occluder or (PARK_XYZ, (0, 0, 0, 1))))
         s = self._state
         p.resetBasePositionAndOrientation(
             self._robot, [s.x, s.y, 0.0], p.getQuaternionFromEuler([0, 0, s.yaw])

@@ -66,7 +66,8 @@ def test_gripper_node_grasp_cycle_and_bad_input(node, launch) -> None:
     proc = launch("picker_control", "gripper")
     wait_for(lambda: hand.state() == GS.OPEN and hand.states[-1].finger_closure == 0.0, 30.0, node,
              "gripper/state OPEN with a finger reading")
-    assert hand.commands and hand.commands[-1] == 0.0
+    wait_for(lambda: bool(hand.commands), 10.0, node, "periodic gripper/command")
+    assert hand.commands[-1] == 0.0
 
     res = hand.call(hand.release_client, Trigger.Request())
     assert not res.success and "not holding" in res.message
@@ -111,5 +112,5 @@ def test_gripper_node_grasp_cycle_and_bad_input(node, launch) -> None:
     wait_for(lambda: hand.state() == GS.FAULT, 10.0, node, "FAULT")
     assert hand.states[-1].detail.startswith("closed on nothing")
     wait_for(lambda: hand.commands[-1] == 0.0, 10.0, node, "reopen command")
-    assert "grasp_failed" in hand.events
+    wait_for(lambda: "grasp_failed" in hand.events, 10.0, node, "grasp_failed event")
     assert proc.alive(), proc.output()

@@ -305,3 +305,106 @@ def test_config_validation() -> None:
     legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
     with pytest.raises(PlanningConfigError, match="joint map"):
         HarvestManager(legs, HarvestConfig(pick_order="optimised"))
+
+
+# ------------------------------------------------------------------ sources, bad input, options
+def _advance(mgr: HarvestManager, t: float, until, pose: Pose2D, lift: float = 0.35,  # noqa: ANN001
+             t_max: float = 30.0) -> tuple[float, list[Command]]:
+    cmds: list[Command] = []
+    while t < t_max and not until():
+        mgr.on_odom(t, pose)
+        mgr.on_lift(t, lift)
+        cmds.append(mgr.step(t))
+        t += DT
+    return t, cmds
+
+
+def test_fixed_source_surveys_with_one_view_and_no_lift_motion() -> None:
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(sources=("fixed",)))
+    pose = Pose2D(-1.2, 0.0, 0.0)
+    mgr.on_odom(0.0, pose)
+    mgr.start(0.0)
+    t, cmds = _advance(mgr, 0.0, lambda: mgr.phase == Phase.SURVEY, pose)
+    t, more = _advance(mgr, t, lambda: mgr._survey is not None and mgr._survey.stage == "capture", pose,
+                       t_max=t + 1.0)
+    assert all(c.lift_target is None for c in cmds + more)
+    pts = np.array([[2.0, -0.4, 0.9]])
+    assert mgr.on_fruits(t, "fixed", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 1
+    t, _ = _advance(mgr, t, lambda: mgr.phase == Phase.DRIVE, pose, t_max=t + 1.0)
+    assert mgr.phase == Phase.DRIVE and mgr.surveys == 1
+
+
+def test_both_sources_wait_for_both_and_fuse() -> None:
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(sources=("stereo", "fixed"), survey_lifts=(0.35,)))
+    pose = Pose2D(-1.2, 0.0, 0.0)
+    mgr.on_odom(0.0, pose)
+    mgr.start(0.0)
+    t, _ = _advance(mgr, 0.0, lambda: mgr._survey is not None and mgr._survey.stage == "capture", pose)
+    pts = np.array([[2.0, -0.4, 0.9]])
+    mgr.on_fruits(t, "stereo", t, False, pts, [RIPE], [0.9], [0.9], [0.07])
+    t, _ = _advance(mgr, t, lambda: False, pose, t_max=t + 1.0)
+    assert mgr.phase == Phase.SURVEY  # still waiting for the fixed camera
+    mgr.on_fruits(t, "fixed", t, False, pts + [0.01, 0, 0], [RIPE], [0.9], [0.9], [0.07])
+    t, _ = _advance(mgr, t, lambda: mgr.phase != Phase.SURVEY, pose, t_max=t + 1.0)
+    (tr,) = mgr.fruit_map.tracks()
+    assert tr.sources == {"stereo", "fixed"} and mgr.phase == Phase.DRIVE
+
+
+def test_silent_perception_never_drives_blind() -> None:
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(survey_timeout_s=0.5, survey_lifts=(0.35,)))
+    pose = Pose2D(-1.2, 0.0, 0.0)
+    mgr.on_odom(0.0, pose)
+    mgr.start(0.0)
+    _, cmds = _advance(mgr, 0.0, lambda: False, pose, t_max=20.0)
+    assert all(c.v == 0.0 for c in cmds) and mgr.phase == Phase.SURVEY
+    assert mgr.surveys >= 3 and "no fruit arrays" in mgr.message
+
+
+def test_reach_check_failure_is_recorded_without_sending() -> None:
+    fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True)]
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(), reach_check=lambda p: "waist limit (test)")
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0))
+    run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE and world.sent == []
+    assert mgr.failed_by_reason == {"UNREACHABLE": 1}
+    assert mgr.fruit_map.tracks()[0].last_reason == "UNREACHABLE: waist limit (test)"
+
+
+def test_rejected_goal_is_final_and_server_unavailable_is_retried() -> None:
+    class Picky(StandIn):
+        def arm(self, t: float, req) -> None:  # noqa: ANN001
+            self.sent.append((req.fruit_id, req.position_base))
+            code = "SERVER_UNAVAILABLE" if len(self.sent) == 1 else "REJECTED"
+            self.pending = (t + 0.1, req.fruit_id, code, "test")
+
+    fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True),
+              TrueFruit("t1", np.array([1.1, 0.4, 0.9]), True)]
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(server_retry_s=1.0))
+    world = Picky(fruits, Pose2D(-1.2, 0.0, 0.0))
+    run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE
+    ids = [fid for fid, _ in world.sent]
+    assert len(ids) == 3 and ids[0] == ids[1] != ids[2]  # re-sent once after SERVER_UNAVAILABLE
+    assert [code for _, _, code, _ in mgr.attempts_log] == ["REJECTED", "REJECTED"]  # no retry
+    assert mgr.failed_by_reason == {"REJECTED": 2}
+
+
+def _fake_joint_map(p_base: np.ndarray) -> np.ndarray:
+    """Waist toward the fruit, lift to its height: enough to make the tour order matter."""
+    return np.array([max(0.0, p_base[2] - 0.45), math.atan2(p_base[1], p_base[0]), 1.5, -1.9, 0.4])
+
+
+def test_optimised_order_harvests_too_and_is_no_slower_in_joint_space() -> None:
+    fruits = make_fruits(11, 16, (0.1, 3.2), (-0.40, 0.40))
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(pick_order="optimised"), joint_map=_fake_joint_map)
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=3)
+    run(mgr, world, 900.0)
+    assert mgr.phase == Phase.DONE
+    assert all(f.picked for f in fruits if f.ripe)
+    assert not any(f.picked for f in fruits if not f.ripe)

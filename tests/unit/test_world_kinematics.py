@@ -9,7 +9,7 @@ import pytest
 from picker_core.kinematics import ArmGeometry, base_T_tool_link
 from picker_core.transforms import invert
 from picker_world.errors import WorldCommandError
-from picker_world.world import World
+from picker_world.world import ARM_ACCEL_TIME_S, World
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +62,9 @@ def test_velocity_command_is_clamped_and_nan_rejected(world: World) -> None:
     limits = world.joint_speed_limits
     applied = world.command_joint_velocities([0.0, 10.0, 0.0, 0.0, 0.0])
     assert applied[1] == pytest.approx(limits[1])
+    world.step(48)  # 0.2 s: past the acceleration ramp
     q0 = world.joint_positions()
-    world.step(48)  # 0.2 s
+    world.step(48)
     dq = world.joint_positions() - q0
     assert dq[1] == pytest.approx(limits[1] * 0.2, rel=0.05), "waist must move at its speed limit"
     assert np.all(np.abs(dq[[0, 2, 3, 4]]) < 2e-3)
@@ -75,8 +76,12 @@ def test_velocity_command_is_clamped_and_nan_rejected(world: World) -> None:
     q1 = world.joint_positions()
     world.step(24)
     assert world.joint_positions()[1] - q1[1] == pytest.approx(limits[1] * 0.1, rel=0.1)
+    q_hold = world.joint_positions()
     world.hold_arm()
+    world.step(48)
     q2 = world.joint_positions()
+    # Braking from the speed limit takes ARM_ACCEL_TIME_S: about vmax * T / 2 of travel.
+    assert abs(q2[1] - q_hold[1]) < limits[1] * ARM_ACCEL_TIME_S * 0.5 + 0.03
     world.step(48)
     assert np.abs(world.joint_positions() - q2).max() < 2e-3
 

@@ -115,6 +115,11 @@ class SegmentationParams:
     unripe_min_solidity: float = 0.85
     unripe_max_axis_ratio: float = 1.6
     unripe_max_fit_rms: float = 0.06  # RMS distance of the kept edge points to the ellipse / its radius
+    # A fruit's outline is a sharp colour edge; a highlight on a leaf fades out: least mean RGB L1
+    # difference (0..765) across the kept edge points for unripe blobs.
+    unripe_min_edge_contrast: float = 30.0
+    # ... and most of its outline must be fruit-like arc (kept edge points / all edge points).
+    unripe_min_outline_fraction: float = 0.3
 
     def __post_init__(self) -> None:
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
@@ -146,6 +151,7 @@ class Blob:
     ellipse: Ellipse | None  # fit to edge_uv; None when the fit failed
     visibility: float  # area_px / ellipse area in 0..1; NaN without an ellipse
     solidity: float  # area / convex hull area
+    edge_contrast: float  # mean RGB L1 difference across the kept edge points (0..765)
     touches_border: bool
     mask: NDArray[np.bool_]  # filled visible pixels in the ROI starting at mask_origin
     mask_origin: tuple[int, int]  # (u, v) of mask[0, 0]
@@ -201,20 +207,38 @@ def select_fruit_edges(
     hull = cv2.convexHull(points.astype(np.float32)).reshape(-1, 2).astype(float)
     if len(hull) < 3:
         return points
-    # Orientation-independent inward distances to every hull edge line; the nearest line holds the point.
+    # Each point belongs to the hull edge that the ray from the hull centroid through it crosses (points
+    # near the hull are nearest that edge; points deep inside a dent face a long bridge edge anyway).
+    centre = hull.mean(axis=0)
+    ang = np.arctan2(hull[:, 1] - centre[1], hull[:, 0] - centre[0])
+    order = np.argsort(ang)
+    hull, ang = hull[order], ang[order]
     a = hull
     b = np.roll(hull, -1, axis=0)
     edge = b - a
     length = np.linalg.norm(edge, axis=1)
-    good = length > 1e-9
-    a, edge, length = a[good], edge[good], length[good]
-    normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / length[:, None]
-    dist = np.abs(np.einsum("nhk,hk->nh", points[:, None, :] - a[None, :, :], normal))
-    nearest = np.argmin(dist, axis=1)
-    dmin = dist[np.arange(len(points)), nearest]
+    normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1) / np.maximum(length, 1e-12)[:, None]
+    phi = np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])
+    nearest = (np.searchsorted(ang, phi, side="right") - 1) % len(hull)
+    dmin = np.abs(np.einsum("nk,nk->n", points - a[nearest], normal[nearest]))
     chord_len = max(params.chord_min_px, float(np.sqrt(8.0 * radius_px * params.chord_sagitta_px)))
     keep = (dmin <= params.hull_tol_px) & (length[nearest] <= chord_len)
     return points[keep]
+
+
+def edge_contrast(rgb: NDArray[np.uint8], edge_uv: NDArray[np.float64]) -> float:
+    """Mean RGB L1 difference between the two pixels on either side of each crack point."""
+    if len(edge_uv) == 0:
+        return 0.0
+    u, v = edge_uv[:, 0], edge_uv[:, 1]
+    horiz = (u % 1.0) != 0.0  # (x + 0.5, y): pixels (x, y) and (x + 1, y)
+    ua = np.where(horiz, np.floor(u), u).astype(int)
+    va = np.where(horiz, v, np.floor(v)).astype(int)
+    ub = np.where(horiz, ua + 1, ua)
+    vb = np.where(horiz, va, va + 1)
+    a = rgb[va, ua].astype(np.int32)
+    b = rgb[vb, ub].astype(np.int32)
+    return float(np.abs(a - b).sum(axis=1).mean())
 
 
 def ellipse_inset_px(ell: Ellipse, points: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -244,9 +268,12 @@ def _fit_ellipse(points: NDArray[np.float64], min_points: int) -> Ellipse | None
     return ell
 
 
-def _circular_mean_hue(hues: NDArray[np.uint8]) -> float:
-    ang = hues.astype(float) * (np.pi / 90.0)
-    m = float(np.arctan2(np.sin(ang).mean(), np.cos(ang).mean()))
+_HUE_ANGLE = np.arange(180) * (np.pi / 90.0)
+
+
+def _circular_mean_hue(hist: NDArray[np.float64]) -> float:
+    """Circular mean (OpenCV hue units, 0..180) of a 180-bin hue histogram."""
+    m = float(np.arctan2(hist @ np.sin(_HUE_ANGLE), hist @ np.cos(_HUE_ANGLE)))
     return float(np.mod(m * 90.0 / np.pi, 180.0))
 
 
@@ -340,9 +367,9 @@ def _describe_blob(
         return None
     fractions = counts / counts.sum()
     stage = int(np.argmax(counts))  # ties -> the less ripe stage (argmax takes the first)
-    hues = roi_hsv[:, :, 0][inside & ~free]
-    ripeness = float(lut[hues].mean())
-    mean_hue = _circular_mean_hue(hues)
+    hist = np.bincount(roi_hsv[:, :, 0][inside & ~free], minlength=180)[:180].astype(float)
+    ripeness = float(hist @ lut / hist.sum())
+    mean_hue = _circular_mean_hue(hist)
     hull_area = float(cv2.contourArea(cv2.convexHull(outer)))
     solidity = float(area / hull_area) if hull_area > 0 else 0.0
     all_edges = crack_points(inside, (x0, y0))
@@ -362,8 +389,13 @@ def _describe_blob(
         edges = all_edges
         ell = _fit_ellipse(edges, params.min_fit_points)
     visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
+    contrast = edge_contrast(raw_rgb, edges)
     if stage == UNRIPE:
-        if ell is None:
+        if (
+            ell is None
+            or contrast < params.unripe_min_edge_contrast
+            or len(edges) < params.unripe_min_outline_fraction * len(all_edges)
+        ):
             return None
         ratio = ell.semi_major / ell.semi_minor
         rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) / np.sqrt(
@@ -392,6 +424,7 @@ def _describe_blob(
         ellipse=ell,
         visibility=visibility,
         solidity=solidity,
+        edge_contrast=contrast,
         touches_border=bool(touches),
         mask=inside,
         mask_origin=(x0, y0),

@@ -65,25 +65,52 @@ MAX_STEPS_PER_TICK = 240  # bounded catch-up per timer callback (1 s of sim at 2
 
 @dataclass(frozen=True)
 class SimBridgeParams:
-    scenario: str = field(default="greenhouse_tomato", metadata=param("scenario name (config/scenarios/NAME.yaml)"))
+    scenario: str = field(
+        default="greenhouse_tomato", metadata=param("scenario name (config/scenarios/NAME.yaml)")
+    )
     seed: int = field(default=0, metadata=param("scenario seed", range=(0, 2**31 - 1)))
     scenario_overrides: str = field(
-        default="", metadata=param("YAML mapping merged into the scenario file, e.g. '{params: {aisles: 2}}'")
+        default="", metadata=param("YAML mapping (as a string) merged into the scenario file, e.g. "
+                                             "-p scenario_overrides:=\"'{params: {aisles: 2}}'\"")
     )
-    config_dir: str = field(default="", metadata=param("directory with robot.yaml and scenarios/ ('' = default)"))
+    config_dir: str = field(
+        default="", metadata=param("directory with robot.yaml and scenarios/ ('' = default)")
+    )
     renderer: str = field(default="auto", metadata=param("renderer", choices=("auto", "egl", "tiny")))
-    physics_rate_hz: float = field(default=240.0, metadata=param("fixed physics rate (Hz)", range=(60.0, 2000.0)))
-    rtf: float = field(default=1.0, metadata=param("real-time factor to pace to; 0 free-runs", range=(0.0, 20.0)))
-    clock_rate_hz: float = field(default=100.0, metadata=param("/clock rate (Hz of sim time)", range=(100.0, 1000.0)))
-    joint_state_rate_hz: float = field(default=100.0, metadata=param("joint_states rate (Hz)", range=(1.0, 500.0)))
+    physics_rate_hz: float = field(
+        default=240.0, metadata=param("fixed physics rate (Hz)", range=(60.0, 2000.0))
+    )
+    rtf: float = field(
+        default=1.0, metadata=param("real-time factor to pace to; 0 free-runs", range=(0.0, 20.0))
+    )
+    clock_rate_hz: float = field(
+        default=100.0, metadata=param("/clock rate (Hz of sim time)", range=(100.0, 1000.0))
+    )
+    joint_state_rate_hz: float = field(
+        default=100.0, metadata=param("joint_states rate (Hz)", range=(1.0, 500.0))
+    )
     tf_rate_hz: float = field(default=50.0, metadata=param("/tf and odom rate (Hz)", range=(1.0, 500.0)))
-    photoelectric_rate_hz: float = field(default=100.0, metadata=param("photoelectric rate (Hz)", range=(1.0, 500.0)))
-    fruits_rate_hz: float = field(default=2.0, metadata=param("sim/fruits truth rate (Hz)", range=(0.0, 50.0)))
-    diagnostics_rate_hz: float = field(default=1.0, metadata=param("diagnostics rate (Hz, wall)", range=(0.1, 10.0)))
-    stereo_rate_hz: float = field(default=1.0, metadata=param("stereo pair rate (Hz, sim)", range=(0.0, 30.0)))
-    fixed_camera_rate_hz: float = field(default=2.0, metadata=param("fixed camera rate (Hz, sim)", range=(0.0, 30.0)))
-    hand_camera_rate_hz: float = field(default=10.0, metadata=param("hand camera rate (Hz, sim)", range=(0.0, 60.0)))
-    cmd_vel_timeout_s: float = field(default=0.5, metadata=param("chassis watchdog (s, sim)", range=(0.05, 10.0)))
+    photoelectric_rate_hz: float = field(
+        default=100.0, metadata=param("photoelectric rate (Hz)", range=(1.0, 500.0))
+    )
+    fruits_rate_hz: float = field(
+        default=2.0, metadata=param("sim/fruits truth rate (Hz)", range=(0.0, 50.0))
+    )
+    diagnostics_rate_hz: float = field(
+        default=1.0, metadata=param("diagnostics rate (Hz, wall)", range=(0.1, 10.0))
+    )
+    stereo_rate_hz: float = field(
+        default=1.0, metadata=param("stereo pair rate (Hz, sim)", range=(0.0, 30.0))
+    )
+    fixed_camera_rate_hz: float = field(
+        default=2.0, metadata=param("fixed camera rate (Hz, sim)", range=(0.0, 30.0))
+    )
+    hand_camera_rate_hz: float = field(
+        default=10.0, metadata=param("hand camera rate (Hz, sim)", range=(0.0, 60.0))
+    )
+    cmd_vel_timeout_s: float = field(
+        default=0.5, metadata=param("chassis watchdog (s, sim)", range=(0.05, 10.0))
+    )
     arm_command_timeout_s: float = field(
         default=0.2, metadata=param("arm velocity watchdog (s, sim)", range=(0.02, 10.0))
     )
@@ -108,25 +135,40 @@ class SimBridge(Node):
         if overrides is not None and not isinstance(overrides, dict):
             raise ParameterError("parameter 'scenario_overrides': must be a YAML mapping")
         try:
-            self.world = World(c.scenario, c.seed, config_dir=c.config_dir or None, renderer=c.renderer,
-                               time_step=1.0 / c.physics_rate_hz, overrides=overrides)
+            self.world = World(
+                c.scenario,
+                c.seed,
+                config_dir=c.config_dir or None,
+                renderer=c.renderer,
+                time_step=1.0 / c.physics_rate_hz,
+                overrides=overrides,
+            )
         except WorldConfigError as exc:
             raise ParameterError(f"parameter 'scenario' ({c.scenario}): {exc}") from exc
         w = self.world
         self.get_logger().info(
             f"scenario {c.scenario!r} seed {c.seed}: {len(w.fruits())} fruit, renderer {w.renderer_name}, "
-            f"{c.physics_rate_hz:.0f} Hz physics, rtf {c.rtf}")
+            f"{c.physics_rate_hz:.0f} Hz physics, rtf {c.rtf}"
+        )
         self.paused = c.start_paused
-        self.pacer = Pacer(c.rtf, w.time_step, free_run_chunk=max(1, int(math.ceil(c.physics_rate_hz / c.clock_rate_hz))))
+        self.pacer = Pacer(
+            c.rtf, w.time_step, free_run_chunk=max(1, int(math.ceil(c.physics_rate_hz / c.clock_rate_hz)))
+        )
         self.cmd_vel_dog = Watchdog(c.cmd_vel_timeout_s)
         self.arm_dog = Watchdog(c.arm_command_timeout_s)
         self.throttle = Throttle(2.0)
         self.plan = None
-        self.gates = {"joint_states": RateGate(c.joint_state_rate_hz), "tf": RateGate(c.tf_rate_hz),
-                      "photoelectric": RateGate(c.photoelectric_rate_hz), "fruits": RateGate(c.fruits_rate_hz),
-                      "stereo": RateGate(c.stereo_rate_hz), "fixed_camera": RateGate(c.fixed_camera_rate_hz),
-                      "hand_camera": RateGate(c.hand_camera_rate_hz)}
+        self.gates = {
+            "joint_states": RateGate(c.joint_state_rate_hz),
+            "tf": RateGate(c.tf_rate_hz),
+            "photoelectric": RateGate(c.photoelectric_rate_hz),
+            "fruits": RateGate(c.fruits_rate_hz),
+            "stereo": RateGate(c.stereo_rate_hz),
+            "fixed_camera": RateGate(c.fixed_camera_rate_hz),
+            "hand_camera": RateGate(c.hand_camera_rate_hz),
+        }
         self.diag_gate = RateGate(c.diagnostics_rate_hz)
+        self.clock_gate = RateGate(c.clock_rate_hz)
         self.render_ms: dict[str, deque[float]] = {cam: deque(maxlen=30) for cam, _ in CAMERA_GROUPS}
         self.steps_window: deque[tuple[float, int]] = deque(maxlen=400)
 
@@ -141,13 +183,21 @@ class SimBridge(Node):
         self.cam_pubs: dict[str, list[tuple[str, Any, Any]]] = {}
         for key, members in CAMERA_GROUPS:
             self.cam_pubs[key] = [
-                (name, self.create_publisher(Image, f"{ns}/image_raw", qos.SENSOR),
-                 self.create_publisher(CameraInfo, f"{ns}/camera_info", qos.CAMERA_INFO))
-                for name, ns in members]
+                (
+                    name,
+                    self.create_publisher(Image, f"{ns}/image_raw", qos.SENSOR),
+                    self.create_publisher(CameraInfo, f"{ns}/camera_info", qos.CAMERA_INFO),
+                )
+                for name, ns in members
+            ]
 
         self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, qos.COMMAND)
-        self.create_subscription(Float64MultiArray, "arm_controller/commands", self.on_arm_velocity, qos.COMMAND)
-        self.create_subscription(JointTrajectory, "arm_controller/joint_trajectory", self.on_trajectory, qos.COMMAND)
+        self.create_subscription(
+            Float64MultiArray, "arm_controller/commands", self.on_arm_velocity, qos.COMMAND
+        )
+        self.create_subscription(
+            JointTrajectory, "arm_controller/joint_trajectory", self.on_trajectory, qos.COMMAND
+        )
         self.create_subscription(Float64, "gripper/command", self.on_gripper, qos.COMMAND)
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.create_service(SetBool, "sim/pause", self.on_pause)
@@ -174,14 +224,20 @@ class SimBridge(Node):
     def on_cmd_vel(self, msg: TwistStamped) -> None:
         t = msg.twist
         try:
-            v = finite_vector([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z], 6, "cmd_vel")
+            v = finite_vector(
+                [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z], 6, "cmd_vel"
+            )
         except CommandRejected as exc:
             self.reject("cmd_vel", exc)
             return
         if np.any(v[[1, 2, 3, 4]] != 0.0) and self.throttle.allow("cmd_vel:holonomic", time.monotonic()):
-            self.get_logger().warning("cmd_vel: the chassis is differential; only linear.x and angular.z are used")
+            self.get_logger().warning(
+                "cmd_vel: the chassis is differential; only linear.x and angular.z are used"
+            )
         vx, wz = self.world.set_base_twist(float(v[0]), float(v[5]))
-        self.warn_clamped("cmd_vel", [n for n, a, b in (("linear.x", v[0], vx), ("angular.z", v[5], wz)) if a != b])
+        self.warn_clamped(
+            "cmd_vel", [n for n, a, b in (("linear.x", v[0], vx), ("angular.z", v[5], wz)) if a != b]
+        )
         self.cmd_vel_dog.feed(self.world.time_s)
 
     def on_arm_velocity(self, msg: Float64MultiArray) -> None:
@@ -206,8 +262,15 @@ class SimBridge(Node):
             return
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
         try:
-            plan, clamped = make_plan(list(msg.joint_names), times, [list(p.positions) for p in msg.points],
-                                      w.joint_positions(), w.time_s, w.joint_lower, w.joint_upper)
+            plan, clamped = make_plan(
+                list(msg.joint_names),
+                times,
+                [list(p.positions) for p in msg.points],
+                w.joint_positions(),
+                w.time_s,
+                w.joint_lower,
+                w.joint_upper,
+            )
         except CommandRejected as exc:
             self.reject("arm_controller/joint_trajectory", exc)
             return
@@ -230,7 +293,7 @@ class SimBridge(Node):
         self.plan = None
         self.cmd_vel_dog.reset()
         self.arm_dog.reset()
-        for g in self.gates.values():
+        for g in [*self.gates.values(), self.clock_gate]:
             g.reset()
         self.pacer.anchor(time.monotonic(), self.world.time_s)
         self.world.events()
@@ -257,12 +320,15 @@ class SimBridge(Node):
                 if self.plan is not None:
                     w.command_joint_positions(self.plan.sample(w.time_s))
                 w.step()
+                if self.clock_gate.due(w.time_s):  # >= clock_rate_hz of sim time, even in catch-up ticks
+                    self.clock_pub.publish(Clock(clock=_stamp(w.time_s)))
             self.steps_window.append((wall, n))
             self.pacer.record(wall, w.time_s)
             self.check_watchdogs()
         now = w.time_s
         stamp = _stamp(now)
-        self.clock_pub.publish(Clock(clock=stamp))
+        if self.paused:
+            self.clock_pub.publish(Clock(clock=stamp))  # time stands still, but late joiners get it
         if self.gates["joint_states"].due(now):
             self.publish_joint_states(stamp)
         if self.gates["tf"].due(now):
@@ -323,8 +389,9 @@ class SimBridge(Node):
         odom.header.frame_id = "odom"
         odom.child_frame_id = "base_link"
         odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
-        q = matrix_to_quaternion(np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0],
-                                           [0, 0, 1.0]]))
+        q = matrix_to_quaternion(
+            np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1.0]])
+        )
         o = odom.pose.pose.orientation
         o.x, o.y, o.z, o.w = (float(a) for a in q)
         odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, wz
@@ -335,7 +402,9 @@ class SimBridge(Node):
 
     def publish_static_tf(self) -> None:
         now = _stamp(self.world.time_s)
-        self.tf.send_static([stamped(p, c, t, now) for p, c, t in self.world.frame_tree_transforms(static=True)])
+        self.tf.send_static(
+            [stamped(p, c, t, now) for p, c, t in self.world.frame_tree_transforms(static=True)]
+        )
 
     def publish_beam(self, stamp: TimeMsg) -> None:
         d = self.world.robot_config.gripper.beam_trigger_distance
@@ -350,8 +419,15 @@ class SimBridge(Node):
         msg.header.stamp = stamp
         msg.header.frame_id = "map"
         for f in self.world.fruits():
-            fr = Fruit(id=f.id, diameter=float(f.diameter_m), ripeness=float(f.ripeness), stage=int(f.stage),
-                       confidence=1.0, source="truth", state=int(f.state))
+            fr = Fruit(
+                id=f.id,
+                diameter=float(f.diameter_m),
+                ripeness=float(f.ripeness),
+                stage=int(f.stage),
+                confidence=1.0,
+                source="truth",
+                state=int(f.state),
+            )
             fr.position.x, fr.position.y, fr.position.z = f.position
             msg.fruits.append(fr)
         self.fruits_pub.publish(msg)
@@ -378,13 +454,23 @@ class SimBridge(Node):
         level = DiagnosticStatus.OK
         if not self.paused and target > 0 and (not math.isfinite(rtf) or rtf < 0.9 * target):
             level = DiagnosticStatus.WARN
-        vals = {"rtf_target": target, "rtf_achieved": rtf, "physics_hz_achieved": physics_hz,
-                "sim_time_s": self.world.time_s, "paused": self.paused, "renderer": self.world.renderer_name}
+        vals = {
+            "rtf_target": target,
+            "rtf_achieved": rtf,
+            "physics_hz_achieved": physics_hz,
+            "sim_time_s": self.world.time_s,
+            "paused": self.paused,
+            "renderer": self.world.renderer_name,
+        }
         for cam, ms in self.render_ms.items():
             vals[f"render_ms_median.{cam}"] = statistics.median(ms) if ms else math.nan
-        status = DiagnosticStatus(level=level, name="sim_bridge: simulation", hardware_id="pybullet",
-                                  message=f"rtf {rtf:.2f} (target {target})",
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in vals.items()])
+        status = DiagnosticStatus(
+            level=level,
+            name="sim_bridge: simulation",
+            hardware_id="pybullet",
+            message=f"rtf {rtf:.2f} (target {target})",
+            values=[KeyValue(key=k, value=str(v)) for k, v in vals.items()],
+        )
         self.diag_pub.publish(DiagnosticArray(header=Header(stamp=stamp), status=[status]))
 
     def destroy_node(self) -> None:

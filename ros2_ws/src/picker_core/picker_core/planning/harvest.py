@@ -110,7 +110,8 @@ class HarvestConfig:
         if not 0.0 < self.stop_tolerance_m <= 0.05:
             raise PlanningConfigError(f"stop_tolerance_m must be in (0, 0.05], got {self.stop_tolerance_m}")
         if not 0.0 <= self.window_margin_m < 0.5 * (self.box.x_max - self.box.x_min):
-            raise PlanningConfigError(f"window_margin_m {self.window_margin_m} must be >= 0 and leave a window")
+            raise PlanningConfigError(
+                f"window_margin_m {self.window_margin_m} must be >= 0 and leave a window")
         if not self.survey_spacing_m > self.stop_tolerance_m:
             raise PlanningConfigError("survey_spacing_m must exceed stop_tolerance_m")
         for name in ("max_observation_range_m", "lift_tolerance_m", "lift_timeout_s", "survey_timeout_s",
@@ -580,8 +581,8 @@ class HarvestManager:
             self._survey = None
             if sv.arrays == 0:
                 # Perception silent: do not drive blind; survey again (the status says why).
-                self.message = f"no fruit arrays from {', '.join(c.sources)}: surveying again"
                 self._start_survey(t_s)
+                self.message = f"no fruit arrays from {', '.join(c.sources)}: surveying again"
                 return False
             leg = self.current_leg
             assert leg is not None and self._pose is not None

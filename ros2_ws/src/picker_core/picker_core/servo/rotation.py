@@ -29,8 +29,8 @@ def pointing_error(estimate_cam: ArrayLike) -> FloatArray:
     if not (math.isfinite(n) and n > 0.0):
         raise ServoError(f"target direction must be finite and non-zero, got {m}")
     m = m / n
-    c = np.cross(m, Z_AXIS)
-    s = float(np.linalg.norm(c))
+    c = np.array([m[1], -m[0], 0.0])  # m x z
+    s = math.hypot(float(m[0]), float(m[1]))
     theta = math.atan2(s, float(m[2]))
     if s < 1e-12:
         if m[2] > 0:

@@ -78,11 +78,15 @@ class _Graph:
             pass
 
     def close(self) -> None:
-        try:
-            self._executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-        finally:
-            self._rclpy.try_shutdown()
+        """Shut the context down first (wakes the spinning executor), join it, then destroy the node: any
+        other order leaves a C++ thread running at exit ("terminate called without an active exception")."""
+        self._rclpy.try_shutdown()
+        self._thread.join(timeout=3.0)
+        self._executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+
+    def ok(self) -> bool:
+        return bool(self._rclpy.ok())
 
     def __enter__(self) -> _Graph:
         return self
@@ -230,7 +234,7 @@ def topic_echo(args: argparse.Namespace) -> int:
 
         g.node.create_subscription(cls, topic, on_msg, qos)
         deadline = None if args.timeout is None else time.monotonic() + args.timeout
-        while not done.is_set():
+        while not done.is_set() and g.ok():
             if deadline is not None and time.monotonic() > deadline:
                 break
             done.wait(0.1)
@@ -292,21 +296,24 @@ def topic_hz(args: argparse.Namespace) -> int:
     with _Graph(args) as g:
         types: list[str] = []
         warned = False
-        while not types:
+        while not types and g.ok():  # as the genuine verb: wait for a publisher until Ctrl-C
             types = g.topic_types(topic)
             if not types and not warned:
                 print(f"WARNING: topic [{topic}] does not appear to be published yet")
                 warned = True
+        if not types:
+            return 0
         cls = message_class(types[0])
         stats = _HzStats(args.window_size)
         clock = Clock(clock_type=ClockType.SYSTEM_TIME) if args.use_wtime else g.node.get_clock()
         g.node.create_subscription(cls, topic, lambda _m: stats.tick(clock.now().nanoseconds),
                                    qos_profile_sensor_data, raw=True)  # fmt: skip
-        while True:
+        while g.ok():
             time.sleep(0.05)
             line = stats.report()
             if line:
                 print(line, flush=True)
+    return 0
 
 
 def topic_info(args: argparse.Namespace) -> int:
@@ -374,13 +381,13 @@ def topic_pub(args: argparse.Namespace) -> int:
         if wait_subs:
             print(f"Waiting for at least {wait_subs} matching subscription(s)...")
             deadline = time.monotonic() + args.max_wait_time_secs if args.max_wait_time_secs else math.inf
-            while pub.get_subscription_count() < wait_subs and time.monotonic() < deadline:
+            while pub.get_subscription_count() < wait_subs and time.monotonic() < deadline and g.ok():
                 time.sleep(0.05)
         print("publisher: beginning loop")
         count = 0
         period = 1.0 / args.rate
         next_t = time.monotonic()
-        while True:
+        while g.ok():
             count += 1
             pub.publish(msg)
             if args.print_nth and (count - 1) % args.print_nth == 0:

@@ -1,0 +1,44 @@
+# Parameters of the `chassis_planner` node (picker_planning/chassis_planner_node.py), ros2 params-file format.
+# Geometry (pick box, lift range, arm base height, joint speeds) comes from robot.yaml; the greenhouse map
+# (aisle centre lines, x extent) must match the scenario: greenhouse_tomato has aisle k at y = 0.8 k and
+# fruit at x = 0.1 .. aisle_length - 0.1, so aisles run from x = -1.1 (the first reliable survey view
+# starts 1.05 m ahead of the arm base) to aisle_length + 1.1 (the same for the way back).
+/**:
+  ros__parameters:
+    global_source: stereo         # stereo | fixed | both (fused)
+    aisle_centres_y: [0.0]        # map y of each aisle, in cruise order
+    aisle_x_range: [-1.1, 7.1]    # map x of the aisle ends (m)
+    serpentine: true
+    pick_order: shi               # shi (right A..B, then left D..C) | optimised (shortest joint-space tour)
+    # Survey: the stereo camera rides on the lift (z = 0.15 + lift) and sees +-16.7 deg vertically; these
+    # three heights cover fruit at 0.30-1.60 m from 1.05 m to 1.8 m ahead of the arm base.
+    survey_lifts: [0.35, 0.80, 1.20]
+    survey_spacing_m: 0.75        # <= the depth of that reliably covered band
+    max_observation_range_m: 2.2
+    window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
+    lateral_slack_m: 0.03
+    lift_tolerance_m: 0.01
+    lift_settle_s: 0.3
+    lift_timeout_s: 6.0
+    survey_timeout_s: 4.0
+    odom_timeout_s: 0.5
+    stop_tolerance_m: 0.01
+    max_attempts: 2
+    retry_codes: [LOST_TARGET, TIMEOUT, GRIP_FAILED, DROPPED]
+    pick_timeout_s: 120.0
+    max_speed: 0.5                # <= robot.yaml chassis.max_linear_speed
+    max_accel: 0.5                # <= robot.yaml chassis.max_linear_accel
+    max_yaw_rate: 0.8
+    max_yaw_accel: 2.0
+    gate_m: [0.05, 0.035, 0.035]  # association gate (map x = aisle / depth direction, y, z)
+    stereo_sigma_1m: 0.01
+    fixed_sigma_1m: 0.02
+    min_confidence: 0.05
+    min_observations: 1
+    reach_check: true
+    control_rate_hz: 20.0
+    status_rate_hz: 2.0
+    map_frame: map
+    base_frame: base_link
+    autostart: false
+    robot_config_dir: ""

@@ -1,0 +1,445 @@
+"""arm_servo: server of the `arm/pick` action (picker_interfaces/action/Pick), a thin adapter.
+
+The pick itself is the pure state machine picker_core.servo.pick_fsm.PickSequencer (pre-position,
+rotation stage, visual servo, contact, grasp, detach, store, release, retreat); the hand-camera features
+come from picker_core.servo.features (the shared segmentation). This node converts messages once, calls
+the core at `control_rate_hz`, and publishes what it returns.
+
+Topics (relative names): subscribes joint_states, hand_camera/image_raw, hand_camera/camera_info,
+gripper/photoelectric (sensor_msgs/Range, REP 117: -inf = blocked), gripper/state; publishes
+arm_controller/commands (Float64MultiArray, 5 joint velocities: lift, waist, shoulder, elbow, wrist),
+arm_controller/joint_trajectory (JointTrajectory), arm/servo_state (ServoState, every control step).
+Clients of gripper/arm (SetBool) and gripper/release (Trigger).
+Goals: position in header.frame_id (base_link or empty; other frames through /tf). A target the IK cannot
+reach is accepted and finished at once with code UNREACHABLE before anything moves (so the client gets the
+code); a goal while another pick runs is rejected. Cancel works in every phase (the arm stops).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from picker_common import qos
+from picker_common.images import camera_from_info, image_to_rgb
+from picker_common.node_main import run_node
+from picker_common.params import ParameterError, declare_params, param
+from picker_common.tf import TfListener
+from picker_core.camera import PinholeCamera
+from picker_core.kinematics import JOINT_NAMES, ArmGeometry, KinematicsError, UnreachableError
+from picker_core.servo.features import HandFeatureParams, hand_features
+from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller
+from picker_core.servo.loop import LoopParams
+from picker_core.servo.pick import PickParams
+from picker_core.servo.pick_fsm import (
+    CANCELED,
+    UNREACHABLE,
+    PickInputs,
+    PickOutputs,
+    PickSequencer,
+    SequencerParams,
+)
+from picker_core.servo.types import ImageFeatures, ServoError
+from picker_core.transforms import TransformError, apply
+from picker_interfaces.action import Pick
+from picker_interfaces.msg import GripperState, ServoState
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState, Range
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+FEEDBACK_PERIOD_S = 0.2  # action feedback at most 5 Hz (plus every phase change)
+
+
+@dataclass(frozen=True)
+class ArmServoParams:
+    controller: str = field(default="mehta_tsmc", metadata=param("servo law", choices=CONTROLLERS))
+    gains: str = field(default="", metadata=param("gain overrides of the law, 'name=value,name=value'"))
+    control_rate_hz: float = field(
+        default=30.0, metadata=param("servo control rate (Hz)", range=(30.0, 200.0))
+    )
+    robot_config: str = field(
+        default="", metadata=param("robot.yaml path ('' = $PICKER_ROOT/config/robot.yaml)")
+    )
+    camera_timeout_s: float = field(
+        default=0.3, metadata=param("hand camera silence -> zero velocity (s)", range=(0.05, 5.0))
+    )
+    lost_timeout_s: float = field(
+        default=1.0, metadata=param("target unseen -> re-run rotation stage (s)", range=(0.1, 10.0))
+    )
+    servo_timeout_s: float = field(
+        default=20.0, metadata=param("servo stage time limit (s)", range=(1.0, 120.0))
+    )
+    pre_standoff_m: float = field(
+        default=0.10,
+        metadata=param("fruit distance ahead of the palm after pre-positioning (m)", range=(0.06, 0.3)),
+    )
+    trajectory_speed_fraction: float = field(
+        default=0.5, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
+    )
+    grasp_timeout_s: float = field(
+        default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0))
+    )
+    bin_x: float = field(default=-0.21, metadata=param("bin centre x in base_link (m)", range=(-1.0, 1.0)))
+    bin_y: float = field(default=0.0, metadata=param("bin centre y in base_link (m)", range=(-1.0, 1.0)))
+    base_frame: str = field(default="base_link", metadata=param("frame of the arm kinematics"))
+
+
+def _default_robot_yaml() -> Path:
+    root = os.environ.get("PICKER_ROOT")
+    if root:
+        return Path(root) / "config" / "robot.yaml"
+    for parent in Path(__file__).resolve().parents:
+        if (parent / "config" / "robot.yaml").is_file():
+            return parent / "config" / "robot.yaml"
+    raise ParameterError("parameter 'robot_config': empty and $PICKER_ROOT is not set")
+
+
+def _gain_overrides(text: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError("missing '='")
+            out[name.strip()] = float(value)
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'gains': bad entry {item!r} ({exc})") from exc
+    return out
+
+
+class ArmServoNode(Node):
+    def __init__(self) -> None:
+        super().__init__("arm_servo")
+        self.cfg = declare_params(self, ArmServoParams)
+        try:
+            self.geom = ArmGeometry.from_yaml(self.cfg.robot_config or _default_robot_yaml())
+            self.gains = gains_with(self.cfg.controller, _gain_overrides(self.cfg.gains))
+        except (KinematicsError, ServoError) as exc:
+            raise ParameterError(str(exc)) from exc
+        self.period = 1.0 / self.cfg.control_rate_hz
+        self.seq_params = SequencerParams(
+            pick=PickParams(pre_standoff_m=self.cfg.pre_standoff_m, bin_xy=(self.cfg.bin_x, self.cfg.bin_y)),
+            loop=LoopParams(
+                camera_timeout_s=self.cfg.camera_timeout_s,
+                lost_timeout_s=self.cfg.lost_timeout_s,
+                servo_timeout_s=self.cfg.servo_timeout_s,
+            ),
+            trajectory_speed_fraction=self.cfg.trajectory_speed_fraction,
+            grasp_timeout_s=self.cfg.grasp_timeout_s,
+            control_period_s=self.period,
+        )
+        self.features_params = HandFeatureParams()
+
+        self._lock = threading.Lock()
+        self._q: np.ndarray | None = None
+        # Hand camera model: robot.yaml's until camera_info arrives (the laws take the model at goal time).
+        self._camera: PinholeCamera = self._nominal_camera()
+        self._features: ImageFeatures | None = None
+        self._fills_view = False
+        self._last_image_t: float | None = None
+        self._beam_blocked = False
+        self._gripper_state: int | None = None
+        self._seq: PickSequencer | None = None
+        self._fruit_id = ""
+        self._anchor: tuple[float, float] | None = None
+        self._diameter = math.nan
+        self._out: PickOutputs | None = None
+
+        sensors = ReentrantCallbackGroup()
+        control = MutuallyExclusiveCallbackGroup()
+        self.tf = TfListener(self)
+        self.create_subscription(
+            JointState, "joint_states", self._on_joints, qos.STATE, callback_group=sensors
+        )
+        self.create_subscription(
+            Image,
+            "hand_camera/image_raw",
+            self._on_image,
+            qos.SENSOR,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
+        self.create_subscription(
+            CameraInfo, "hand_camera/camera_info", self._on_info, qos.CAMERA_INFO, callback_group=sensors
+        )
+        self.create_subscription(
+            Range, "gripper/photoelectric", self._on_beam, qos.SENSOR, callback_group=control
+        )
+        self.create_subscription(
+            GripperState, "gripper/state", self._on_gripper, qos.STATE, callback_group=sensors
+        )
+        self.pub_cmd = self.create_publisher(Float64MultiArray, "arm_controller/commands", qos.COMMAND)
+        self.pub_traj = self.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
+        self.pub_state = self.create_publisher(ServoState, "arm/servo_state", qos.STATE)
+        self.cli_arm = self.create_client(SetBool, "gripper/arm", callback_group=sensors)
+        self.cli_release = self.create_client(Trigger, "gripper/release", callback_group=sensors)
+        self.create_timer(self.period, self._on_timer, callback_group=control)
+        self.action = ActionServer(
+            self,
+            Pick,
+            "arm/pick",
+            execute_callback=self._execute,
+            goal_callback=self._on_goal,
+            cancel_callback=lambda _g: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup(),
+        )
+        self.get_logger().info(
+            f"arm_servo ready: controller {self.cfg.controller} at {self.cfg.control_rate_hz} Hz"
+        )
+
+    # ------------------------------------------------------------------------------------------ inputs
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_joints(self, msg: JointState) -> None:
+        idx = {n: i for i, n in enumerate(msg.name)}
+        if not all(n in idx for n in JOINT_NAMES) or len(msg.position) < len(msg.name):
+            return
+        q = np.array([msg.position[idx[n]] for n in JOINT_NAMES], dtype=float)
+        if np.all(np.isfinite(q)):
+            with self._lock:
+                self._q = q
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        try:
+            cam = camera_from_info(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"hand camera_info ignored: {exc}", throttle_duration_sec=5.0)
+            return
+        with self._lock:
+            self._camera = cam
+
+    def _on_image(self, msg: Image) -> None:
+        t = self._now()
+        with self._lock:
+            cam, anchor, seq, diameter = self._camera, self._anchor, self._seq, self._diameter
+            q = self._q
+            self._last_image_t = t
+        if seq is None:
+            return  # segment only while a pick runs (the camera's liveness is still tracked)
+        try:
+            rgb = image_to_rgb(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"hand image ignored: {exc}", throttle_duration_sec=5.0)
+            return
+        if anchor is None and seq is not None and q is not None:
+            anchor = seq.loop.predicted_uv(q)
+        obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t)
+        with self._lock:
+            self._features = obs.features
+            self._fills_view = obs.fills_view
+            if obs.features is not None:
+                self._anchor = (obs.features.u, obs.features.v)
+
+    def _on_beam(self, msg: Range) -> None:
+        # REP 117 fixed-distance sensor: -inf = something within range (blocked), +inf = clear.
+        blocked = math.isinf(msg.range) and msg.range < 0
+        with self._lock:
+            self._beam_blocked = blocked
+            servoing = self._out is not None and self._out.joint_velocity is not None
+        if blocked and servoing:
+            self._publish_velocity(np.zeros(5))  # stop at once; the control step confirms the contact
+
+    def _on_gripper(self, msg: GripperState) -> None:
+        with self._lock:
+            self._gripper_state = int(msg.state)
+
+    # ------------------------------------------------------------------------------------------ goals
+
+    def _on_goal(self, goal: Pick.Goal) -> GoalResponse:
+        p = goal.target.position
+        if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
+            self.get_logger().warn("pick goal rejected: non-finite target position")
+            return GoalResponse.REJECT
+        with self._lock:
+            busy = self._seq is not None
+        if busy:
+            self.get_logger().warn("pick goal rejected: another pick is running")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _target_in_base(self, goal: Pick.Goal) -> np.ndarray:
+        p = goal.target.position
+        pt = np.array([p.x, p.y, p.z], dtype=float)
+        frame = goal.header.frame_id or self.cfg.base_frame
+        if frame == self.cfg.base_frame:
+            return pt
+        return apply(self.tf.tree.lookup(self.cfg.base_frame, frame), pt)
+
+    def _execute(self, goal_handle: Any) -> Pick.Result:
+        goal: Pick.Goal = goal_handle.request
+        t0 = self._now()
+        result = Pick.Result()
+        with self._lock:
+            camera = self._camera
+        try:
+            target = self._target_in_base(goal)
+            law = make_controller(self.cfg.controller, camera, self.gains)
+            seq = PickSequencer(self.geom, camera, law, target, float(goal.target.diameter), self.seq_params)
+        except (UnreachableError, TransformError) as exc:
+            goal_handle.abort()
+            result.success, result.code, result.message = False, UNREACHABLE, str(exc)
+            result.duration = self._now() - t0
+            self.get_logger().warn(f"pick {goal.target.id!r}: {exc}")
+            return result
+        with self._lock:
+            self._seq, self._fruit_id, self._anchor = seq, goal.target.id, None
+            self._features, self._fills_view = None, False
+            self._diameter = float(goal.target.diameter) if goal.target.diameter > 0 else math.nan
+            self._out = None
+        last_phase = ""
+        last_fb = -math.inf
+        fb = Pick.Feedback()
+        try:
+            while True:
+                with self._lock:
+                    out = self._out
+                if goal_handle.is_cancel_requested:
+                    out = self._cancel(seq)
+                    goal_handle.canceled()
+                    result.code, result.message = CANCELED, "canceled"
+                    break
+                if out is not None and (out.phase.value != last_phase or out.servo is not None):
+                    fb.phase = out.phase.value
+                    if out.servo is not None and out.servo.command is not None:
+                        fb.pixel_error = float(out.servo.command.pixel_error)
+                        fb.depth_estimate = float(out.servo.command.depth_estimate)
+                        fb.time_bound = float(out.servo.time_bound)
+                    now = time.monotonic()
+                    if out.phase.value != last_phase or now - last_fb >= FEEDBACK_PERIOD_S:
+                        goal_handle.publish_feedback(fb)
+                        last_fb = now
+                    last_phase = out.phase.value
+                if out is not None and out.result is not None:
+                    code, message = out.result
+                    result.code, result.message, result.success = code, message, code == 0
+                    if code == 0:
+                        goal_handle.succeed()
+                    else:
+                        goal_handle.abort()
+                    break
+                time.sleep(min(0.02, self.period))
+        finally:
+            with self._lock:
+                self._seq = None
+                self._out = None
+        result.duration = self._now() - t0
+        self.get_logger().info(f"pick {goal.target.id!r}: code {result.code} ({result.message})")
+        return result
+
+    def _nominal_camera(self) -> PinholeCamera:
+        """Hand camera model from robot.yaml until the first camera_info arrives."""
+        import yaml  # noqa: PLC0415
+
+        path = self.cfg.robot_config or _default_robot_yaml()
+        hc = yaml.safe_load(Path(path).read_text())["hand_camera"]
+        return PinholeCamera.from_fov(
+            int(hc["width"]), int(hc["height"]), math.radians(float(hc["hfov_deg"]))
+        )
+
+    def _cancel(self, seq: PickSequencer) -> PickOutputs:
+        with self._lock:
+            out = seq.cancel()
+            self._out = out
+        self._apply(out)
+        return out
+
+    # ------------------------------------------------------------------------------------------ control
+
+    def _on_timer(self) -> None:
+        with self._lock:
+            seq = self._seq
+            if seq is None or seq.result is not None:
+                return
+            inp = PickInputs(
+                q=self._q,
+                features=self._features,
+                last_image_t=self._last_image_t,
+                fills_view=self._fills_view,
+                beam_blocked=self._beam_blocked,
+                gripper_state=self._gripper_state,
+            )
+        try:
+            out = seq.tick(self._now(), inp)
+        except (ServoError, KinematicsError) as exc:
+            self.get_logger().error(f"servo step failed: {exc}")
+            out = seq.cancel()
+        with self._lock:
+            self._out = out
+        self._apply(out)
+
+    def _apply(self, out: PickOutputs) -> None:
+        if out.trajectory is not None:
+            target, duration = out.trajectory
+            msg = JointTrajectory()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.joint_names = list(JOINT_NAMES)
+            pt = JointTrajectoryPoint()
+            pt.positions = [float(v) for v in target]
+            sec = int(duration)
+            pt.time_from_start = Duration(sec=sec, nanosec=int((duration - sec) * 1e9))
+            msg.points = [pt]
+            self.pub_traj.publish(msg)
+        if out.joint_velocity is not None:
+            self._publish_velocity(out.joint_velocity)
+        if out.arm_gripper is not None:
+            self._call(self.cli_arm, SetBool.Request(data=bool(out.arm_gripper)), "gripper/arm")
+        if out.release_gripper:
+            self._call(self.cli_release, Trigger.Request(), "gripper/release")
+        self._publish_state(out)
+
+    def _publish_velocity(self, qd: np.ndarray) -> None:
+        self.pub_cmd.publish(Float64MultiArray(data=[float(v) for v in qd]))
+
+    def _call(self, client: Any, request: Any, name: str) -> None:
+        if not client.service_is_ready():
+            self.get_logger().warn(f"{name} is not available", throttle_duration_sec=2.0)
+            return
+        future = client.call_async(request)
+        future.add_done_callback(lambda f: self._on_service_done(f, name))
+
+    def _on_service_done(self, future: Any, name: str) -> None:
+        res = future.result()
+        if res is not None and not res.success:
+            self.get_logger().warn(f"{name} refused: {res.message}")
+
+    def _publish_state(self, out: PickOutputs) -> None:
+        msg = ServoState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = "hand_camera_optical_frame"
+        msg.controller = self.cfg.controller
+        msg.phase = out.phase.value if out.servo is None else out.servo.phase.value
+        msg.fruit_id = self._fruit_id
+        msg.depth_estimate = math.nan
+        msg.pixel_error = math.nan
+        msg.time_bound = math.nan
+        step = out.servo
+        if step is not None and step.command is not None:
+            c = step.command
+            msg.e_omega = [float(v) for v in c.e_omega]
+            msg.e_v = [float(v) for v in c.e_v]
+            msg.pixel_error = float(c.pixel_error)
+            msg.depth_estimate = float(c.depth_estimate)
+            msg.time_bound = float(step.time_bound)
+        qd = out.joint_velocity if out.joint_velocity is not None else np.zeros(5)
+        msg.joint_velocity = [float(v) for v in qd]
+        self.pub_state.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ArmServoNode, args, threads=4)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,124 @@
+"""Issue 6: arm_servo as a real process against sim_bridge and gripper: a full pick, UNREACHABLE, cancel.
+
+The test plays the planner: it reads the fruit from sim/fruits (truth) and sends it, 1.2 cm off, as the
+goal's global estimate; the servo itself only sees hand-camera pixels.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from rosgraph import wait_for
+
+BRIDGE_ARGS = (
+    "-p", "scenario:=lab_box", "-p", "scenario_overrides:={params: {vertex: 2}}", "-p", "rtf:=1.0",
+    "-p", "hand_camera_rate_hz:=30.0", "-p", "stereo_rate_hz:=0.0", "-p", "fixed_camera_rate_hz:=0.0",
+)
+SIM_TIME = ("-p", "use_sim_time:=true")
+ESTIMATE_OFFSET = np.array([0.006, 0.008, -0.006])  # m, the global estimate's error
+
+
+class Client:
+    def __init__(self, node) -> None:  # noqa: ANN001
+        from picker_common import qos
+        from picker_interfaces.action import Pick
+        from picker_interfaces.msg import Event, FruitArray, ServoState
+        from rclpy.action import ActionClient
+        from sensor_msgs.msg import JointState
+
+        self.node = node
+        self.Pick = Pick
+        self.client = ActionClient(node, Pick, "arm/pick")
+        self.fruits: list = []
+        self.events: list[str] = []
+        self.states: list = []
+        self.joints: list = []
+        self.feedback: list[str] = []
+        node.create_subscription(FruitArray, "sim/fruits", lambda m: self.fruits.append(m), qos.STATE)
+        node.create_subscription(Event, "sim/events", lambda m: self.events.append(m.kind), qos.STATE)
+        node.create_subscription(ServoState, "arm/servo_state", self.states.append, qos.STATE)
+        node.create_subscription(JointState, "joint_states", self.joints.append, qos.STATE)
+
+    def goal(self, position, diameter: float = 0.07):  # noqa: ANN001, ANN201
+        g = self.Pick.Goal()
+        g.header.frame_id = "base_link"
+        g.target.id = "box_2"
+        g.target.position.x, g.target.position.y, g.target.position.z = (float(v) for v in position)
+        g.target.diameter = diameter
+        return g
+
+    def send(self, goal):  # noqa: ANN001, ANN201
+        wait_for(lambda: self.client.server_is_ready(), 30.0, self.node, "arm/pick action server")
+        fut = self.client.send_goal_async(goal, feedback_callback=lambda f: self.feedback.append(f.feedback.phase))
+        wait_for(fut.done, 10.0, self.node, "goal response")
+        handle = fut.result()
+        assert handle.accepted
+        return handle
+
+    def result(self, handle, timeout: float):  # noqa: ANN001, ANN201
+        fut = handle.get_result_async()
+        wait_for(fut.done, timeout, self.node, "pick result")
+        return fut.result().result
+
+    def q(self) -> np.ndarray:
+        js = self.joints[-1]
+        idx = {n: i for i, n in enumerate(js.name)}
+        names = ["lift_joint", "waist_joint", "shoulder_joint", "elbow_joint", "wrist_joint"]
+        return np.array([js.position[idx[n]] for n in names])
+
+
+@pytest.mark.timeout(300)
+def test_pick_unreachable_and_cancel(node, launch) -> None:
+    from picker_interfaces.action import Pick
+
+    c = Client(node)
+    launch("picker_sim", "sim_bridge", *BRIDGE_ARGS)
+    launch("picker_control", "gripper", *SIM_TIME)
+    launch("picker_control", "arm_servo", *SIM_TIME, "-p", "controller:=mehta_tsmc")
+    wait_for(lambda: c.fruits and c.joints, 60.0, node, "sim/fruits and joint_states")
+    truth = next(f for f in c.fruits[-1].fruits if f.id == "box_2")
+    fruit = np.array([truth.position.x, truth.position.y, truth.position.z])
+
+    # 1. A target the IK cannot reach: UNREACHABLE at once, and the arm does not move.
+    q0 = c.q()
+    handle = c.send(c.goal([0.0, -1.5, 1.0]))
+    res = c.result(handle, 20.0)
+    assert not res.success and res.code == Pick.Result.UNREACHABLE, res.message
+    assert "unreachable" in res.message
+    wait_for(lambda: len(c.joints) > 20, 10.0, node, "more joint_states")
+    assert np.max(np.abs(c.q() - q0)) < 1e-3
+
+    # 2. Cancel during the pre-position: the result is CANCELED and the arm stops.
+    c.feedback.clear()
+    handle = c.send(c.goal(fruit + ESTIMATE_OFFSET))
+    wait_for(lambda: "pre_position" in c.feedback, 20.0, node, "pre_position feedback")
+    cancel = handle.cancel_goal_async()
+    wait_for(cancel.done, 10.0, node, "cancel response")
+    res = c.result(handle, 20.0)
+    assert res.code == Pick.Result.CANCELED
+    q_stop = c.q()
+    t_end = time.monotonic() + 1.0
+    wait_for(lambda: time.monotonic() > t_end, 5.0, node, "one more second")
+    assert np.max(np.abs(c.q() - q_stop)) < 0.02
+
+    # 3. A full pick: pre-position, servo on pixels, grasp on the beam, detach, store, retreat.
+    c.feedback.clear()
+    c.states.clear()
+    c.events.clear()
+    handle = c.send(c.goal(fruit + ESTIMATE_OFFSET))
+    res = c.result(handle, 150.0)
+    assert res.success and res.code == Pick.Result.OK, f"{res.code}: {res.message}; phases {set(c.feedback)}"
+    for phase in ("pre_position", "servo", "grasp", "detach", "store", "retreat"):
+        assert phase in c.feedback, f"no {phase} feedback in {sorted(set(c.feedback))}"
+    servo = [s for s in c.states if s.phase in ("servo", "rotation", "blind_approach")]
+    assert len(servo) >= 10
+    stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in servo]
+    rate = (len(stamps) - 1) / max(stamps[-1] - stamps[0], 1e-6)
+    assert rate >= 25.0, f"arm/servo_state at {rate:.1f} Hz (sim time)"
+    speeds = np.array([s.joint_velocity for s in c.states])
+    assert np.all(np.abs(speeds) <= np.array([0.5, 1.5, 1.2, 1.5, 2.0]) + 1e-9)
+    assert all(math.isfinite(s.time_bound) for s in servo if s.phase == "servo")
+    wait_for(lambda: "fruit_in_bin" in c.events, 20.0, node, "fruit_in_bin event")

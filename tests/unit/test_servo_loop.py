@@ -1,0 +1,259 @@
+"""Issue 6: the servo loop end to end on a kinematic rig (rendered pixels -> features -> law -> joints),
+its bad-input rules, and the whole Pick state machine."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from picker_core.kinematics import UnreachableError
+from picker_core.servo.features import HandFeatureParams, hand_features
+from picker_core.servo.laws import make_controller
+from picker_core.servo.loop import LoopParams, Phase, ServoLoop
+from picker_core.servo.pick import PickParams, plan_for_target
+from picker_core.servo.pick_fsm import (
+    CANCELED,
+    DROPPED,
+    G_ARMED,
+    G_FAULT,
+    G_HOLDING,
+    G_OPEN,
+    GRIP_FAILED,
+    LOST_TARGET,
+    OK,
+    PickInputs,
+    PickPhase,
+    PickSequencer,
+)
+from picker_core.servo.rig import KinematicRig, render_sphere
+from picker_core.servo.types import ImageFeatures
+from servo_fixtures import GEOM, HAND
+
+DT = 1.0 / 30.0
+FRUIT = np.array([0.06, -0.41, 0.95])
+ESTIMATE = FRUIT + np.array([0.008, 0.010, -0.006])  # the global estimate is off by ~1.4 cm
+
+
+def pre_position(est: np.ndarray = ESTIMATE) -> np.ndarray:
+    return np.asarray(plan_for_target(GEOM, est, 0.07, PickParams()).solutions[0].q)
+
+
+def run_servo(name: str, seed: int = 0, t_max: float = 6.0) -> tuple[Phase, float, KinematicRig, float]:
+    rig = KinematicRig(GEOM, HAND, FRUIT, 0.035, pre_position())
+    loop = ServoLoop(GEOM, HAND, make_controller(name, HAND), ESTIMATE)
+    loop.start(0.0)
+    rng = np.random.default_rng(seed)
+    anchor = loop.predicted_uv(rig.q)
+    t, max_ratio = 0.0, 0.0
+    phase = loop.phase
+    for _ in range(int(t_max / DT)):
+        ho = hand_features(rig.image(rng, 2.0), HAND, HandFeatureParams(), anchor, 0.07, t)
+        if ho.features is not None:
+            anchor = (ho.features.u, ho.features.v)
+        st = loop.step(t, rig.q, DT, ho.features, t, rig.beam_blocked(), ho.fills_view)
+        max_ratio = max(max_ratio, float(np.max(np.abs(st.joint_velocity) / GEOM.max_speed_array)))
+        phase = st.phase
+        if phase in (Phase.CONTACT, Phase.LOST, Phase.TIMEOUT):
+            break
+        rig.step(st.joint_velocity, DT)
+        t += DT
+    return phase, t, rig, max_ratio
+
+
+@pytest.mark.parametrize("name", ["shi_p", "mehta_exp", "mehta_tsmc"])
+def test_each_law_centres_the_fruit_and_stops_on_the_beam(name: str) -> None:
+    phase, t, rig, max_ratio = run_servo(name)
+    c = rig.contact()
+    assert phase == Phase.CONTACT, f"{name} ended in {phase}"
+    assert c.centring_error_m < 0.003  # the issue's goal: median <= 3 mm
+    assert abs(c.stop_error_m) < 0.004  # stopped within a control step of the 1 cm trigger
+    assert not c.knocked
+    assert t < 4.0
+    assert max_ratio <= 1.0 + 1e-9  # commanded speeds never exceed the limits
+
+
+def test_hand_features_find_the_sphere_centre_even_when_cut_by_the_border() -> None:
+    for centre in ([0.01, -0.005, 0.12], [0.045, 0.02, 0.07]):  # whole / cut by the right border
+        c = np.array(centre)
+        img = render_sphere(HAND, c, 0.035)
+        ho = hand_features(img, HAND, HandFeatureParams(), None, 0.07)
+        assert ho.features is not None
+        uv = HAND.project(c)[0]
+        assert math.hypot(ho.features.u - uv[0], ho.features.v - uv[1]) < 1.5
+        assert ho.range_m == pytest.approx(float(np.linalg.norm(c)), rel=0.03)
+    close = render_sphere(HAND, [0, 0, 0.045], 0.035)  # 1 cm from the surface: the view is all fruit
+    ho = hand_features(close, HAND, HandFeatureParams(), None)
+    assert ho.fills_view and ho.features is None
+
+
+def loop_at_pre_position(name: str = "mehta_tsmc") -> tuple[ServoLoop, np.ndarray]:
+    loop = ServoLoop(GEOM, HAND, make_controller(name, HAND), ESTIMATE, LoopParams())
+    loop.start(0.0)
+    return loop, pre_position()
+
+
+def test_nan_features_are_ignored_and_silence_stops_the_arm() -> None:
+    loop, q = loop_at_pre_position()
+    good = ImageFeatures(u=170.0, v=110.0, area=20000.0)
+    st = loop.step(0.0, q, DT, good, 0.0, False)
+    assert np.any(st.joint_velocity != 0)
+    bad = ImageFeatures(u=math.nan, v=110.0, area=20000.0)
+    st = loop.step(0.03, q, DT, bad, 0.03, False)
+    assert st.note == "nan_features" and np.all(st.joint_velocity == 0) and st.phase == Phase.SERVO
+    # Hand camera silent for more than 0.3 s: zero velocities, whatever the features say.
+    st = loop.step(0.40, q, DT, good, 0.05, False)
+    assert st.note == "camera_silent" and np.all(st.joint_velocity == 0)
+    st = loop.step(0.41, q, DT, good, 0.40, False)
+    assert st.note != "camera_silent" and np.any(st.joint_velocity != 0)
+
+
+def test_target_unseen_for_more_than_a_second_is_lost() -> None:
+    loop, q = loop_at_pre_position()
+    t = 0.0
+    loop.step(t, q, DT, ImageFeatures(u=170.0, v=110.0, area=2e4), t, False)
+    phase = loop.phase
+    while t < 1.2:
+        t += DT
+        st = loop.step(t, q, DT, None, t, False)
+        phase = st.phase
+        assert np.all(st.joint_velocity == 0)
+    assert phase == Phase.LOST
+    assert loop.step(t + DT, q, DT, None, t, False).phase == Phase.LOST  # terminal until restarted
+    loop.start(t + DT)
+    assert loop.phase == Phase.ROTATION and loop.reruns == 1
+
+
+def test_rotation_stage_points_the_camera_at_the_estimate() -> None:
+    loop, q = loop_at_pre_position("mehta_exp")
+    rig = KinematicRig(GEOM, HAND, FRUIT, 0.035, q + np.array([0.0, 0.12, 0.05, 0.0, -0.08]))
+    t = 0.0
+    for _ in range(90):
+        st = loop.step(t, rig.q, DT, None, t, False)
+        if loop.phase != Phase.ROTATION:
+            break
+        rig.step(st.joint_velocity, DT)
+        t += DT
+    assert loop.phase == Phase.SERVO
+    e = loop.estimate_cam(rig.q)
+    assert math.atan2(math.hypot(e[0], e[1]), e[2]) <= LoopParams().rotation_tol_rad + 1e-9
+
+
+# ------------------------------------------------------------------------------------------- Pick FSM
+
+
+class FakeRobot:
+    """Joints follow trajectories instantly and velocities exactly; the gripper is scripted by the test."""
+
+    def __init__(self, q: np.ndarray) -> None:
+        self.q = q.copy()
+        self.gripper = G_OPEN
+        self.trajectories: list[np.ndarray] = []
+        self.arm_calls: list[bool] = []
+        self.releases = 0
+
+    def apply(self, out) -> None:  # noqa: ANN001
+        if out.trajectory is not None:
+            self.q = out.trajectory[0].copy()
+            self.trajectories.append(out.trajectory[0])
+        if out.joint_velocity is not None:
+            self.q = self.q + out.joint_velocity * DT
+        if out.arm_gripper is not None:
+            self.arm_calls.append(out.arm_gripper)
+            if out.arm_gripper:
+                self.gripper = G_ARMED
+        if out.release_gripper:
+            self.releases += 1
+            self.gripper = G_OPEN
+
+
+def inputs(robot: FakeRobot, t: float, seen: bool = True, beam: bool = False) -> PickInputs:
+    f = ImageFeatures(u=HAND.cx + 3, v=HAND.cy - 2, area=3e4) if seen else None
+    return PickInputs(q=robot.q, features=f, last_image_t=t, fills_view=False, beam_blocked=beam,
+                      gripper_state=robot.gripper)
+
+
+def test_pick_sequence_runs_every_phase_to_ok() -> None:
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07)
+    robot = FakeRobot(GEOM.mid_configuration())
+    phases: list[PickPhase] = []
+    t = 0.0
+    out = None
+    for k in range(400):
+        beam = seq.phase == PickPhase.SERVO and k > 20
+        out = seq.tick(t, inputs(robot, t, beam=beam))
+        robot.apply(out)
+        if seq.phase == PickPhase.GRASP and robot.gripper == G_ARMED:
+            robot.gripper = G_HOLDING  # the gripper node closed on the beam
+        if not phases or phases[-1] != out.phase:
+            phases.append(out.phase)
+        if out.result is not None:
+            break
+        t += DT
+    assert out is not None and out.result is not None and out.result[0] == OK
+    assert phases[:3] == [PickPhase.PRE_POSITION, PickPhase.SERVO, PickPhase.GRASP]
+    for p in (PickPhase.DETACH, PickPhase.STORE, PickPhase.RELEASE, PickPhase.RETREAT, PickPhase.DONE):
+        assert p in phases
+    assert robot.arm_calls == [True] and robot.releases == 1
+    assert len(robot.trajectories) == 4  # pre-position, detach, store, retreat
+    np.testing.assert_allclose(robot.trajectories[0], seq.q_pre)
+
+
+def test_unreachable_goal_fails_before_any_motion() -> None:
+    with pytest.raises(UnreachableError, match="reach"):
+        PickSequencer(GEOM, HAND, make_controller("shi_p", HAND), [0.0, 1.4, 1.0], 0.07)
+
+
+def test_lost_target_reruns_the_rotation_stage_once_then_gives_up() -> None:
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_exp", HAND), ESTIMATE, 0.07)
+    robot = FakeRobot(GEOM.mid_configuration())
+    t, out = 0.0, None
+    for _ in range(300):
+        out = seq.tick(t, inputs(robot, t, seen=False))
+        robot.apply(out)
+        if out.result is not None:
+            break
+        t += DT
+    assert out is not None and out.result is not None and out.result[0] == LOST_TARGET
+    assert len(robot.trajectories) == 2  # the pre-position, then its one re-run
+    assert robot.arm_calls[-1] is False  # the gripper is disarmed again
+    assert 2.0 < t < 5.0
+
+
+def test_cancel_stops_the_arm_in_any_phase() -> None:
+    seq = PickSequencer(GEOM, HAND, make_controller("shi_p", HAND), ESTIMATE, 0.07)
+    robot = FakeRobot(GEOM.mid_configuration())
+    for k in range(5):
+        robot.apply(seq.tick(k * DT, inputs(robot, k * DT)))
+    assert seq.phase == PickPhase.SERVO
+    out = seq.cancel()
+    assert out.result is not None and out.result[0] == CANCELED
+    assert out.joint_velocity is not None and np.all(out.joint_velocity == 0)
+    assert seq.tick(1.0, inputs(robot, 1.0)).result == out.result  # stays finished
+
+
+def test_grip_failure_and_drop_are_reported() -> None:
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07)
+    robot = FakeRobot(GEOM.mid_configuration())
+    t, out = 0.0, None
+    for _ in range(200):  # contact, but the gripper never reports HOLDING
+        out = seq.tick(t, inputs(robot, t, beam=seq.phase == PickPhase.SERVO))
+        robot.apply(out)
+        if out.result is not None:
+            break
+        t += DT
+    assert out is not None and out.result is not None and out.result[0] == GRIP_FAILED
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07)
+    robot = FakeRobot(GEOM.mid_configuration())
+    t = 0.0
+    for _ in range(200):
+        out = seq.tick(t, inputs(robot, t, beam=seq.phase == PickPhase.SERVO))
+        robot.apply(out)
+        if seq.phase == PickPhase.GRASP:
+            robot.gripper = G_HOLDING
+        if seq.phase == PickPhase.DETACH and robot.trajectories:
+            robot.gripper = G_FAULT  # the fruit slipped out while pulling
+        if out.result is not None:
+            break
+        t += DT
+    assert out.result is not None and out.result[0] == DROPPED
