@@ -20,7 +20,7 @@ MAX_TRAJECTORY_POINTS = 10_000
 
 
 class CommandRejected(WorldCommandError):
-    """A command was refused; `reason` is a short machine-friendly tag (non_finite, size, unknown_joint, ...)."""
+    """A command was refused; `reason` is a short tag (non_finite, size, unknown_joint, ...)."""
 
     def __init__(self, reason: str, message: str) -> None:
         super().__init__(message)

@@ -83,7 +83,9 @@ def write_obj(path: Path, parts: list[Triangles]) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_spheroid(path: Path, semi_axes: tuple[float, float, float], n_lat: int = 14, n_lon: int = 24) -> None:
+def write_spheroid(
+    path: Path, semi_axes: tuple[float, float, float], n_lat: int = 14, n_lon: int = 24
+) -> None:
     """UV spheroid with semi-axes (a, b, c) m baked into the vertices and exact ellipsoid normals.
 
     Baked rather than scaled with meshScale: the EGL plugin caches a mesh by file name and ignores the
@@ -105,10 +107,11 @@ def write_spheroid(path: Path, semi_axes: tuple[float, float, float], n_lat: int
         for j in range(n_lon):
             p0, p1 = i * n_lon + j, i * n_lon + (j + 1) % n_lon
             p2, p3 = p0 + n_lon, p1 + n_lon
+            # Counter-clockwise seen from outside (EGL culls back faces).
             if i > 0:
-                faces.append((p0, p1, p3))
+                faces.append((p0, p3, p1))
             if i < n_lat - 1:
-                faces.append((p0, p3, p2))
+                faces.append((p0, p2, p3))
     lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts]
     lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in norms]
     lines += [f"f {i + 1}//{i + 1} {j + 1}//{j + 1} {k + 1}//{k + 1}" for i, j, k in faces]

@@ -414,7 +414,7 @@ def _to_world(
     )
 
 
-# ---- generators: (name, params, rng, robot, start) -> (fruits, props, view placements, aisle centres) -----------
+# ---- generators: (name, params, rng, robot, start) -> (fruits, props, view placements, aisle centres)
 
 
 def _greenhouse(

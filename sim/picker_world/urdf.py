@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 from picker_world.robot_config import RobotConfig
 
-# Bin on the chassis rear, in base_link (m). Outside robot.yaml for now: only the sim and the drop pose use it.
+# Bin on the chassis rear, in base_link (m). Not in robot.yaml yet: only the sim and drop poses use it.
 BIN_CENTER_XY: tuple[float, float] = (-0.22, 0.0)
 BIN_SIZE_XYZ: tuple[float, float, float] = (0.24, 0.40, 0.15)  # inner length, width, wall height
 BIN_WALL = 0.01

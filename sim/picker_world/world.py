@@ -1,43 +1,47 @@
 """The PyBullet world: robot (from config/robot.yaml), seeded scenario, fruit life cycle, four cameras.
 
 Pure Python, no rclpy. One `World` owns one BulletClient (DIRECT) and steps physics at a fixed rate.
+Units SI (m, rad, s); frames per docs/ARCHITECTURE.md; `world_T_x` = pose of frame x in map.
 
-API (units SI: m, rad, s; frames per docs/ARCHITECTURE.md; `world_T_x` = pose of x in the map frame):
+Construction and time
+    World(scenario: str | Scenario, seed=0, *, config_dir=None, renderer="auto" | "egl" | "tiny",
+          time_step=1/240, overrides=None, fruit_physics=None)
+    .step(n=1) ; .time_s ; .time_step ; .renderer_name ; .close()  (also a context manager)
+Chassis (kinematic, accel-limited, exact odometry)
+    .base_pose() -> (x, y, yaw)            .base_twist() -> (vx, wz)
+    .set_base_twist(vx, wz) -> clamped     .teleport_base(x, y, yaw)   (tests / bench set-up)
+Arm (lift, waist, shoulder, elbow, wrist; values == Shi's D-H variables; JOINT_NAMES order)
+    .joint_positions() / .joint_velocities() -> (5,)   .joint_lower / .joint_upper / .joint_speed_limits
+    .command_joint_velocities(qd) -> clamped   velocity mode (speed limits, ranges, accel ramp)
+    .command_joint_positions(q) -> clamped     targets approached at the speed/accel limits
+    .hold_arm()                                stop where it is (the watchdog)
+    .reset_joint_positions(q)                  teleport (tests / bench set-up)
+Gripper and sensors
+    .command_gripper(closure 0..1) -> clamped  .finger_positions() / .finger_velocities() -> (left, right)
+    .gripper_closure() -> 0..1                 .photoelectric_blocked() -> bool  (ray along tool +x, 1 cm)
+Cameras (CAMERAS = stereo_left, stereo_right, fixed_camera, hand_camera)
+    .camera(name) -> PinholeCamera   the model camera_info is made from; pixels follow it exactly
+    .render(name) -> CameraFrame(camera, rgb uint8 HxWx3 row 0 = top, model, world_T_optical, time_s)
+    .mount(name) -> (parent frame, parent_T_optical)   static mounts for /tf_static
+Frames
+    .link_transform(frame) -> 4x4   map, odom, LINK_FRAMES, "<camera>_optical_frame"
+    .link_transforms(frames) -> {frame: 4x4}  ;  .frame_tree_transforms(static) -> [(parent, child, T)]
+Fruit (ground truth: for evaluation only, never for a controller or an estimator)
+    .fruits() -> [FruitTruth(id, position, diameter_m, axes_m, stage, ripeness, hsv, state, on_plant)]
+    .events() -> [WorldEvent(time_s, kind, fruit_id, detail)], drained; kinds fruit_grasped,
+                 fruit_detached, fruit_released, fruit_in_bin, fruit_dropped
+    .place_fruit(position, axes_m, stage, ...) -> id   .move_fruit(id, position)   .remove_fruit(id)
+    .place_fruit_in_view(camera, distance_m, lateral_m=(0, 0), occlusion=0.0, axes_m=..., stage=RIPE)
+State
+    .save_state() -> token ; .restore_state(token) ; .reset()  (back to just after construction)
 
-    World(scenario: str | Scenario, seed: int = 0, *, config_dir=None, renderer="auto", time_step=1/240,
-          overrides=None, fruit_physics=FruitPhysics())
-    .step(n=1)                      advance n physics steps; .time_s, .time_step, .close()
-    .base_pose() -> (x, y, yaw)     chassis in map;  .set_base_twist(vx, wz) (m/s, rad/s; clamped, accel-limited)
-    .base_twist() -> (vx, wz)       the chassis' current twist;  .teleport_base(x, y, yaw) (tests/benches)
-    .joint_positions() -> (5,)      lift (m), waist, shoulder, elbow, wrist (rad)  == Shi's D-H variables
-    .joint_velocities() -> (5,)     same order (m/s, rad/s)
-    .command_joint_velocities(qd)   velocity mode, clamped to speed limits and joint ranges (returns the clamped command)
-    .command_joint_positions(q)     position targets approached at the speed limits (trajectories)
-    .hold_arm()                     zero velocity / hold the current position (watchdog)
-    .reset_joint_positions(q)       teleport the arm (tests, bench set-up); fingers untouched
-    .finger_positions() -> (left, right)   m, 0 = open .. finger_travel = closed
-    .command_gripper(closure)       0 open .. 1 closed; fingers stall on a fruit between them
-    .gripper_closure() -> float     mean finger closure 0..1
-    .photoelectric_blocked() -> bool        ray from the palm centre along the approach axis, beam_trigger_distance
-    .camera(name) -> PinholeCamera  name in CAMERAS; the same model perception uses (camera_info from it)
-    .render(name) -> CameraFrame    rgb uint8 (H, W, 3), rows top->bottom (ROS optical convention), + pose
-    .link_transform(frame) -> 4x4   world_T_frame for LINK_FRAMES and the optical frames (OPTICAL_FRAMES)
-    .mount(name) -> (parent, parent_T_optical)   static camera mounts (for /tf_static)
-    .fruits() -> list[FruitTruth]   ground truth (evaluation only!)
-    .events() -> list[WorldEvent]   drained since the last call: fruit_grasped, fruit_detached, fruit_released,
-                                    fruit_in_bin, fruit_dropped
-    .save_state() -> token; .restore_state(token); .reset()  (back to the state right after construction)
-    .place_fruit(position, axes_m, stage, ...) -> id        adds an attached fruit (benches)
-    .move_fruit(id, position)                               re-hangs an attached fruit
-    .place_fruit_in_view(camera, distance_m, lateral_m=(0,0), occlusion=0.0, ...) -> id   depth_sweep helper
-
-Fruit states (picker_interfaces/Fruit): ATTACHED on the plant, not held; GRASPED held by the gripper
-(`on_plant` tells whether the stem still holds it); DETACHED free, falling (released or slipped);
-IN_BIN came to rest in the chassis bin; DROPPED came to rest anywhere else.
-A fruit is grasped only if its centre is between the fingers when they close on it; it detaches only when
-grasped and pulled (stem stretch > detach_pull_m) or twisted (> detach_twist_rad).
-Simplifications: plants/leaves are visual only (the arm passes through foliage); fingers do not collide
-with fruit (a grasp is a constraint created when the fingers reach the fruit's surface).
+Fruit states (= picker_interfaces/Fruit): ATTACHED on the plant, not held; GRASPED held by the gripper
+(`on_plant` tells whether the stem still holds it); DETACHED free and falling (released or slipped);
+IN_BIN at rest in the chassis bin (rides along); DROPPED at rest anywhere else. A fruit is grasped only if
+its centre is between the fingers when they close on it; it detaches only while grasped, when pulled (stem
+stretch > detach_pull_m) or twisted (> detach_twist_rad). Simplifications: plants and leaves are visual
+only (the arm passes through foliage); the fingers do not collide with fruit (a grasp is a constraint
+made when both fingers reach the fruit's surface, where they then stall).
 """
 
 from __future__ import annotations
@@ -138,7 +142,8 @@ COLOUR_LEVELS = 12  # scenery colours are quantised to 1/12 steps to merge meshe
 EGL_MAX_STRIP_WIDTH = 1024  # px; wider EGL renders come back resampled (measured)
 ARM_ACCEL_TIME_S = 0.15  # s from rest to the speed limit (setpoint acceleration limit)
 BIN_HOLD_FORCE_N = 50.0  # a fruit at rest in the bin rides along with the chassis
-PARK_XYZ = (0.0, 0.0, -100.0)  # removed fruit wait here, out of every camera's view
+OCCLUDER_HALF_EXTENTS = (0.15, 0.15, 0.001)  # m: the depth_sweep leaf
+PARK_XYZ = (0.0, 0.0, -100.0)  # unused occluder / new mirror bodies wait here, out of every view
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 
@@ -268,6 +273,70 @@ def _segment_fraction_offset(fraction: float) -> float:
     return 0.5 * (lo + hi)
 
 
+class _TinyMirror:
+    """A visual-only copy of the world in a second BulletClient without the EGL plugin, so that some
+    cameras can use TinyRenderer while the others use EGL. Poses are copied from the world before each
+    render (robot base and joints, fruit, occluder); static scenery is built once from the same meshes."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        c = self.client
+        self.robot = c.loadURDF(str(world._urdf_path), useFixedBase=True)
+        for kind, item in world._mirror_items:
+            if kind == "mesh":
+                path, rgba = item
+                vis = c.createVisualShape(pybullet.GEOM_MESH, fileName=str(path), rgbaColor=rgba)
+                c.createMultiBody(0, -1, vis, basePosition=[0, 0, 0])
+            else:
+                pr: PropSpec = item
+                rgba = [min(1.0, v * world._bright) for v in pr.rgba[:3]] + [pr.rgba[3]]
+                if pr.kind == "box":
+                    vis = c.createVisualShape(
+                        pybullet.GEOM_BOX, halfExtents=[v / 2 for v in pr.size], rgbaColor=rgba
+                    )
+                else:
+                    vis = c.createVisualShape(
+                        pybullet.GEOM_CYLINDER, radius=pr.size[0], length=pr.size[1], rgbaColor=rgba
+                    )
+                c.createMultiBody(
+                    0, -1, vis, basePosition=pr.position, baseOrientation=c.getQuaternionFromEuler(pr.rpy)
+                )
+        self.bodies: dict[int, int] = {}  # fruit visual serial -> mirror body
+        self.occluder: int | None = None
+
+    def _mirror_of(self, serial: int, path: Path, rgba: list[float]) -> int:
+        m = self.bodies.get(serial)
+        if m is None:
+            vis = self.client.createVisualShape(pybullet.GEOM_MESH, fileName=str(path), rgbaColor=rgba)
+            m = self.client.createMultiBody(0, -1, vis, basePosition=PARK_XYZ)
+            self.bodies[serial] = m
+        return m
+
+    def sync(self) -> None:
+        w, c = self.world, self.client
+        wp = w._p
+        pos, orn = wp.getBasePositionAndOrientation(w._robot)
+        c.resetBasePositionAndOrientation(self.robot, pos, orn)
+        for j in range(wp.getNumJoints(w._robot)):
+            c.resetJointState(self.robot, j, wp.getJointState(w._robot, j)[0])
+        alive = set()
+        for body, (serial, path, rgba) in w._fruit_visuals.items():
+            alive.add(serial)
+            c.resetBasePositionAndOrientation(
+                self._mirror_of(serial, path, rgba), *wp.getBasePositionAndOrientation(body)
+            )
+        for serial in [k for k in self.bodies if k not in alive]:
+            c.removeBody(self.bodies.pop(serial))
+        if w._occluder is not None:
+            if self.occluder is None:
+                vis = c.createVisualShape(
+                    pybullet.GEOM_BOX, halfExtents=list(OCCLUDER_HALF_EXTENTS), rgbaColor=w._occluder_rgba
+                )
+                self.occluder = c.createMultiBody(0, -1, vis, basePosition=PARK_XYZ)
+            c.resetBasePositionAndOrientation(self.occluder, *wp.getBasePositionAndOrientation(w._occluder))
+
+
 def _stem_prop(spec: FruitSpec) -> PropSpec | None:
     """The visual pedicel / string from a fruit's top up to spec.stem_top (None if it has none)."""
     top_z = spec.position[2] + spec.axes_m[2] / 2.0
@@ -293,6 +362,7 @@ class World:
         time_step: float = 1.0 / 240.0,
         overrides: dict[str, Any] | None = None,
         fruit_physics: FruitPhysics | None = None,
+        tiny_cameras: Sequence[str] = ("hand_camera",),
     ) -> None:
         if not (np.isfinite(time_step) and 1e-4 <= time_step <= 0.05):
             raise WorldConfigError("time_step", f"must be in [1e-4, 0.05] s, got {time_step}")
@@ -318,9 +388,12 @@ class World:
         self._rendered = False
         self._mesh_count = 0
         self._bright = self.scenario.lighting.brightness
+        self._mirror_items: list[tuple[str, Any]] = []
+        # world fruit body -> (serial, mesh file, rgba); serials are never reused, body ids are
+        self._fruit_visuals: dict[int, tuple[int, Path, list[float]]] = {}
+        self._fruit_serial = 0
         self._build_robot()
         self._fruits: dict[str, _Fruit] = {}
-        self._parked: list[_Fruit] = []
         for spec in self.scenario.fruits:
             self._add_fruit(spec)
         stems = [st for st in (_stem_prop(f) for f in self.scenario.fruits) if st is not None]
@@ -330,6 +403,11 @@ class World:
         for vp in self.scenario.view_placements:
             self._apply_view_placement(vp, "sweep_0")
         self._initial = self.save_state()
+        # With EGL, these cameras render in a TinyRenderer mirror: ~3x less CPU for small images (measured).
+        self._mirror: _TinyMirror | None = None
+        self._mirror_cameras = (
+            tuple(c for c in tiny_cameras if c in CAMERAS) if self.renderer_name == "egl" else ()
+        )
 
     # ---- construction --------------------------------------------------------------------------------
 
@@ -352,6 +430,7 @@ class World:
         p, cfg = self._p, self.robot_config
         urdf_path = Path(self._tmp.name) / "picker.urdf"
         urdf_path.write_text(robot_urdf(cfg))
+        self._urdf_path = urdf_path
         start = self.scenario.robot
         self._robot = p.loadURDF(
             str(urdf_path),
@@ -412,6 +491,7 @@ class World:
         buckets: dict[tuple[float, ...], list[Triangles]] = {}
         for pr in props:
             if pr.collision:
+                self._mirror_items.append(("prop", pr))
                 p.createMultiBody(
                     0,
                     self._collision(pr),
@@ -436,6 +516,7 @@ class World:
             rgba = [min(1.0, c * self._bright) for c in key[:3]] + [key[3]]
             vis = p.createVisualShape(pybullet.GEOM_MESH, fileName=str(path), rgbaColor=rgba)
             p.createMultiBody(0, -1, vis, basePosition=[0, 0, 0])
+            self._mirror_items.append(("mesh", (path, rgba)))
 
     def _add_fruit(self, spec: FruitSpec) -> _Fruit:
         p = self._p
@@ -460,6 +541,8 @@ class World:
         )
         for link in self._finger_links:
             p.setCollisionFilterPair(self._robot, body, link, -1, 0)
+        self._fruit_serial += 1
+        self._fruit_visuals[body] = (self._fruit_serial, self._spheroid_file(axes / 2.0), rgba)
         fr = _Fruit(spec=spec, body=body)
         top = (spec.position[0], spec.position[1], spec.position[2] + axes[2] / 2.0)
         fr.stem_pivot = top
@@ -512,6 +595,9 @@ class World:
             self._step_fruits()
 
     def close(self) -> None:
+        if getattr(self, "_mirror", None) is not None:
+            self._mirror.client.disconnect()  # type: ignore[union-attr]
+            self._mirror = None
         if self._p is not None:
             with _quiet_stdout():
                 self._p.disconnect()
@@ -534,7 +620,7 @@ class World:
         return (self._state.v, self._state.w)
 
     def set_base_twist(self, vx: float, wz: float) -> tuple[float, float]:
-        """Command the chassis twist (m/s, rad/s) in base_link; clamped to the limits. Returns the clamped value."""
+        """Command the chassis twist (m/s, rad/s) in base_link, clamped to the limits; returns it clamped."""
         if not (math.isfinite(vx) and math.isfinite(wz)):
             raise WorldCommandError(f"chassis twist must be finite, got vx={vx} wz={wz}")
         ch = self.robot_config.chassis
@@ -735,12 +821,12 @@ class World:
             for fr in self._fruits.values():
                 if fr.state not in (ATTACHED, DETACHED, DROPPED):
                     continue
-                contact = self._between_fingers(tool_T_world, fr)
-                if contact is None:
+                between = self._between_fingers(tool_T_world, fr)
+                if between is None:
                     continue
-                targets = [min(target, contact[0]), min(target, contact[1])]
-                if target >= max(contact) and all(abs(q - c) < 1.5e-3 for q, c in zip(q_now, contact)):
-                    self._grasp(fr, contact)
+                targets = [min(target, between[0]), min(target, between[1])]
+                if target >= max(between) and all(abs(q - c) < 1.5e-3 for q, c in zip(q_now, between)):
+                    self._grasp(fr, between)
                 break
         for j, t in zip(self._finger_j, targets):
             self._p.setJointMotorControl2(
@@ -884,7 +970,7 @@ class World:
         fruit_id: str | None = None,
         seed: int = 0,
     ) -> str:
-        """Add an attached fruit (stem pivot at its top). Colour from `hsv` or sampled (seeded) for `stage`."""
+        """Add an attached fruit (stem pivot at its top); colour from `hsv` or seeded for `stage`."""
         pos = tuple(float(v) for v in position)
         ax = tuple(float(v) for v in axes_m)
         if len(pos) != 3 or len(ax) != 3 or not all(map(math.isfinite, pos + ax)) or min(ax) <= 0:
@@ -921,30 +1007,12 @@ class World:
         self._p.changeConstraint(fr.stem_cid, list(fr.stem_pivot), maxForce=self.physics.stem_max_force_n)
 
     def remove_fruit(self, fruit_id: str) -> None:
-        """Take a fruit out of the world. Its body is parked out of sight, not deleted: the EGL plugin
-        keeps drawing a deleted body's mesh for the next body that re-uses its id (measured)."""
+        """Take a fruit out of the world (its body is deleted)."""
         fr = self._fruit(fruit_id)
         self._drop_constraints(fr)
-        slot = len(self._parked)
-        park = (PARK_XYZ[0] + 0.2 * slot, PARK_XYZ[1], PARK_XYZ[2])
-        self._p.resetBasePositionAndOrientation(fr.body, park, (0, 0, 0, 1))
-        self._p.resetBaseVelocity(fr.body, (0, 0, 0), (0, 0, 0))
-        self._p.setCollisionFilterGroupMask(fr.body, -1, 0, 0)
-        fr.stem_cid = self._p.createConstraint(
-            fr.body, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], park
-        )
-        self._parked.append(fr)
+        self._p.removeBody(fr.body)
+        self._fruit_visuals.pop(fr.body, None)
         del self._fruits[fruit_id]
-
-    def _unpark(self, fruit_id: str, body: int) -> _Fruit:
-        fr = next((f for f in self._parked if f.body == body), None)
-        if fr is None:
-            raise WorldCommandError(f"cannot restore fruit {fruit_id!r}: its body {body} is gone")
-        self._parked.remove(fr)
-        self._drop_constraints(fr)
-        self._p.setCollisionFilterGroupMask(fr.body, -1, 1, -1)
-        self._fruits[fruit_id] = fr
-        return fr
 
     def _drop_constraints(self, fr: _Fruit) -> None:
         for cid in (fr.stem_cid, fr.grasp_cid, fr.bin_cid):
@@ -989,17 +1057,18 @@ class World:
         stage: int = RIPE,
         fruit_id: str = "sweep_0",
     ) -> str:
-        """Put (or move) one fruit at `distance_m` along `camera`'s optical axis, offset by lateral_m (optical
-        x, y in m), with a leaf hiding `occlusion` (0..0.9) of its image disk from the left. Returns its id."""
+        """Put (or move) one fruit at `distance_m` along `camera`'s optical axis, offset by lateral_m
+        (optical x, y in m), with a leaf hiding `occlusion` (0..0.9) of its image disk from the left.
+        Returns the fruit id."""
         self._apply_view_placement(
             ViewPlacement(
                 camera,
                 float(distance_m),
                 (float(lateral_m[0]), float(lateral_m[1])),
                 float(occlusion),
-                tuple(float(a) for a in axes_m),
+                (float(axes_m[0]), float(axes_m[1]), float(axes_m[2])),
                 stage,
-            ),  # type: ignore[arg-type]
+            ),
             fruit_id,
         )
         return fruit_id
@@ -1027,10 +1096,9 @@ class World:
         p = self._p
         far = [0.0, 0.0, -50.0]  # parked below the ground when unused
         if self._occluder is None:
+            self._occluder_rgba = list(hsv_to_rgba((110, 0.7, 0.4), self._bright))
             vis = p.createVisualShape(
-                pybullet.GEOM_BOX,
-                halfExtents=[0.15, 0.15, 0.001],
-                rgbaColor=list(hsv_to_rgba((110, 0.7, 0.4), self._bright)),
+                pybullet.GEOM_BOX, halfExtents=list(OCCLUDER_HALF_EXTENTS), rgbaColor=self._occluder_rgba
             )
             self._occluder = p.createMultiBody(0, -1, vis, basePosition=far)
         if vp.occlusion <= 0.0:
@@ -1046,7 +1114,7 @@ class World:
         t = _segment_fraction_offset(vp.occlusion)
         x_edge = (u_c + t * rho - cam.cx) / cam.fx * z_leaf
         y_centre = p_opt[1] / z * z_leaf
-        centre_opt = np.array([x_edge - 0.15, y_centre, z_leaf])
+        centre_opt = np.array([x_edge - OCCLUDER_HALF_EXTENTS[0], y_centre, z_leaf])
         centre = w_T_o[:3, :3] @ centre_opt + w_T_o[:3, 3]
         quat = matrix_to_quaternion(w_T_o[:3, :3])
         p.resetBasePositionAndOrientation(self._occluder, centre.tolist(), quat.tolist())
@@ -1089,7 +1157,7 @@ class World:
         raise WorldCommandError(f"unknown camera {name!r} (known: {CAMERAS})")
 
     def link_transform(self, frame: str) -> NDArray[np.float64]:
-        """world_T_frame (4x4). Frames: map/odom (identity: odometry is exact), LINK_FRAMES, optical frames."""
+        """world_T_frame (4x4). Frames: map/odom (identity: exact odometry), LINK_FRAMES, optical frames."""
         if frame in ("map", "odom"):
             return np.eye(4)
         if frame == "base_link":
@@ -1111,15 +1179,10 @@ class World:
         idx = [self._link_index[f] for f in frames if f != "base_link" and f in self._link_index]
         states = self._p.getLinkStates(self._robot, idx, computeForwardKinematics=True) if idx else []
         by_idx = {i: _pose_to_T(s[4], s[5]) for i, s in zip(idx, states)}
-        out = {}
+        out: dict[str, NDArray[np.float64]] = {}
         for f in frames:
-            out[f] = (
-                self.link_transform("base_link")
-                if f == "base_link"
-                else by_idx.get(self._link_index.get(f, -2))
-            )
-            if out[f] is None:
-                out[f] = self.link_transform(f)
+            t = by_idx.get(self._link_index.get(f, -2)) if f != "base_link" else None
+            out[f] = t if t is not None else self.link_transform(f)
         return out
 
     def frame_tree_transforms(self, static: bool) -> list[tuple[str, str, NDArray[np.float64]]]:
@@ -1140,16 +1203,21 @@ class World:
         w_T_gl = w_T_o @ np.diag([1.0, -1.0, -1.0, 1.0])
         view = invert(w_T_gl)
         near, far = NEAR_FAR_M[name]
-        if self._rendered:
-            rgb = self._render_pixels(cam, view, near, far)
+        if name in self._mirror_cameras:
+            if self._mirror is None:
+                self._mirror = _TinyMirror(self)
+            self._mirror.sync()
+            rgb = self._render_pixels(self._mirror.client, pybullet.ER_TINY_RENDERER, cam, view, near, far)
+        elif self._rendered:
+            rgb = self._render_pixels(self._p, self._render_flag, cam, view, near, far)
         else:
             with _quiet_stdout():  # the EGL plugin prints its GL vendor on the first image
-                rgb = self._render_pixels(cam, view, near, far)
+                rgb = self._render_pixels(self._p, self._render_flag, cam, view, near, far)
             self._rendered = True
         return CameraFrame(name, rgb, cam, w_T_o, self.time_s)
 
     def _render_pixels(
-        self, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float
+        self, client: Any, flag: int, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float
     ) -> NDArray[np.uint8]:
         """Rasterise so that pixel (u, v) (OpenCV centres) is exactly where `cam` projects.
 
@@ -1161,7 +1229,7 @@ class World:
         kwargs: dict[str, Any] = {}
         du, dv = 0.0, 0.0
         max_w = cam.width
-        if self._render_flag == pybullet.ER_TINY_RENDERER:
+        if flag == pybullet.ER_TINY_RENDERER:
             du, dv = -0.5, 0.5
             kwargs = {
                 "shadow": 0,
@@ -1179,12 +1247,12 @@ class World:
         for u0, u1 in zip(edges[:-1], edges[1:]):
             strip = PinholeCamera(u1 - u0, cam.height, cam.fx, cam.fy, cam.cx - u0 + du, cam.cy + dv)
             proj = strip.gl_projection_matrix(near, far).T.reshape(-1).tolist()
-            _, _, px, _, _ = self._p.getCameraImage(
+            _, _, px, _, _ = client.getCameraImage(
                 strip.width,
                 strip.height,
                 viewMatrix=view_l,
                 projectionMatrix=proj,
-                renderer=self._render_flag,
+                renderer=flag,
                 flags=pybullet.ER_NO_SEGMENTATION_MASK,
                 **kwargs,
             )
@@ -1216,7 +1284,7 @@ class World:
             pos, orn = p.getBasePositionAndOrientation(fr.body)
             lin, ang = p.getBaseVelocity(fr.body)
             rec = {k: copy.deepcopy(getattr(fr, k)) for k in self._SAVED_FIELDS}
-            rec.update(body=fr.body, pose=(pos, orn), velocity=(lin, ang))
+            rec.update(spec=fr.spec, pose=(pos, orn), velocity=(lin, ang))
             fruits[fid] = rec
         joints = [p.getJointState(self._robot, j)[:2] for j in range(p.getNumJoints(self._robot))]
         occ = p.getBasePositionAndOrientation(self._occluder) if self._occluder is not None else None
@@ -1225,18 +1293,19 @@ class World:
         )
 
     def restore_state(self, token: _Token) -> None:
-        """Back to a saved state. Fruit added since are parked; fruit removed since come back."""
+        """Back to a saved state. Fruit added since are removed; fruit removed since come back."""
         p = self._p
         for fid in [f for f in self._fruits if f not in token.fruits]:
             self.remove_fruit(fid)
         for fr in self._fruits.values():
             self._drop_constraints(fr)
         for fid, saved in token.fruits.items():
-            fr = self._fruits.get(fid)
-            if fr is None or fr.body != saved["body"]:
-                if fr is not None:
-                    self.remove_fruit(fid)
-                fr = self._unpark(fid, int(saved["body"]))
+            current = self._fruits.get(fid)
+            if current is not None and current.spec != saved["spec"]:
+                self.remove_fruit(fid)
+                current = None
+            fr = current if current is not None else self._add_fruit(saved["spec"])
+            self._drop_constraints(fr)
             for k in self._SAVED_FIELDS:
                 setattr(fr, k, copy.deepcopy(saved[k]))
             p.resetBasePositionAndOrientation(fr.body, *saved["pose"])

@@ -25,18 +25,30 @@ def rendered() -> dict:
     w = World("depth_sweep", seed=0)
     try:
         ripe = w.place_fruit_in_view("stereo_left", 0.65, (0.06, 0.02), 0.0, stage=2)  # moves sweep_0
-        w.place_fruit(w.link_transform("stereo_left_optical_frame")[:3, :3] @ [-0.12, 0.04, 0.9]
-                      + w.link_transform("stereo_left_optical_frame")[:3, 3],
-                      (0.07, 0.07, 0.07), 1, fruit_id="turning", seed=3)
+        w.place_fruit(
+            w.link_transform("stereo_left_optical_frame")[:3, :3] @ [-0.12, 0.04, 0.9]
+            + w.link_transform("stereo_left_optical_frame")[:3, 3],
+            (0.07, 0.07, 0.07),
+            1,
+            fruit_id="turning",
+            seed=3,
+        )
         left, right = (w.render(c) for c in ("stereo_left", "stereo_right"))
         w_T_base = w.link_transform("base_link")
         truth = {t.id: (apply(invert(w_T_base), np.array(t.position)), t.stage) for t in w.fruits()}
         # The mast camera looks over the stereo fruit: a fruit of its own, rendered after the pair.
         w.place_fruit_in_view("fixed_camera", 1.1, (0.12, 0.05), 0.0, stage=2, fruit_id="fixed_view")
         fixed = w.render("fixed_camera")
-        fixed_truth = [apply(invert(w_T_base), np.array(t.position)) for t in w.fruits() if t.id == "fixed_view"]
+        fixed_truth = [
+            apply(invert(w_T_base), np.array(t.position)) for t in w.fruits() if t.id == "fixed_view"
+        ]
         return {
-            "left": left, "right": right, "fixed": fixed, "truth": truth, "ripe": ripe, "fixed_truth": fixed_truth,
+            "left": left,
+            "right": right,
+            "fixed": fixed,
+            "truth": truth,
+            "ripe": ripe,
+            "fixed_truth": fixed_truth,
             "base_T_left": invert(w_T_base) @ left.world_T_optical,
             "base_T_right": invert(w_T_base) @ right.world_T_optical,
             "base_T_fixed": invert(w_T_base) @ fixed.world_T_optical,
@@ -50,11 +62,13 @@ def _static_tf(node, rendered: dict) -> object:  # noqa: ANN001
 
     tfp = TfPublisher(node)
     now = node.get_clock().now().to_msg()
-    tfp.send_static([
-        stamped("base_link", "stereo_left_optical_frame", rendered["base_T_left"], now),
-        stamped("base_link", "stereo_right_optical_frame", rendered["base_T_right"], now),
-        stamped("base_link", "fixed_camera_optical_frame", rendered["base_T_fixed"], now),
-    ])
+    tfp.send_static(
+        [
+            stamped("base_link", "stereo_left_optical_frame", rendered["base_T_left"], now),
+            stamped("base_link", "stereo_right_optical_frame", rendered["base_T_right"], now),
+            stamped("base_link", "fixed_camera_optical_frame", rendered["base_T_fixed"], now),
+        ]
+    )
     return tfp
 
 
@@ -66,10 +80,12 @@ class StereoFeeder:
         self.node, self.r = node, rendered
         self.pubs = {
             (side, kind): node.create_publisher(
-                CameraInfo if kind == "camera_info" else Image, f"stereo/{side}/{kind}",
+                CameraInfo if kind == "camera_info" else Image,
+                f"stereo/{side}/{kind}",
                 qos.CAMERA_INFO if kind == "camera_info" else qos.SENSOR,
             )
-            for side in ("left", "right") for kind in ("camera_info", "image_raw")
+            for side in ("left", "right")
+            for kind in ("camera_info", "image_raw")
         }
         self.sec = 100
 
@@ -87,9 +103,12 @@ class StereoFeeder:
                 arr = np.ascontiguousarray(arr[:, :, ::-1])
             if info:
                 self.pubs[(side, "camera_info")].publish(
-                    camera_info_from(frame.model, f"stereo_{side}_optical_frame", stamp))
+                    camera_info_from(frame.model, f"stereo_{side}_optical_frame", stamp)
+                )
             if encoding == "mono8":
-                msg = numpy_to_image(np.ascontiguousarray(arr[:, :, 0]), "mono8", stamp, f"stereo_{side}_optical_frame")
+                msg = numpy_to_image(
+                    np.ascontiguousarray(arr[:, :, 0]), "mono8", stamp, f"stereo_{side}_optical_frame"
+                )
             else:
                 msg = numpy_to_image(arr, encoding, stamp, f"stereo_{side}_optical_frame")
             self.pubs[(side, "image_raw")].publish(msg)
@@ -121,15 +140,23 @@ def test_stereo_node_ranges_a_rendered_pair(node, launch, rendered: dict) -> Non
     node.create_subscription(FruitArray, "global/stereo/fruits", got.append, qos.STATE)
     node.create_subscription(Image, "global/stereo/debug_image", debug.append, qos.SENSOR)
     _tf = _static_tf(node, rendered)
-    proc = launch("picker_perception", "stereo_ripeness", "--params-file", str(CONFIG / "stereo_ripeness.yaml"))
+    proc = launch(
+        "picker_perception", "stereo_ripeness", "--params-file", str(CONFIG / "stereo_ripeness.yaml")
+    )
     feeder = StereoFeeder(node, rendered)
-    _pump(node, feeder.publish, lambda: bool(got) and bool(debug), 40.0, "fruit and debug image from the node")
+    _pump(
+        node, feeder.publish, lambda: bool(got) and bool(debug), 40.0, "fruit and debug image from the node"
+    )
     msg = got[-1]
     assert msg.header.frame_id == "base_link"
     assert len(msg.fruits) == 2, [(f.id, f.position) for f in msg.fruits]
     for fid, (p_true, stage) in rendered["truth"].items():
-        f = min(msg.fruits, key=lambda f: np.linalg.norm([f.position.x - p_true[0], f.position.y - p_true[1],
-                                                           f.position.z - p_true[2]]))
+        f = min(
+            msg.fruits,
+            key=lambda f: np.linalg.norm(
+                [f.position.x - p_true[0], f.position.y - p_true[1], f.position.z - p_true[2]]
+            ),
+        )
         err = np.linalg.norm([f.position.x - p_true[0], f.position.y - p_true[1], f.position.z - p_true[2]])
         assert err < 0.005, (fid, err)
         assert f.stage == stage and f.source == "stereo" and f.state == Fruit.STATE_UNKNOWN
@@ -153,7 +180,9 @@ def test_stereo_node_skips_bad_input(node, launch, rendered: dict) -> None:
     got: list[FruitArray] = []
     node.create_subscription(FruitArray, "global/stereo/fruits", got.append, qos.STATE)
     _tf = _static_tf(node, rendered)
-    proc = launch("picker_perception", "stereo_ripeness", "--params-file", str(CONFIG / "stereo_ripeness.yaml"))
+    proc = launch(
+        "picker_perception", "stereo_ripeness", "--params-file", str(CONFIG / "stereo_ripeness.yaml")
+    )
     feeder = StereoFeeder(node, rendered)
     bad: set[int] = set()
 
@@ -167,8 +196,15 @@ def test_stereo_node_skips_bad_input(node, launch, rendered: dict) -> None:
         else:
             bad.add(feeder.publish(right=np.ascontiguousarray(rendered["right"].rgb[:360, :640])))
 
-    _pump(node, publish_bad, lambda: len(bad) >= 9 and "unsupported encodings" in proc.output()
-          and "camera_info says" in proc.output(), 40.0, "the node's warnings about bad input")
+    _pump(
+        node,
+        publish_bad,
+        lambda: (
+            len(bad) >= 9 and "unsupported encodings" in proc.output() and "camera_info says" in proc.output()
+        ),
+        40.0,
+        "the node's warnings about bad input",
+    )
     assert not got, [m.header.stamp.sec for m in got]
     good: list[int] = []
     _pump(node, lambda: good.append(feeder.publish()), lambda: bool(got), 20.0, "output for a good pair")
@@ -177,8 +213,14 @@ def test_stereo_node_skips_bad_input(node, launch, rendered: dict) -> None:
 
 
 def test_stereo_node_rejects_out_of_range_parameter(launch) -> None:
-    p = launch("picker_perception", "stereo_ripeness", "--params-file", str(CONFIG / "stereo_ripeness.yaml"),
-               "-p", "max_hue_diff:=200.0")
+    p = launch(
+        "picker_perception",
+        "stereo_ripeness",
+        "--params-file",
+        str(CONFIG / "stereo_ripeness.yaml"),
+        "-p",
+        "max_hue_diff:=200.0",
+    )
     assert p.wait(timeout=30) == 2
     assert "'max_hue_diff'" in p.output()
 

@@ -1,4 +1,4 @@
-"""Issue 3: the sim_bridge node over DDS: streams, frames, cameras on demand, watchdogs, bad input, services."""
+"""Issue 3: the sim_bridge node over DDS: streams, frames, cameras on demand, watchdogs, bad input"""
 
 from __future__ import annotations
 
@@ -14,7 +14,9 @@ ARGS = ("-p", "scenario:=lab_box", "-p", "rtf:=1.0", "-p", "renderer:=tiny", "-p
 
 @pytest.fixture(scope="module")
 def bridge(env, tmp_path_factory):
-    proc = NodeProcess.node("picker_sim", "sim_bridge", *ARGS, env=env, log_dir=tmp_path_factory.mktemp("bridge"))
+    proc = NodeProcess.node(
+        "picker_sim", "sim_bridge", *ARGS, env=env, log_dir=tmp_path_factory.mktemp("bridge")
+    )
     yield proc
     proc.stop()
     assert proc.proc.returncode in (0, -2), proc.output()[-2000:]
@@ -48,20 +50,46 @@ def test_streams_frames_and_sensor_conventions(bridge, node) -> None:
     beam = Inbox(node, Range, "gripper/photoelectric", qos.STATE)
     diag = Inbox(node, DiagnosticArray, "diagnostics", qos.STATE)
     tf = TfListener(node)
-    wait_for(lambda: len(clock.msgs) > 50 and joints.msgs and beam.msgs and len(diag.msgs) >= 2, 30.0, node,
-             "clock, joint_states, photoelectric, diagnostics")
+    wait_for(
+        lambda: len(clock.msgs) > 50 and joints.msgs and beam.msgs and len(diag.msgs) >= 2,
+        30.0,
+        node,
+        "clock, joint_states, photoelectric, diagnostics",
+    )
     t = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clock.msgs[-40:]]
     dt = np.diff(t)
     assert np.all(dt > 0) and dt.mean() <= 0.0102 and dt.max() <= 0.0126, f"/clock below 100 Hz: {dt}"
     js = joints.last
-    assert list(js.name) == ["lift_joint", "waist_joint", "shoulder_joint", "elbow_joint", "wrist_joint",
-                             "finger_left_joint", "finger_right_joint"]
+    assert list(js.name) == [
+        "lift_joint",
+        "waist_joint",
+        "shoulder_joint",
+        "elbow_joint",
+        "wrist_joint",
+        "finger_left_joint",
+        "finger_right_joint",
+    ]
     r = beam.last
     assert r.min_range == pytest.approx(0.01) and r.max_range == pytest.approx(0.01)
     assert r.radiation_type == Range.INFRARED and math.isinf(r.range) and r.range > 0, "clear beam: +inf"
-    frames = {"map", "odom", "base_link", "lift_link", "arm_base_link", "waist_link", "shoulder_link", "elbow_link",
-              "wrist_link", "tool_link", "finger_left_link", "finger_right_link", "stereo_left_optical_frame",
-              "stereo_right_optical_frame", "fixed_camera_optical_frame", "hand_camera_optical_frame"}
+    frames = {
+        "map",
+        "odom",
+        "base_link",
+        "lift_link",
+        "arm_base_link",
+        "waist_link",
+        "shoulder_link",
+        "elbow_link",
+        "wrist_link",
+        "tool_link",
+        "finger_left_link",
+        "finger_right_link",
+        "stereo_left_optical_frame",
+        "stereo_right_optical_frame",
+        "fixed_camera_optical_frame",
+        "hand_camera_optical_frame",
+    }
     wait_for(lambda: frames <= tf.tree.frames(), 15.0, node, "the robot's frames on /tf and /tf_static")
     lr = tf.lookup("stereo_left_optical_frame", "stereo_right_optical_frame")
     assert lr[:3, 3] == pytest.approx([0.0624, 0.0, 0.0], abs=1e-6)
@@ -105,8 +133,12 @@ def test_watchdogs_stop_the_chassis_and_the_arm(bridge, node) -> None:
     events = Inbox(node, Event, "sim/events", qos.STATE)
     cmd = node.create_publisher(TwistStamped, "cmd_vel", qos.COMMAND)
     arm = node.create_publisher(Float64MultiArray, "arm_controller/commands", qos.COMMAND)
-    wait_for(lambda: odom.msgs and joints.msgs and cmd.get_subscription_count() and arm.get_subscription_count(),
-             30.0, node, "odom, joint_states and the command subscriptions")
+    wait_for(
+        lambda: odom.msgs and joints.msgs and cmd.get_subscription_count() and arm.get_subscription_count(),
+        30.0,
+        node,
+        "odom, joint_states and the command subscriptions",
+    )
     x0 = odom.last.pose.pose.position.x
     msg = TwistStamped()
     msg.twist.linear.x = 0.3
@@ -116,8 +148,12 @@ def test_watchdogs_stop_the_chassis_and_the_arm(bridge, node) -> None:
     kinds = [e.detail for e in events.msgs if e.kind == "watchdog"]
     assert any("cmd_vel" in d for d in kinds) and any("arm_controller/commands" in d for d in kinds)
     t_stop = time.monotonic()
-    wait_for(lambda: abs(odom.last.twist.twist.linear.x) < 1e-9 and time.monotonic() - t_stop > 1.0, 10.0, node,
-             "chassis at rest")
+    wait_for(
+        lambda: abs(odom.last.twist.twist.linear.x) < 1e-9 and time.monotonic() - t_stop > 1.0,
+        10.0,
+        node,
+        "chassis at rest",
+    )
     x1 = odom.last.pose.pose.position.x
     assert x1 - x0 > 0.05, "the single command moved the chassis"
     assert x1 - x0 < 0.3 * 0.5 + 0.1, "and it stopped after about 0.5 s"
@@ -141,18 +177,26 @@ def test_bad_input_is_rejected_and_actuators_hold(bridge, node) -> None:
     arm = node.create_publisher(Float64MultiArray, "arm_controller/commands", qos.COMMAND)
     traj = node.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
     grip = node.create_publisher(Float64, "gripper/command", qos.COMMAND)
-    wait_for(lambda: all(p.get_subscription_count() for p in (cmd, arm, traj, grip)), 30.0, node, "subscriptions")
+    wait_for(
+        lambda: all(p.get_subscription_count() for p in (cmd, arm, traj, grip)), 30.0, node, "subscriptions"
+    )
     bad = TwistStamped()
     bad.twist.linear.x = math.nan
     cmd.publish(bad)
     arm.publish(Float64MultiArray(data=[0.0, 0.1]))
     grip.publish(Float64(data=math.inf))
-    unknown = JointTrajectory(joint_names=["waist_joint", "tail_joint"],
-                              points=[JointTrajectoryPoint(positions=[0.1, 0.0], time_from_start=Duration(sec=1))])
+    unknown = JointTrajectory(
+        joint_names=["waist_joint", "tail_joint"],
+        points=[JointTrajectoryPoint(positions=[0.1, 0.0], time_from_start=Duration(sec=1))],
+    )
     traj.publish(unknown)
-    backwards = JointTrajectory(joint_names=["waist_joint"], points=[
-        JointTrajectoryPoint(positions=[0.1], time_from_start=Duration(sec=2)),
-        JointTrajectoryPoint(positions=[0.2], time_from_start=Duration(sec=1))])
+    backwards = JointTrajectory(
+        joint_names=["waist_joint"],
+        points=[
+            JointTrajectoryPoint(positions=[0.1], time_from_start=Duration(sec=2)),
+            JointTrajectoryPoint(positions=[0.2], time_from_start=Duration(sec=1)),
+        ],
+    )
     traj.publish(backwards)
 
     def rejected() -> list[str]:
@@ -175,10 +219,16 @@ def test_trajectory_pause_and_reset(bridge, node) -> None:
     joints = Inbox(node, JointState, "joint_states", qos.STATE)
     clock = Inbox(node, Clock, "/clock", qos.CLOCK)
     traj = node.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
-    wait_for(lambda: joints.msgs and traj.get_subscription_count(), 30.0, node, "joint_states + trajectory sub")
+    wait_for(
+        lambda: joints.msgs and traj.get_subscription_count(), 30.0, node, "joint_states + trajectory sub"
+    )
     goal = -0.6
-    traj.publish(JointTrajectory(joint_names=["waist_joint"], points=[
-        JointTrajectoryPoint(positions=[goal], time_from_start=Duration(sec=1))]))
+    traj.publish(
+        JointTrajectory(
+            joint_names=["waist_joint"],
+            points=[JointTrajectoryPoint(positions=[goal], time_from_start=Duration(sec=1))],
+        )
+    )
     wait_for(lambda: abs(joints.last.position[1] - goal) < 2e-3, 15.0, node, "waist at the trajectory's end")
 
     pause = node.create_client(SetBool, "sim/pause")
@@ -202,10 +252,16 @@ def test_trajectory_pause_and_reset(bridge, node) -> None:
     assert abs(joints.last.position[1] - goal) > 0.3, "the arm is back at the scenario's start"
 
 
-@pytest.mark.parametrize("args,needle", [
-    (("-p", "scenario:=no_such_scenario"), "no_such_scenario"),
-    (("-p", "scenario:=lab_box", "-p", "scenario_overrides:='{params: {vertx: 1}}'"), "lab_box.params.vertx"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (("-p", "scenario:=no_such_scenario"), "no_such_scenario"),
+        (
+            ("-p", "scenario:=lab_box", "-p", "scenario_overrides:='{params: {vertx: 1}}'"),
+            "lab_box.params.vertx",
+        ),
+    ],
+)
 def test_bad_scenario_exits_non_zero_naming_the_key(launch, args, needle: str) -> None:
     proc = launch("picker_sim", "sim_bridge", *args)
     code = proc.wait(timeout=60)

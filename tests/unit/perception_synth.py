@@ -77,5 +77,3 @@ def shi_stereo(
 
 def mehta_camera() -> PinholeCamera:
     return PinholeCamera(640, 480, 833.57, 767.02, 319.5, 239.5)
-
-

@@ -258,6 +258,16 @@ def test_disarm_from_armed_and_abort_while_closing() -> None:
     assert r.fsm.state == S.OPEN
 
 
+def test_disarm_while_holding_aborts_by_opening() -> None:
+    r = Rig()
+    r.to_holding()
+    res = r.arm(False)
+    assert res.accepted and r.fsm.state == S.RELEASING and r.fsm.command_closure == 0.0
+    assert "disarmed while holding" in r.fsm.detail
+    r.move_fingers(0.0, 0.3)
+    assert r.fsm.state == S.OPEN and r.arm(True).accepted
+
+
 def test_fault_is_cleared_by_arm_request_only_when_fingers_are_open() -> None:
     r = Rig()
     r.to_closing()
@@ -307,7 +317,6 @@ def test_satisfied_requests_are_noops() -> None:
         ("holding", "arm", "release it first"),
         ("closing", "arm", "cannot arm in CLOSING"),
         ("releasing", "arm", "cannot arm in RELEASING"),
-        ("holding", "disarm", "call release"),
     ],
 )
 def test_bad_sequences_are_refused_and_leave_the_state_unchanged(

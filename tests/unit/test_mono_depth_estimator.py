@@ -59,18 +59,20 @@ def test_eq6_on_axis_sphere_returns_the_tangent_distance() -> None:
         assert z6 == pytest.approx(np.sqrt(z * z - r * r), rel=1e-12)
 
 
-def _ellipsoid_outline(centre: np.ndarray, semi_axes: tuple[float, float, float], cam: PinholeCamera) -> Ellipse:
+def _ellipsoid_outline(
+    centre: np.ndarray, semi_axes: tuple[float, float, float], cam: PinholeCamera
+) -> Ellipse:
     """Exact image of an axis-aligned ellipsoid: dual conic C* = P Q* P^T."""
     t = np.eye(4)
     t[:3, 3] = centre
     q_dual = t @ np.diag([a * a for a in semi_axes] + [-1.0]) @ t.T
     p = cam.K @ np.hstack([np.eye(3), np.zeros((3, 1))])
-    return conic_to_ellipse(np.linalg.inv(p @ q_dual @ p.T))
+    return conic_to_ellipse(np.asarray(np.linalg.inv(p @ q_dual @ p.T), dtype=np.float64))
 
 
 @pytest.mark.parametrize("z", [0.45, 1.0, 2.0])
 def test_eq6_with_ellipsoid_axes(z: float) -> None:
-    """A citrus-shaped ellipsoid (d_ox across, d_oy vertical) on the axis: eq. 6 within the perspective bias."""
+    """A citrus-shaped ellipsoid (d_ox across, d_oy vertical) on axis: eq. 6 within the bias."""
     c = np.array([0.0, 0.0, z])
     axes = (CITRUS.d_ox_m / 2, CITRUS.d_oy_m / 2, CITRUS.d_ox_m / 2)
     e = _ellipsoid_outline(c, axes, CAM)
@@ -145,7 +147,9 @@ def test_estimate_fruits_drops_what_it_cannot_estimate() -> None:
     assert fruits == [] and len(reasons) == 1 and "blob 0" in reasons[0]
     base_T_cam = np.eye(4)
     base_T_cam[:3, 3] = (0.3, 0.0, 0.95)
-    ok, _ = estimate_fruits([_blob(np.array([0.0, 0.0, 0.8]))], CAM, MonoDepthParams(prior=SPHERE), base_T_cam)
+    ok, _ = estimate_fruits(
+        [_blob(np.array([0.0, 0.0, 0.8]))], CAM, MonoDepthParams(prior=SPHERE), base_T_cam
+    )
     assert ok[0].position_base is not None
     np.testing.assert_allclose(ok[0].position_base, ok[0].position_cam + [0.3, 0.0, 0.95])
 

@@ -408,3 +408,20 @@ def test_optimised_order_harvests_too_and_is_no_slower_in_joint_space() -> None:
     assert mgr.phase == Phase.DONE
     assert all(f.picked for f in fruits if f.ripe)
     assert not any(f.picked for f in fruits if not f.ripe)
+
+
+def test_robot_inside_the_first_aisle_backs_up_to_its_start_without_turning() -> None:
+    fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True)]
+    mgr, legs = single_aisle()
+    world = StandIn(fruits, Pose2D(-0.6, 0.0, 0.0))  # the scenario start, 0.6 m inside the aisle line
+    w_seen: list[float] = []
+    orig = world.step
+
+    def step(cmd: Command) -> None:
+        w_seen.append(cmd.w)
+        orig(cmd)
+
+    world.step = step  # type: ignore[method-assign]
+    run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE and fruits[0].picked
+    assert mgr.surveys >= 1 and max(abs(w) for w in w_seen) < 0.1  # no turn on the spot

@@ -111,8 +111,13 @@ def test_deterministic() -> None:
     rng = np.random.default_rng(7)
     img = blank(CAM)
     for _ in range(6):
-        paint_sphere(img, CAM, np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(0.8, 1.5)]),
-                     R, RIPE_HSV)
+        paint_sphere(
+            img,
+            CAM,
+            np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(0.8, 1.5)]),
+            R,
+            RIPE_HSV,
+        )
     a = segment(img, SegmentationParams())
     b = segment(img.copy(), SegmentationParams())
     assert [x.center_uv for x in a.blobs] == [x.center_uv for x in b.blobs]
@@ -167,3 +172,25 @@ def test_unripe_and_turning_bands_are_separate_from_red() -> None:
     assert hues[RIPE][0] > hues[RIPE][1]  # wraps through 180
     assert hues[TURNING][0] > hues[RIPE][1] and hues[UNRIPE][0] > hues[TURNING][1]
     assert UNRIPE in hues
+
+
+def test_a_soft_highlight_on_a_leaf_is_not_an_unripe_fruit() -> None:
+    """Green on green: a bright round highlight fades into the leaf; a fruit's outline is a sharp edge."""
+    img = blank(CAM)
+    img[60:420, 40:600] = hsv_rgb(LEAF_HSV)
+    yy, xx = np.mgrid[0:480, 0:640]
+    glow = np.clip(1.0 - np.hypot(xx - 200, yy - 240) / 70.0, 0.0, 1.0)  # radial highlight, no edge
+    hsv = np.zeros((480, 640, 3), np.uint8)
+    hsv[..., 0] = LEAF_HSV[0] - 10 * glow  # towards the unripe hue where it is bright
+    hsv[..., 1] = LEAF_HSV[1]
+    hsv[..., 2] = LEAF_HSV[2] + 110 * glow
+    import cv2
+
+    lit = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
+    m = glow > 0
+    img[m] = lit[m]
+    paint_sphere(img, CAM, np.array([0.12, 0.0, 0.7]), R, UNRIPE_HSV)  # a real green fruit in front of it
+    blobs = segment(img, SegmentationParams()).blobs
+    assert len(blobs) == 1
+    assert blobs[0].stage == UNRIPE and blobs[0].center_uv[0] > 300
+    assert blobs[0].edge_contrast > 100

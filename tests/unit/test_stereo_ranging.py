@@ -37,7 +37,9 @@ def _ranger(correction: RangeCorrection | None = None) -> StereoRipenessRanger:
 
 def test_pixel_3d_round_trip() -> None:
     rng = np.random.default_rng(3)
-    pts = np.stack([rng.uniform(-0.4, 0.4, 50), rng.uniform(-0.3, 0.3, 50), rng.uniform(0.2, 1.5, 50)], axis=1)
+    pts = np.stack(
+        [rng.uniform(-0.4, 0.4, 50), rng.uniform(-0.3, 0.3, 50), rng.uniform(0.2, 1.5, 50)], axis=1
+    )
     uv_l = ST.left.project(pts)
     uv_r = ST.right.project(pts - [ST.baseline_m, 0.0, 0.0])
     np.testing.assert_allclose(uv_l[:, 1], uv_r[:, 1])  # rectified: same rows
@@ -109,7 +111,9 @@ def test_epipolar_and_colour_gates() -> None:
     c = np.array([0.0, 0.0, 0.6])
     left, right = blank(ST.left), blank(ST.right)
     paint_sphere(left, ST.left, c, R, RIPE_HSV)
-    paint_sphere(right, ST.right, c - [ST.baseline_m, -0.02, 0], R, RIPE_HSV)  # 40 px lower in the right image
+    paint_sphere(
+        right, ST.right, c - [ST.baseline_m, -0.02, 0], R, RIPE_HSV
+    )  # 40 px lower in the right image
     assert _ranger().process(left, right).fruits == ()
     left, right = blank(ST.left), blank(ST.right)
     paint_sphere(left, ST.left, c, R, RIPE_HSV)

@@ -37,8 +37,11 @@ def test_watchdog_trips_once_after_the_timeout() -> None:
 
 def test_finite_vector_rejects_nan_inf_and_wrong_sizes() -> None:
     assert finite_vector([1, 2, 3, 4, 5], 5, "x").tolist() == [1, 2, 3, 4, 5]
-    for bad, reason in (([1, 2, math.nan, 4, 5], "non_finite"), ([1, 2, 3, 4, math.inf], "non_finite"),
-                        ([1, 2], "size")):
+    for bad, reason in (
+        ([1, 2, math.nan, 4, 5], "non_finite"),
+        ([1, 2, 3, 4, math.inf], "non_finite"),
+        ([1, 2], "size"),
+    ):
         with pytest.raises(CommandRejected) as err:
             finite_vector(bad, 5, "arm_controller/commands")
         assert err.value.reason == reason and "arm_controller/commands" in str(err.value)
@@ -68,8 +71,9 @@ def test_trajectory_validation() -> None:
 
 def test_trajectory_sampling_and_clamping() -> None:
     q0 = np.array([0.5, 0.0, 1.5, -1.5, 0.0])
-    plan, clamped = plan_trajectory(["elbow_joint", "waist_joint"], [1.0, 3.0], [[-1.2, 1.0], [-0.5, 2.0]], q0, 10.0,
-                                    LO, HI)
+    plan, clamped = plan_trajectory(
+        ["elbow_joint", "waist_joint"], [1.0, 3.0], [[-1.2, 1.0], [-0.5, 2.0]], q0, 10.0, LO, HI
+    )
     assert clamped == ["elbow_joint"], "elbow -0.5 rad is beyond its -1.05 rad limit"
     assert plan.sample(10.0) == pytest.approx(q0)
     mid = plan.sample(10.5)

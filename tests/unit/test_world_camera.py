@@ -1,4 +1,4 @@
-"""Issue 3: rendered pixels follow camera_info exactly (K, P with -fx*B), ROS optical convention, disparity."""
+"""Issue 3: rendered pixels follow camera_info exactly (K, P with -fx*B), ROS optical convention, disparity"""
 
 from __future__ import annotations
 
@@ -42,8 +42,12 @@ def silhouette_centre(fx: float, fy: float, cx: float, cy: float, c: np.ndarray,
 def test_camera_info_models(world: World) -> None:
     cfg = world.robot_config
     left, right = world.camera("stereo_left"), world.camera("stereo_right")
-    assert (left.width, left.height, left.fx, left.fy) == (cfg.stereo.width, cfg.stereo.height, cfg.stereo.fx,
-                                                          cfg.stereo.fy)
+    assert (left.width, left.height, left.fx, left.fy) == (
+        cfg.stereo.width,
+        cfg.stereo.height,
+        cfg.stereo.fx,
+        cfg.stereo.fy,
+    )
     assert left.tx == 0.0
     assert right.P[0, 3] == pytest.approx(-cfg.stereo.fx * cfg.stereo.baseline)
     fixed = world.camera("fixed_camera")
@@ -55,7 +59,10 @@ def test_camera_info_models(world: World) -> None:
 def test_stereo_mounts_follow_shi_eq4(world: World) -> None:
     """Pair centre 0.20 m ahead of the arm base, axes aligned; right camera +B along the left optical x."""
     ab = world.link_transform("arm_base_link")
-    wl, wr = world.link_transform("stereo_left_optical_frame"), world.link_transform("stereo_right_optical_frame")
+    wl, wr = (
+        world.link_transform("stereo_left_optical_frame"),
+        world.link_transform("stereo_right_optical_frame"),
+    )
     mid = apply(invert(ab), 0.5 * (wl[:3, 3] + wr[:3, 3]))
     assert mid == pytest.approx([0.20, 0.0, 0.0], abs=1e-9)
     right_in_left = apply(invert(wl), wr[:3, 3])
@@ -73,11 +80,18 @@ def test_hand_camera_looks_along_the_approach_axis(world: World) -> None:
     assert cam[:3, 2] == pytest.approx(tool[:3, 0], abs=1e-9)
 
 
-@pytest.mark.parametrize("camera,distance,lateral", [
-    ("stereo_left", 0.5, (0.0, 0.0)), ("stereo_left", 0.6, (0.08, -0.05)), ("stereo_left", 1.0, (-0.2, 0.1)),
-    ("fixed_camera", 0.5, (0.0, 0.0)), ("fixed_camera", 0.6, (0.08, -0.05)), ("fixed_camera", 1.0, (-0.2, 0.1)),
-    ("hand_camera", 0.4, (-0.08, 0.04)),
-])
+@pytest.mark.parametrize(
+    "camera,distance,lateral",
+    [
+        ("stereo_left", 0.5, (0.0, 0.0)),
+        ("stereo_left", 0.6, (0.08, -0.05)),
+        ("stereo_left", 1.0, (-0.2, 0.1)),
+        ("fixed_camera", 0.5, (0.0, 0.0)),
+        ("fixed_camera", 0.6, (0.08, -0.05)),
+        ("fixed_camera", 1.0, (-0.2, 0.1)),
+        ("hand_camera", 0.4, (-0.08, 0.04)),
+    ],
+)
 def test_blob_centre_matches_the_projection(world: World, camera: str, distance: float, lateral) -> None:
     world.place_fruit_in_view(camera, distance, lateral, axes_m=(SPHERE_D,) * 3)
     frame = world.render(camera)

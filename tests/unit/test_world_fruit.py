@@ -14,7 +14,7 @@ ARM_RIGHT = np.array([0.4, -math.pi / 2, 1.2, -1.5, 0.3])  # palm to the robot's
 
 
 def drop_pose(world: World) -> np.ndarray:
-    """Joint vector with the palm above the bin, pointing down (waist at its upper limit: rear-left corner)."""
+    """Joint vector with the palm above the bin, pointing down (waist at its upper limit)."""
     geom = ArmGeometry.from_yaml(world.config_dir / "robot.yaml")
     sol = planar_ik(geom, 0.22, 0.22, -math.pi / 2)
     assert sol is not None
@@ -30,7 +30,7 @@ def world():
 
 
 def fruit_ahead_of_palm(world: World, gap_m: float, lateral_m: float = 0.0, d: float = 0.07) -> str:
-    """Place a fruit on the approach axis, its surface gap_m ahead of the palm, offset along the finger axis."""
+    """Place a fruit on the approach axis, its surface gap_m ahead of the palm, offset along the fingers."""
     world.reset_joint_positions(ARM_RIGHT)
     world.step(5)
     t = world.link_transform("tool_link")
@@ -53,7 +53,9 @@ def run(world: World, seconds: float) -> list:
 def test_photoelectric_triggers_within_one_centimetre(world: World) -> None:
     fruit_ahead_of_palm(world, 0.004)
     assert world.photoelectric_blocked()
-    world.move_fruit("f", np.asarray(state(world).position) + world.link_transform("tool_link")[:3, 0] * 0.012)
+    world.move_fruit(
+        "f", np.asarray(state(world).position) + world.link_transform("tool_link")[:3, 0] * 0.012
+    )
     assert not world.photoelectric_blocked(), "a fruit 1.6 cm ahead must not trigger a 1 cm switch"
 
 

@@ -1,4 +1,4 @@
-"""Issue 3: the simulated arm is Shi's D-H arm (eq. 3, y row fixed); joint commands are checked and limited."""
+"""Issue 3: the simulated arm is Shi's D-H arm (eq. 3, y row fixed); joint commands checked and limited."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def world():
 
 
 def dh_eq3(w: World, q: np.ndarray) -> np.ndarray:
-    """Shi eq. 3 with eq. 6's y-row typo fixed, in arm_base_link (own reference, independent of picker_core)."""
+    """Shi eq. 3 with eq. 6's y-row typo fixed, in arm_base_link (own reference, not picker_core)."""
     a = w.robot_config.arm
     _, t1, t2, t3, t4 = q
     r = a.a2 * math.cos(t2) + a.a3 * math.cos(t2 + t3) + a.a4 * math.cos(t2 + t3 + t4)

@@ -20,12 +20,21 @@ def scenario(name: str, seed: int = 0, **overrides):
 
 
 def test_all_five_scenarios_exist() -> None:
-    assert set(available_scenarios(CONFIG)) >= {"greenhouse_tomato", "citrus_tree", "lab_hanger", "lab_box",
-                                                  "depth_sweep"}
+    assert set(available_scenarios(CONFIG)) >= {
+        "greenhouse_tomato",
+        "citrus_tree",
+        "lab_hanger",
+        "lab_box",
+        "depth_sweep",
+    }
 
 
 def test_same_seed_same_world_other_seed_other_world() -> None:
-    a, b, c = scenario("greenhouse_tomato", 7), scenario("greenhouse_tomato", 7), scenario("greenhouse_tomato", 8)
+    a, b, c = (
+        scenario("greenhouse_tomato", 7),
+        scenario("greenhouse_tomato", 7),
+        scenario("greenhouse_tomato", 8),
+    )
     assert a == b
     assert a.fruits != c.fruits
     assert a.lighting != c.lighting, "lighting varies per seed"
@@ -93,7 +102,9 @@ def test_lab_hanger_five_fruit_one_green(arrangement: int) -> None:
 def test_lab_box_vertices_are_the_pick_box_corners() -> None:
     sc = scenario("lab_box", 0)
     z0 = arm_base_height(ROBOT, sc.robot.lift)
-    got = sorted((round(f.position[0], 3), round(f.position[1], 3), round(f.position[2] - z0, 3)) for f in sc.fruits)
+    got = sorted(
+        (round(f.position[0], 3), round(f.position[1], 3), round(f.position[2] - z0, 3)) for f in sc.fruits
+    )
     want = sorted((x, -y, z) for x in (-0.2, 0.2) for y in (0.3, 0.5) for z in (0.15, 0.45))
     assert np.allclose(np.array(got), np.array(want), atol=1e-9)
     one = scenario("lab_box", 0, params={"vertex": 5, "side": "left"})
@@ -116,6 +127,7 @@ def test_depth_sweep_places_the_fruit_at_the_commanded_distance() -> None:
 @pytest.mark.parametrize("fraction", [0.25, 0.5])
 def test_occluding_leaf_hides_the_asked_fraction(fraction: float) -> None:
     with World("depth_sweep", seed=0, renderer="tiny") as w:
+
         def red() -> int:
             img = w.render("fixed_camera").rgb.astype(int)
             return int(((img[:, :, 0] > img[:, :, 1] + 25) & (img[:, :, 0] > 30)).sum())
@@ -126,13 +138,16 @@ def test_occluding_leaf_hides_the_asked_fraction(fraction: float) -> None:
         assert 1.0 - red() / full == pytest.approx(fraction, abs=0.04)
 
 
-@pytest.mark.parametrize("overrides,key", [
-    ({"params": {"aisle_lenght": 3}}, "greenhouse_tomato.params.aisle_lenght"),
-    ({"params": {"aisles": "two"}}, "greenhouse_tomato.params.aisles"),
-    ({"robots": {}}, "greenhouse_tomato.robots"),
-    ({"robot": {"lift": 5.0}}, "greenhouse_tomato.robot.lift"),
-    ({"params": {"aisles": 0}}, "greenhouse_tomato.params.aisles"),
-])
+@pytest.mark.parametrize(
+    "overrides,key",
+    [
+        ({"params": {"aisle_lenght": 3}}, "greenhouse_tomato.params.aisle_lenght"),
+        ({"params": {"aisles": "two"}}, "greenhouse_tomato.params.aisles"),
+        ({"robots": {}}, "greenhouse_tomato.robots"),
+        ({"robot": {"lift": 5.0}}, "greenhouse_tomato.robot.lift"),
+        ({"params": {"aisles": 0}}, "greenhouse_tomato.params.aisles"),
+    ],
+)
 def test_bad_scenario_keys_name_the_key(overrides, key: str) -> None:
     with pytest.raises(WorldConfigError) as err:
         scenario("greenhouse_tomato", 0, **overrides)

@@ -13,7 +13,8 @@ States (values equal the picker_interfaces/GripperState constants):
                [contact_closure_min, fruit_closure_max] -> HOLDING; passing fruit_closure_max (closed on
                nothing), stalling below contact_closure_min (did not move), the close timeout or silent
                finger readings -> FAULT (fingers reopen).
-    HOLDING    fingers commanded closed; closure passing fruit_closure_max (fruit slipped out) -> FAULT.
+    HOLDING    fingers commanded closed; closure passing fruit_closure_max (fruit slipped out) -> FAULT;
+               release -> RELEASING; disarm (abort, e.g. the arm's pick failed) -> RELEASING too.
     RELEASING  fingers commanded open; closure <= open_closure_max -> OPEN; release timeout -> FAULT.
     FAULT      fingers commanded open; arm(True) -> ARMED or arm(False) -> OPEN, once the fingers are open.
 
@@ -201,8 +202,9 @@ class GripperFsm:
 
     # ---------------------------------------------------------------- requests
     def request_arm(self, t_s: float, armed: bool) -> RequestResult:
-        """gripper/arm (SetBool). True arms (OPEN/FAULT -> ARMED), False disarms (ARMED/FAULT -> OPEN,
-        CLOSING -> RELEASING to abort a grasp)."""
+        """gripper/arm (SetBool). True arms (OPEN/FAULT -> ARMED), False disarms (ARMED/FAULT -> OPEN;
+        CLOSING/HOLDING -> RELEASING: an abort opens the fingers, so a failed pick never leaves the gripper
+        closed and unable to re-arm)."""
         self._advance_time(t_s)
         s = self._state
         if armed:
@@ -228,7 +230,7 @@ class GripperFsm:
             if refusal is not None:
                 return RequestResult(False, f"cannot clear FAULT: {refusal}")
             return self._accept(t_s, GripperState.OPEN, f"fault acknowledged ({self._detail})")
-        return RequestResult(False, "cannot disarm in HOLDING: holding a fruit, call release")
+        return self._accept(t_s, GripperState.RELEASING, "disarmed while holding: opening (fruit let go)")
 
     def request_release(self, t_s: float) -> RequestResult:
         """gripper/release (Trigger): HOLDING -> RELEASING; refused in every other state."""

@@ -120,6 +120,13 @@ class SegmentationParams:
     unripe_min_edge_contrast: float = 30.0
     # ... and most of its outline must be fruit-like arc (kept edge points / all edge points).
     unripe_min_outline_fraction: float = 0.3
+    # Green (unripe) bands form their own blobs: a leaf that touches a red fruit must not join it.
+    separate_green: bool = True
+    # A thin occluder (stem) splits a fruit into blobs whose fitted ellipses coincide: blobs of one stage
+    # whose centres are closer than merge_centre_frac x the larger radius and whose radii differ by less
+    # than merge_radius_frac are merged and refitted.
+    merge_centre_frac: float = 0.35
+    merge_radius_frac: float = 0.3
 
     def __post_init__(self) -> None:
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
@@ -268,6 +275,93 @@ def _fit_ellipse(points: NDArray[np.float64], min_points: int) -> Ellipse | None
     return ell
 
 
+def _fit_trimmed(
+    edges: NDArray[np.float64], params: SegmentationParams
+) -> tuple[NDArray[np.float64], Ellipse | None]:
+    """Ellipse fit, then drop points far inside (occluder edges) or outside (stems) and refit."""
+    ell = _fit_ellipse(edges, params.min_fit_points)
+    for _ in range(params.trim_iterations):
+        if ell is None:
+            break
+        inset = ellipse_inset_px(ell, edges)
+        inner = (inset > params.trim_px) | (inset < -params.trim_outside_px)
+        if not inner.any() or len(edges) - int(inner.sum()) < params.min_fit_points:
+            break
+        edges = edges[~inner]
+        ell = _fit_ellipse(edges, params.min_fit_points)
+    return edges, ell
+
+
+def _mergeable(a: Blob, b: Blob, params: SegmentationParams) -> bool:
+    if a.stage != b.stage or a.ellipse is None or b.ellipse is None:
+        return False
+    ra, rb = a.radius_px, b.radius_px
+    r = max(ra, rb)
+    d = float(np.hypot(a.ellipse.cx - b.ellipse.cx, a.ellipse.cy - b.ellipse.cy))
+    return d < params.merge_centre_frac * r and abs(ra - rb) < params.merge_radius_frac * r
+
+
+def _merge_pair(a: Blob, b: Blob, rgb: NDArray[np.uint8], params: SegmentationParams) -> Blob | None:
+    """One blob from two parts of the same outline (split by a thin occluder), refitted."""
+    edges, ell = _fit_trimmed(np.concatenate([a.edge_uv, b.edge_uv]), params)
+    if ell is None:
+        return None
+    x0 = min(a.mask_origin[0], b.mask_origin[0])
+    y0 = min(a.mask_origin[1], b.mask_origin[1])
+    x1 = max(a.mask_origin[0] + a.mask.shape[1], b.mask_origin[0] + b.mask.shape[1])
+    y1 = max(a.mask_origin[1] + a.mask.shape[0], b.mask_origin[1] + b.mask.shape[0])
+    mask = np.zeros((y1 - y0, x1 - x0), dtype=bool)
+    for p in (a, b):
+        ox, oy = p.mask_origin[0] - x0, p.mask_origin[1] - y0
+        mask[oy : oy + p.mask.shape[0], ox : ox + p.mask.shape[1]] |= p.mask
+    area = a.area_px + b.area_px
+    wa, wb = a.area_px / area, b.area_px / area
+    hue_vec = wa * np.exp(1j * np.deg2rad(2 * a.mean_hue)) + wb * np.exp(1j * np.deg2rad(2 * b.mean_hue))
+    bx0, by0 = min(a.bbox[0], b.bbox[0]), min(a.bbox[1], b.bbox[1])
+    bx1 = max(a.bbox[0] + a.bbox[2], b.bbox[0] + b.bbox[2])
+    by1 = max(a.bbox[1] + a.bbox[3], b.bbox[1] + b.bbox[3])
+    return Blob(
+        label=min(a.label, b.label),
+        stage=a.stage,
+        ripeness=wa * a.ripeness + wb * b.ripeness,
+        mean_hue=float(np.mod(np.rad2deg(np.angle(hue_vec)) / 2.0, 180.0)),
+        area_px=area,
+        centroid_uv=(wa * a.centroid_uv[0] + wb * b.centroid_uv[0], wa * a.centroid_uv[1] + wb * b.centroid_uv[1]),
+        bbox=(bx0, by0, bx1 - bx0, by1 - by0),
+        contour=np.concatenate([a.contour, b.contour]),
+        edge_uv=edges,
+        n_edge_total=a.n_edge_total + b.n_edge_total,
+        ellipse=ell,
+        visibility=float(min(1.0, area / ell.area)),
+        solidity=min(a.solidity, b.solidity),
+        edge_contrast=edge_contrast(rgb, edges),
+        touches_border=a.touches_border or b.touches_border,
+        mask=mask,
+        mask_origin=(x0, y0),
+        stage_fractions=tuple(  # type: ignore[arg-type]
+            float(wa * fa + wb * fb) for fa, fb in zip(a.stage_fractions, b.stage_fractions)
+        ),
+    )
+
+
+def _merge_split_blobs(blobs: list[Blob], rgb: NDArray[np.uint8], params: SegmentationParams) -> list[Blob]:
+    """Merge pairs of blobs that are parts of one fruit outline; at most len(blobs) merges."""
+    out = list(blobs)
+    for _ in range(len(blobs)):
+        pair = next(
+            ((i, j) for i in range(len(out)) for j in range(i + 1, len(out)) if _mergeable(out[i], out[j], params)),
+            None,
+        )
+        if pair is None:
+            break
+        merged = _merge_pair(out[pair[0]], out[pair[1]], rgb, params)
+        if merged is None:
+            break
+        out[pair[0]] = merged
+        del out[pair[1]]
+    return out
+
+
 _HUE_ANGLE = np.arange(180) * (np.pi / 90.0)
 
 
@@ -286,38 +380,50 @@ def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams) -> Segment
     med = _u8(cv2.medianBlur(img, params.median_ksize)) if params.median_ksize > 1 else img
     hsv = _u8(cv2.cvtColor(med, cv2.COLOR_RGB2HSV))
     band_masks = [band.mask(hsv) for band in params.bands]
-    fruit = band_masks[0].copy()
-    for bm in band_masks[1:]:
-        cv2.bitwise_or(fruit, bm, dst=fruit)
-    if params.open_px > 1:
-        fruit = _u8(cv2.morphologyEx(fruit, cv2.MORPH_OPEN, _kernel(params.open_px)))
-    if params.close_px > 1:
-        fruit = _u8(cv2.morphologyEx(fruit, cv2.MORPH_CLOSE, _kernel(params.close_px)))
-    # Outer contours = 8-connected components with their holes filled (much cheaper than labelling).
-    contours, _ = cv2.findContours(fruit, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    cand: list[tuple[float, int, int, int]] = []
-    for k, c in enumerate(contours):
-        area = cv2.contourArea(c)  # polygon through boundary pixel centres: below the pixel count
-        if area + 0.5 * len(c) >= params.min_area_px:
-            x, y, _, _ = cv2.boundingRect(c)
-            cand.append((-area, y, x, k))
-    cand.sort()
+    green = [i for i, b in enumerate(params.bands) if b.stage == UNRIPE]
+    other = [i for i, b in enumerate(params.bands) if b.stage != UNRIPE]
+    groups = [g for g in ((other, green) if params.separate_green else (other + green,)) if g]
     lut = _score_lut(params)
+    fruit = np.zeros((height, width), dtype=np.uint8)
+    cand: list[tuple[float, int, int, int, int]] = []
+    group_contours: list[list[NDArray[np.int32]]] = []
+    for gi, group in enumerate(groups):
+        mask = band_masks[group[0]].copy()
+        for i in group[1:]:
+            cv2.bitwise_or(mask, band_masks[i], dst=mask)
+        if params.open_px > 1:
+            mask = _u8(cv2.morphologyEx(mask, cv2.MORPH_OPEN, _kernel(params.open_px)))
+        if params.close_px > 1:
+            mask = _u8(cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _kernel(params.close_px)))
+        cv2.bitwise_or(fruit, mask, dst=fruit)
+        # Outer contours = 8-connected components with their holes filled (cheaper than labelling).
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        group_contours.append([np.asarray(c, dtype=np.int32) for c in contours])
+        for k, c in enumerate(contours):
+            area = cv2.contourArea(c)  # polygon through boundary pixel centres: below the pixel count
+            if area + 0.5 * len(c) >= params.min_area_px:
+                x, y, _, _ = cv2.boundingRect(c)
+                cand.append((-area, y, x, gi, k))
+    cand.sort()
     blobs: list[Blob] = []
-    for _, _, _, k in cand:
+    n_contours = sum(len(c) for c in group_contours)
+    for _, _, _, gi, k in cand:
         if len(blobs) >= params.max_blobs:
             break
-        contour = np.asarray(contours[k], dtype=np.int32)
-        blob = _describe_blob(k, contour, (height, width), band_masks, hsv, img, lut, params)
+        sub = tuple(params.bands[i] for i in groups[gi])
+        masks = [band_masks[i] for i in groups[gi]]
+        blob = _describe_blob(len(blobs), group_contours[gi][k], (height, width), sub, masks, hsv, img, lut, params)
         if blob is not None:
             blobs.append(blob)
-    return Segmentation(blobs=tuple(blobs), fruit_mask=fruit, n_candidates=len(contours))
+    blobs = _merge_split_blobs(blobs, img, params)
+    return Segmentation(blobs=tuple(blobs), fruit_mask=fruit, n_candidates=n_contours)
 
 
 def _describe_blob(
     lab: int,
     contour: NDArray[np.int32],
     shape_hw: tuple[int, int],
+    bands: tuple[HueBand, ...],
     band_masks: list[NDArray[np.uint8]],
     hsv: NDArray[np.uint8],
     raw_rgb: NDArray[np.uint8],
@@ -336,7 +442,7 @@ def _describe_blob(
         # The median filter and the opening round the corners where an occluder meets the outline; take
         # the outline from the unfiltered pixels near the filtered blob instead.
         roi_hsv = _u8(cv2.cvtColor(np.ascontiguousarray(raw_rgb[y0:y1, x0:x1]), cv2.COLOR_RGB2HSV))
-        roi_masks = [band.mask(roi_hsv) for band in params.bands]
+        roi_masks = [band.mask(roi_hsv) for band in bands]
         near = _u8(cv2.dilate(comp, _kernel(2 * params.raw_edge_margin_px + 1)))
         shape = np.zeros_like(comp)
         for bm in roi_masks:
@@ -359,7 +465,7 @@ def _describe_blob(
     # Per-pixel stage inside the blob: the first band that matches wins.
     free = inside.copy()
     counts = np.zeros(3)
-    for band, bm in zip(params.bands, roi_masks):
+    for band, bm in zip(bands, roi_masks):
         hit = free & (bm > 0)
         counts[band.stage] += np.count_nonzero(hit)
         free &= ~hit
@@ -375,16 +481,7 @@ def _describe_blob(
     all_edges = crack_points(inside, (x0, y0))
     radius_px = float(np.sqrt(max(hull_area, area) / np.pi))
     edges = select_fruit_edges(all_edges, radius_px, params)
-    ell = _fit_ellipse(edges, params.min_fit_points)
-    for _ in range(params.trim_iterations):
-        if ell is None:
-            break
-        inset = ellipse_inset_px(ell, edges)
-        inner = (inset > params.trim_px) | (inset < -params.trim_outside_px)
-        if not inner.any() or len(edges) - int(inner.sum()) < params.min_fit_points:
-            break
-        edges = edges[~inner]
-        ell = _fit_ellipse(edges, params.min_fit_points)
+    edges, ell = _fit_trimmed(edges, params)
     if ell is None:  # too little clean arc: fall back to every edge point
         edges = all_edges
         ell = _fit_ellipse(edges, params.min_fit_points)

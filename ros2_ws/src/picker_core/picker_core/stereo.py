@@ -44,12 +44,17 @@ class StereoMatchParams:
     max_hue_diff: float = 12.0
     min_visibility: float = 0.15  # blobs showing less of their fitted ellipse are not ranged
     min_arc_coverage: float = 0.25  # cone fits on less of the outline fall back to ellipse centres
+    # Ranged "fruit" outside this diameter range (m) are clusters or fragments, not one fruit: dropped.
+    min_diameter_m: float = 0.025
+    max_diameter_m: float = 0.15
 
     def __post_init__(self) -> None:
         if not 0 < self.min_disparity_px < self.max_disparity_px:
             raise StereoError(f"need 0 < min_disparity_px < max_disparity_px, got {self}")
         if self.max_radius_ratio < 1.0 or self.epipolar_tol_px <= 0 or self.max_hue_diff <= 0:
             raise StereoError(f"invalid match tolerances: {self}")
+        if not 0 < self.min_diameter_m < self.max_diameter_m:
+            raise StereoError(f"need 0 < min_diameter_m < max_diameter_m, got {self}")
 
 
 @dataclass(frozen=True)
@@ -240,6 +245,9 @@ def range_fruits(
             dropped += 1
             continue
         p, raw, diam, d, uv, used_cone = r
+        if not params.min_diameter_m <= diam <= params.max_diameter_m:
+            dropped += 1
+            continue
         pb = apply(base_T_left, p) if base_T_left is not None else None
         vis = min(bl.visibility, br.visibility)
         conf = float(np.clip(vis, 0.0, 1.0) * np.exp(-cost / 3.0) * (1.0 if used_cone else 0.5))

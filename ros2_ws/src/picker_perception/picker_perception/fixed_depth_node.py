@@ -1,4 +1,4 @@
-"""fixed_depth: one fixed (eye-to-hand) camera -> fruit positions from a crop size prior (Mehta & Burks eq. 6-9).
+"""fixed_depth: one fixed (eye-to-hand) camera -> fruit positions from a crop size prior (Mehta eq. 6-9).
 
 Subscribes fixed_camera/{image_raw,camera_info}; looks up base_link <- camera optical frame (eq. 9's A_ef,
 from /tf_static); publishes global/fixed/fruits (FruitArray in base_frame, source "fixed", confidence =
@@ -22,7 +22,13 @@ from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
 from picker_common.tf import TfListener
 from picker_core.camera import CameraModelError, PinholeCamera
-from picker_core.mono_depth import DepthMethod, FruitSizePrior, MonoDepthError, MonoDepthParams, estimate_fruits
+from picker_core.mono_depth import (
+    DepthMethod,
+    FruitSizePrior,
+    MonoDepthError,
+    MonoDepthParams,
+    estimate_fruits,
+)
 from picker_core.segmentation import STAGE_NAMES, SegmentationError, draw_blobs, segment
 from picker_core.transforms import TransformError
 from picker_interfaces.msg import FruitArray
@@ -88,7 +94,9 @@ class FixedDepthNode(Node):
 
     def _model(self) -> PinholeCamera | None:
         if self._info is None:
-            self.get_logger().warning("waiting for fixed_camera/camera_info", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().warning(
+                "waiting for fixed_camera/camera_info", throttle_duration_sec=THROTTLE_S
+            )
             return None
         key = (tuple(self._info.p), self._info.width, self._info.height)
         if key != self._camera_key:
@@ -110,8 +118,10 @@ class FixedDepthNode(Node):
         if cam is None:
             return
         if msg.encoding not in ("rgb8", "bgr8"):
-            log.warning(f"unsupported encoding {msg.encoding!r} (need rgb8 or bgr8): skipped",
-                        throttle_duration_sec=THROTTLE_S)
+            log.warning(
+                f"unsupported encoding {msg.encoding!r} (need rgb8 or bgr8): skipped",
+                throttle_duration_sec=THROTTLE_S,
+            )
             return
         try:
             rgb = image_to_rgb(msg)
@@ -119,8 +129,10 @@ class FixedDepthNode(Node):
             log.warning(f"bad image: {exc}", throttle_duration_sec=THROTTLE_S)
             return
         if rgb.shape[:2] != (cam.height, cam.width):
-            log.warning(f"image is {rgb.shape[1]}x{rgb.shape[0]}, camera_info says {cam.width}x{cam.height}: "
-                        "skipped", throttle_duration_sec=THROTTLE_S)
+            log.warning(
+                f"image is {rgb.shape[1]}x{rgb.shape[0]}, camera_info says {cam.width}x{cam.height}: skipped",
+                throttle_duration_sec=THROTTLE_S,
+            )
             return
         try:
             base_T_cam = self.tf.lookup(self.cfg.base_frame, msg.header.frame_id)

@@ -20,19 +20,23 @@ from std_msgs.msg import Header
 
 @dataclass(frozen=True)
 class SegmentationNodeParams:
-    median_ksize: int = field(default=3, metadata=param("median filter kernel (px, odd; 1 = off)", range=(1, 9)))
+    median_ksize: int = field(
+        default=3, metadata=param("median filter kernel (px, odd; 1 = off)", range=(1, 9))
+    )
     open_px: int = field(default=3, metadata=param("opening kernel (px; 1 = off)", range=(1, 15)))
     close_px: int = field(default=5, metadata=param("closing kernel (px; 1 = off)", range=(1, 21)))
     min_area_px: int = field(default=60, metadata=param("smallest blob (px)", range=(5, 100000)))
     max_blobs: int = field(default=64, metadata=param("largest blobs kept per image", range=(1, 512)))
     band_stages: list[int] = field(
-        default_factory=lambda: [2, 1, 0], metadata=param("stage of each colour band (0 unripe, 1 turning, 2 ripe)")
+        default_factory=lambda: [2, 1, 0],
+        metadata=param("stage of each colour band (0 unripe, 1 turning, 2 ripe)"),
     )
     band_hue_lo: list[int] = field(
         default_factory=lambda: [155, 4, 33], metadata=param("lowest hue of each band (OpenCV 0..179)")
     )
     band_hue_hi: list[int] = field(
-        default_factory=lambda: [3, 28, 56], metadata=param("highest hue of each band (wraps if < band_hue_lo)")
+        default_factory=lambda: [3, 28, 56],
+        metadata=param("highest hue of each band (wraps if < band_hue_lo)"),
     )
     band_sat_min: list[int] = field(
         default_factory=lambda: [90, 100, 100], metadata=param("least saturation of each band (0..255)")
@@ -54,7 +58,9 @@ def segmentation_params(cfg: SegmentationNodeParams) -> SegmentationParams:
     n = len(cfg.band_stages)
     for name, values in lists.items():
         if len(values) != n or n == 0:
-            raise ParameterError(f"parameter '{name}': {len(values)} entries, band_stages has {n} (need >= 1)")
+            raise ParameterError(
+                f"parameter '{name}': {len(values)} entries, band_stages has {n} (need >= 1)"
+            )
     try:
         bands = tuple(
             HueBand(int(s), int(lo), int(hi), sat_min=int(sm), val_min=int(vm))

@@ -12,6 +12,7 @@ zero, negative or out-of-range disparity are dropped by the core.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -25,7 +26,13 @@ from picker_common.params import ParameterError, declare_params, param
 from picker_common.tf import TfListener
 from picker_core.camera import CameraModelError, StereoCamera
 from picker_core.segmentation import STAGE_NAMES, draw_blobs
-from picker_core.stereo import RangeCorrection, StereoError, StereoMatchParams, StereoResult, StereoRipenessRanger
+from picker_core.stereo import (
+    RangeCorrection,
+    StereoError,
+    StereoMatchParams,
+    StereoResult,
+    StereoRipenessRanger,
+)
 from picker_core.transforms import TransformError
 from picker_interfaces.msg import FruitArray
 from rclpy.node import Node
@@ -52,14 +59,19 @@ class StereoRipenessParams(SegmentationNodeParams):
     max_rate_hz: float = field(
         default=10.0, metadata=param("process at most this many pairs per second (Hz)", range=(0.1, 100.0))
     )
-    epipolar_tol_px: float = field(default=3.0, metadata=param("|v_l - v_r| tolerance (px)", range=(0.1, 50.0)))
+    epipolar_tol_px: float = field(
+        default=3.0, metadata=param("|v_l - v_r| tolerance (px)", range=(0.1, 50.0))
+    )
     min_disparity_px: float = field(default=2.0, metadata=param("least disparity (px)", range=(0.01, 1000.0)))
-    max_disparity_px: float = field(default=800.0, metadata=param("largest disparity (px)", range=(1.0, 5000.0)))
+    max_disparity_px: float = field(
+        default=800.0, metadata=param("largest disparity (px)", range=(1.0, 5000.0))
+    )
     max_radius_ratio: float = field(
         default=1.5, metadata=param("largest left/right blob radius ratio", range=(1.0, 5.0))
     )
     max_hue_diff: float = field(
-        default=12.0, metadata=param("largest left/right mean hue difference (OpenCV units)", range=(0.5, 90.0))
+        default=12.0,
+        metadata=param("largest left/right mean hue difference (OpenCV units)", range=(0.5, 90.0)),
     )
     min_visibility: float = field(
         default=0.15, metadata=param("least visible fraction of a blob's fitted outline", range=(0.0, 1.0))
@@ -100,7 +112,9 @@ class StereoRipenessNode(Node):
                 min_visibility=self.cfg.min_visibility,
             )
         except StereoError as exc:
-            raise ParameterError(f"parameter 'min_disparity_px': must be below max_disparity_px ({exc})") from exc
+            raise ParameterError(
+                f"parameter 'min_disparity_px': must be below max_disparity_px ({exc})"
+            ) from exc
         self.correction = load_range_correction(self.cfg.range_correction_file)
         self.tf = TfListener(self)
         self._info: dict[str, CameraInfo | None] = {"left": None, "right": None}
@@ -114,10 +128,13 @@ class StereoRipenessNode(Node):
         self.debug_pub = self.create_publisher(Image, "global/stereo/debug_image", qos.SENSOR)
         for side in ("left", "right"):
             self.create_subscription(
-                CameraInfo, f"stereo/{side}/camera_info", lambda m, s=side: self._on_info(s, m), qos.CAMERA_INFO
+                CameraInfo,
+                f"stereo/{side}/camera_info",
+                functools.partial(self._on_info, side),
+                qos.CAMERA_INFO,
             )
             self.create_subscription(
-                Image, f"stereo/{side}/image_raw", lambda m, s=side: self._on_image(s, m), qos.SENSOR
+                Image, f"stereo/{side}/image_raw", functools.partial(self._on_image, side), qos.SENSOR
             )
         self.get_logger().info(
             f"stereo_ripeness ready: correction a={self.correction.a:.4g} b={self.correction.b:.3f}, "
@@ -155,14 +172,18 @@ class StereoRipenessNode(Node):
     def _stereo_ranger(self) -> StereoRipenessRanger | None:
         li, ri = self._info["left"], self._info["right"]
         if li is None or ri is None:
-            self.get_logger().warning("waiting for stereo camera_info on both sides", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().warning(
+                "waiting for stereo camera_info on both sides", throttle_duration_sec=THROTTLE_S
+            )
             return None
         key = (tuple(li.p), tuple(ri.p), li.width, li.height, ri.width, ri.height)
         if key != self._ranger_key:
             try:
                 stereo = StereoCamera(camera_from_info(li), camera_from_info(ri))
             except (CameraModelError, ValueError) as exc:
-                self.get_logger().warning(f"unusable stereo camera_info: {exc}", throttle_duration_sec=THROTTLE_S)
+                self.get_logger().warning(
+                    f"unusable stereo camera_info: {exc}", throttle_duration_sec=THROTTLE_S
+                )
                 return None
             self._ranger = StereoRipenessRanger(stereo, self.seg, self.match, self.correction)
             self._ranger_key = key
@@ -181,7 +202,8 @@ class StereoRipenessNode(Node):
             return
         if left_msg.encoding not in ("rgb8", "bgr8") or right_msg.encoding not in ("rgb8", "bgr8"):
             log.warning(
-                f"unsupported encodings {left_msg.encoding!r}/{right_msg.encoding!r} (need rgb8 or bgr8): skipped",
+                f"unsupported encodings {left_msg.encoding!r}/{right_msg.encoding!r} "
+                "(need rgb8 or bgr8): skipped",
                 throttle_duration_sec=THROTTLE_S,
             )
             return

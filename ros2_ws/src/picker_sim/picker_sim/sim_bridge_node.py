@@ -39,6 +39,7 @@ from picker_world.bridge import (
     Pacer,
     RateGate,
     Throttle,
+    TrajectoryPlan,
     Watchdog,
     clamp_report,
     finite_vector,
@@ -70,8 +71,11 @@ class SimBridgeParams:
     )
     seed: int = field(default=0, metadata=param("scenario seed", range=(0, 2**31 - 1)))
     scenario_overrides: str = field(
-        default="", metadata=param("YAML mapping (as a string) merged into the scenario file, e.g. "
-                                             "-p scenario_overrides:=\"'{params: {aisles: 2}}'\"")
+        default="",
+        metadata=param(
+            "YAML mapping (as a string) merged into the scenario file, e.g. "
+            "-p scenario_overrides:=\"'{params: {aisles: 2}}'\""
+        ),
     )
     config_dir: str = field(
         default="", metadata=param("directory with robot.yaml and scenarios/ ('' = default)")
@@ -157,7 +161,7 @@ class SimBridge(Node):
         self.cmd_vel_dog = Watchdog(c.cmd_vel_timeout_s)
         self.arm_dog = Watchdog(c.arm_command_timeout_s)
         self.throttle = Throttle(2.0)
-        self.plan = None
+        self.plan: TrajectoryPlan | None = None
         self.gates = {
             "joint_states": RateGate(c.joint_state_rate_hz),
             "tf": RateGate(c.tf_rate_hz),

@@ -46,7 +46,8 @@ def calibrate(seed: int) -> tuple[RangeCorrection, dict[str, float]]:
         z_meas, z_err = [], []
         for i, c in enumerate(centres):
             ok = inside(st.left, disc_px(st.left, c, 0.035), 2) and inside(
-                st.right, disc_px(st.right, c - [st.baseline_m, 0, 0], 0.035), 2)
+                st.right, disc_px(st.right, c - [st.baseline_m, 0, 0], 0.035), 2
+            )
             if not ok:
                 continue
             sw.reset()
@@ -65,9 +66,13 @@ def calibrate(seed: int) -> tuple[RangeCorrection, dict[str, float]]:
     zm, ze = np.asarray(z_meas), np.asarray(z_err)
     model = RangeCorrection.fit(zm, ze)
     resid = ze - model.error_m(zm)
-    stats = {"samples": float(len(zm)), "rms_before_mm": float(np.sqrt(np.mean(ze**2)) * 1e3),
-             "rms_after_mm": float(np.sqrt(np.mean(resid**2)) * 1e3),
-             "mean_before_mm": float(ze.mean() * 1e3), "mean_after_mm": float(resid.mean() * 1e3)}
+    stats = {
+        "samples": float(len(zm)),
+        "rms_before_mm": float(np.sqrt(np.mean(ze**2)) * 1e3),
+        "rms_after_mm": float(np.sqrt(np.mean(resid**2)) * 1e3),
+        "mean_before_mm": float(ze.mean() * 1e3),
+        "mean_after_mm": float(resid.mean() * 1e3),
+    }
     return model, stats
 
 
@@ -82,16 +87,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"calibrate_stereo_range: {exc}", file=sys.stderr)
         return 1
     header = (
-        "# Shi eq. 11 range-correction model for stereo_ripeness: error_m = a * z_m ** b (z = measured depth\n"
-        "# along the left optical axis, m), subtracted from z. Written by\n"
+        "# Shi eq. 11 range-correction model for stereo_ripeness: error_m = a * z_m ** b\n"
+        "# (z = measured depth along the left optical axis, m), subtracted from z. Written by\n"
         f"# `python -m picker_tools.calibrate_stereo_range --seed {args.seed}` on "
         f"{dt.date.today().isoformat()} from the depth_sweep scenario.\n"
     )
-    body = {"model": {"a": float(model.a), "b": float(model.b)},
-            "fit": {"seed": args.seed, **{k: round(v, 4) for k, v in stats.items()}}}
+    body = {
+        "model": {"a": float(model.a), "b": float(model.b)},
+        "fit": {"seed": args.seed, **{k: round(v, 4) for k, v in stats.items()}},
+    }
     args.out.write_text(header + yaml.safe_dump(body, sort_keys=False))
-    print(f"a={model.a:.6g} b={model.b:.3f} samples={int(stats['samples'])} "
-          f"rms {stats['rms_before_mm']:.2f} -> {stats['rms_after_mm']:.2f} mm; wrote {args.out}")
+    print(
+        f"a={model.a:.6g} b={model.b:.3f} samples={int(stats['samples'])} "
+        f"rms {stats['rms_before_mm']:.2f} -> {stats['rms_after_mm']:.2f} mm; wrote {args.out}"
+    )
     return 0
 
 

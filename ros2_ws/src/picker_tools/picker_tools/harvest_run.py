@@ -77,7 +77,7 @@ def monitor(args: argparse.Namespace) -> int:
         try:
             status.update(json.loads(msg.data))
         except ValueError:
-            status["state"] = msg.data
+            status["phase"] = msg.data
 
     def on_event(ev: Event) -> None:
         if ev.kind == "fruit_in_bin":
@@ -120,23 +120,25 @@ def monitor(args: argparse.Namespace) -> int:
             raise RuntimeError(f"planner/start refused: {fut.result().message}")
         t_start = time.monotonic()
         last_print = 0.0
+        stopped_since: float | None = None
         while True:
             rclpy.spin_once(node, timeout_sec=0.1)
             now = time.monotonic()
-            state = str(status.get("state", "")).lower()
+            state = str(status.get("phase", "")).lower()
             if now - last_print > (0.5 if tty else 10.0):
                 last_print = now
-                line = (f"[{now - t_start:6.0f} s wall | sim {status.get('sim_time', float('nan')):7.1f} s | "
-                        f"rtf {rtf[0]:.2f}] state {state or '?':10s} picked {status.get('picked', counts['in_bin'])}"
-                        f" attempted {status.get('attempted', '?')} remaining {status.get('remaining', '?')}"
-                        f" failed {status.get('failed', '?')}")
+                line = (f"[{now - t_start:6.0f} s wall | rtf {rtf[0]:.2f}] "
+                        f"{state or '?':7s} picked {status.get('picked', '?')} "
+                        f"(in bin {counts['in_bin']}) attempted {status.get('attempts', '?')} "
+                        f"remaining {status.get('pending_ripe', '?')} failed {status.get('failed', '?')}")
                 print(("\r" + line + "   ") if tty else line, end="" if tty else "\n", flush=True)
             if state in DONE_STATES:
                 print(f"\nharvest: run completed in {now - t_start:.0f} s wall", flush=True)
                 code = 0
                 break
-            if state in ("error", "failed", "aborted"):
-                print(f"\nharvest: planner reports {state}: {status.get('detail', '')}", file=sys.stderr)
+            stopped_since = (stopped_since or now) if state == "stopped" else None
+            if stopped_since is not None and now - stopped_since > 15.0:
+                print(f"\nharvest: planner stopped: {status.get('message', '')}", file=sys.stderr)
                 break
             dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
             if dead:

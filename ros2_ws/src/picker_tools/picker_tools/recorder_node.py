@@ -246,6 +246,7 @@ class RecorderNode(Node):
                         "received": dict(stats.received),
                         "recorded": summary.messages_per_topic,
                         "max_backlog_bytes": stats.max_backlog_bytes,
+                        "received_bytes": stats.received_bytes,
                         "stopped_reason": summary.stopped_reason,
                         "bytes_on_disk": summary.bytes_on_disk,
                     },

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from picker_core.planning.chassis import DriveConfig, DriveController
-from picker_core.planning.cruise import Leg, Polyline, Pose2D
+from picker_core.planning.cruise import Leg, Polyline, Pose2D, wrap_angle
 from picker_core.planning.errors import PlanningConfigError, PlanningError
 from picker_core.planning.fruit_map import RIPE, FruitMap, FusionConfig, Observation, Track, TrackStatus
 from picker_core.planning.stop_rule import (
@@ -42,6 +42,7 @@ PICK_CODES = ("OK", "UNREACHABLE", "LOST_TARGET", "TIMEOUT", "GRIP_FAILED", "DRO
 # Results that do not count as an attempt: the planner itself cancelled (stop), or the server was absent.
 NOT_AN_ATTEMPT = ("PLANNER_CANCELED", "SERVER_UNAVAILABLE")
 MAX_DECISIONS_PER_STEP = 8  # decide() chains (survey done -> plan -> drive) within one step, capped
+ON_LINE_M = 0.05  # a robot this close to the first aisle's line, heading along it, backs up to its start
 
 ReachCheck = Callable[[NDArray[np.float64]], "str | None"]
 
@@ -381,7 +382,11 @@ class HarvestManager:
             self._start_drive(t_s, self._target_s, self._picks_on_arrival)  # resume
             return
         first = self.legs[0].line
-        if math.dist((self._pose.x, self._pose.y), first.start) > self.config.stop_tolerance_m:
+        pr = first.project(self._pose.x, self._pose.y)
+        on_line = (abs(pr.lateral) <= ON_LINE_M and 0.0 <= pr.s <= first.length
+                   and abs(wrap_angle(pr.heading - self._pose.yaw)) <= self.drive.config.rotate_threshold)
+        away = math.dist((self._pose.x, self._pose.y), first.start) > self.config.stop_tolerance_m
+        if away and not on_line:
             self._leg = -1
             self._start_leg = Leg(Polyline([(self._pose.x, self._pose.y), first.start]), None, "to start")
             self._start_drive(t_s, self._start_leg.line.length, [])

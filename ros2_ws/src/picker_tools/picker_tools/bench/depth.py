@@ -37,15 +37,17 @@ ORANGE_HSV = (28.0, 0.92, 0.88)
 DEPTHS = np.round(np.arange(0.2, 2.001, 0.1), 3)
 LATERAL_FRACTIONS = ((0.0, 0.0), (0.12, 0.08), (-0.18, -0.1), (0.25, -0.05))  # x/z, y/z in the optical frame
 OCCLUSIONS = (0.2, 0.4)
-CITRUS_SEG = SegmentationParams(bands=(HueBand(RIPE, 8, 22, sat_min=170, val_min=40),
-                                       HueBand(UNRIPE, 33, 56, sat_min=100, val_min=95)))
+CITRUS_SEG = SegmentationParams(
+    bands=(HueBand(RIPE, 8, 22, sat_min=170, val_min=40), HueBand(UNRIPE, 33, 56, sat_min=100, val_min=95))
+)
 LOW_RES = (640, 480, 599.5)
 
 
-def _estimate(rgb: np.ndarray, cam: PinholeCamera, method: DepthMethod, truth: np.ndarray
-              ) -> tuple[float, int] | None:
+def _estimate(
+    rgb: np.ndarray, cam: PinholeCamera, method: DepthMethod, truth: np.ndarray
+) -> tuple[float, int] | None:
     """Depth of the estimate that belongs to the placed fruit: the one whose image point is nearest the
-    projection of the true centre, within half the fruit's image radius (truth only picks, never estimates)."""
+    projection of the true centre, within half the fruit's image radius (truth picks, never estimates)."""
     u, v, r = disc_px(cam, truth, max(AXES) / 2)
     best: tuple[float, float, int] | None = None
     for b in segment(rgb, CITRUS_SEG).blobs:
@@ -59,16 +61,29 @@ def _estimate(rgb: np.ndarray, cam: PinholeCamera, method: DepthMethod, truth: n
     return None if best is None else (best[1], best[2])
 
 
-def _sweep(sw: Any, fid: str, cam: PinholeCamera, occlusion: float, depths: np.ndarray,
-           lateral: tuple[tuple[float, float], ...]) -> list[dict[str, Any]]:
+def _sweep(
+    sw: Any,
+    fid: str,
+    cam: PinholeCamera,
+    occlusion: float,
+    depths: np.ndarray,
+    lateral: tuple[tuple[float, float], ...],
+) -> list[dict[str, Any]]:
     rows = []
     for z in depths:
         for fx, fy in lateral:
             c = np.array([fx * z, fy * z, z])
             if not inside(cam, disc_px(cam, c, max(AXES) / 2), 1):
                 continue
-            sw.world.place_fruit_in_view("fixed_camera", float(z), (float(c[0]), float(c[1])), occlusion,
-                                         axes_m=AXES, stage=RIPE, fruit_id=fid)
+            sw.world.place_fruit_in_view(
+                "fixed_camera",
+                float(z),
+                (float(c[0]), float(c[1])),
+                occlusion,
+                axes_m=AXES,
+                stage=RIPE,
+                fruit_id=fid,
+            )
             truth = sw.truth_in("fixed_camera", fid)
             rgb = sw.world.render("fixed_camera").rgb
             row: dict[str, Any] = {"z": float(truth[2]), "lateral": (fx, fy), "occlusion": occlusion}
@@ -135,7 +150,9 @@ def _body(args: Any) -> dict[str, Any]:
     try:
         cam = sw.world.camera("fixed_camera")
         if abs(cam.fx - 833.57) > 1e-6 or abs(cam.fy - 767.02) > 1e-6:
-            raise BenchError(f"fixed camera is fx={cam.fx} fy={cam.fy}, the protocol needs Mehta's 833.57/767.02")
+            raise BenchError(
+                f"fixed camera is fx={cam.fx} fy={cam.fy}, the protocol needs Mehta's 833.57/767.02"
+            )
         fid = sw.place_in("fixed_camera", np.array([0.0, 0.0, 1.0]), AXES, RIPE, "orange", 0, ORANGE_HSV)
         rows = _sweep(sw, fid, cam, 0.0, DEPTHS, LATERAL_FRACTIONS)
         far = DEPTHS[DEPTHS >= 0.45]
@@ -161,7 +178,11 @@ def _body(args: Any) -> dict[str, Any]:
             out[f"{prefix}occluded_{int(o * 100)}_rel_error_max"] = float(np.max(e))
     # App. A: gamma_A from the renders (full area at the same placement / visible area).
     full_area = {(r["z"], r["lateral"]): r["area"] for r in rows}
-    gam = [full_area[(r["z"], r["lateral"])] / r["area"] for r in occl[0.4] if (r["z"], r["lateral"]) in full_area]
+    gam = [
+        full_area[(r["z"], r["lateral"])] / r["area"]
+        for r in occl[0.4]
+        if (r["z"], r["lateral"]) in full_area
+    ]
     lat = float(np.median([r["ms"] for r in rows]))
     st_lat = float(np.median(stereo_ms))
     return {

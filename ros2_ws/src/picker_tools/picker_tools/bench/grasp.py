@@ -59,7 +59,8 @@ def _vertices() -> list[NDArray[np.float64]]:
     from picker_world.scenarios import load_scenario  # noqa: PLC0415
 
     cfg_dir = default_config_dir()
-    sc = load_scenario("lab_box", 0, cfg_dir, load_robot_config(cfg_dir), overrides={"params": {"vertex": -1}})
+    sc = load_scenario("lab_box", 0, cfg_dir, load_robot_config(cfg_dir),
+                       overrides={"params": {"vertex": -1}})
     pts = [np.asarray(f.position, dtype=float) for f in sc.fruits]
     if len(pts) != 8:
         raise BenchError(f"lab_box with vertex -1 should hold 8 fruit, got {len(pts)}")
@@ -83,13 +84,17 @@ class GraspBench:
     def _fruit(self) -> Any:
         return next(f for f in self.world.fruits() if f.id == self.approach.fruit_id)
 
+    def _closure(self) -> float:
+        left, right = self.world.finger_positions()
+        return finger_closure(float(left), float(right), self.travel)
+
     def _sense(self, fsm: GripperFsm) -> list[str]:
         """One sensor period: step physics, feed the FSM, command the fingers. Returns transition kinds."""
         w = self.world
         w.step(self.sensor_steps)
         t = w.time_s
         kinds = [tr.kind for tr in fsm.on_beam(t, w.photoelectric_blocked())]
-        kinds += [tr.kind for tr in fsm.on_fingers(t, finger_closure(*w.finger_positions(), self.travel))]
+        kinds += [tr.kind for tr in fsm.on_fingers(t, self._closure())]
         kinds += [tr.kind for tr in fsm.tick(t)]
         w.command_gripper(fsm.command_closure)
         return kinds
@@ -112,7 +117,7 @@ class GraspBench:
             return GraspTrial(vertex, f"approach:{appr.outcome}", False, False, math.nan, appr.time_s, "")
         w.events()  # drain the approach's events
         fsm = GripperFsm(self.fsm_config, w.time_s)
-        fsm.on_fingers(w.time_s, finger_closure(*w.finger_positions(), self.travel))
+        fsm.on_fingers(w.time_s, self._closure())
         if not fsm.request_arm(w.time_s, True).accepted:
             raise BenchError(f"gripper refused to arm at contact: {fsm.detail}")
         closed_at: float | None = None
@@ -129,7 +134,8 @@ class GraspBench:
         q_contact = w.joint_positions()
         try:
             q_detach = detach_configuration(self.geom, q_contact, self.pick)
-            q_store = store_configuration(self.geom, side_of(self.geom, fruit), self.pick, float(q_contact[0]))
+            side = side_of(self.geom, fruit)
+            q_store = store_configuration(self.geom, side, self.pick, float(q_contact[0]))
         except KinematicsError as exc:
             return GraspTrial(vertex, "no_detach_pose", False, false_close, math.nan, appr.time_s, str(exc))
         if not self._move(fsm, q_detach) or fsm.state != GripperState.HOLDING:
@@ -168,7 +174,7 @@ class GraspBench:
                 duration = float(rng.integers(1, 3)) * period
             blocked_readings = max(1, round(duration / period))
             fsm = GripperFsm(self.fsm_config, w.time_s)
-            fsm.on_fingers(w.time_s, finger_closure(*w.finger_positions(), self.travel))
+            fsm.on_fingers(w.time_s, self._closure())
             fsm.request_arm(w.time_s, True)
             kinds: list[str] = []
             t_close = math.nan
@@ -176,19 +182,22 @@ class GraspBench:
                 w.step(self.sensor_steps)
                 t = w.time_s
                 new = [tr.kind for tr in fsm.on_beam(t, i < blocked_readings)]
-                new += [tr.kind for tr in fsm.on_fingers(t, finger_closure(*w.finger_positions(), self.travel))]
+                closure = self._closure()
+                new += [tr.kind for tr in fsm.on_fingers(t, closure)]
                 new += [tr.kind for tr in fsm.tick(t)]
                 w.command_gripper(fsm.command_closure)
                 if "closing" in new:
                     t_close = t
                 kinds += new
-                if fsm.state == GripperState.FAULT and w.gripper_closure() <= self.fsm_config.open_closure_max:
+                reopened = w.gripper_closure() <= self.fsm_config.open_closure_max
+                if fsm.state == GripperState.FAULT and reopened:
                     break
                 if fsm.state == GripperState.ARMED and i > blocked_readings + 10:
                     break
+            final, detail = fsm.state.name, fsm.detail
             rearm = fsm.request_arm(w.time_s, True).accepted if fsm.state == GripperState.FAULT else None
             results.append({"blocked_readings": blocked_readings, "closed": "closing" in kinds,
-                            "final": fsm.state.name, "detail": fsm.detail, "rearmed": rearm,
+                            "final": final, "detail": detail, "rearmed": rearm,
                             "lost_s": (w.time_s - t_close) if "closing" in kinds else 0.0})
             w.command_gripper(0.0)
             for _ in range(int(0.5 * SENSOR_HZ)):

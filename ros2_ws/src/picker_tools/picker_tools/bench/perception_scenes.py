@@ -57,15 +57,24 @@ class SceneWorld:
         t = next(f for f in self.world.fruits() if f.id == fruit_id)
         return apply(self.optical_T_world(camera), np.array(t.position))
 
-    def place_in(self, camera: str, centre_opt: NDArray[np.float64], axes_m: tuple[float, float, float],
-                 stage: int, fruit_id: str, seed: int, hsv: tuple[float, float, float] | None = None) -> str:
+    def place_in(
+        self,
+        camera: str,
+        centre_opt: NDArray[np.float64],
+        axes_m: tuple[float, float, float],
+        stage: int,
+        fruit_id: str,
+        seed: int,
+        hsv: tuple[float, float, float] | None = None,
+    ) -> str:
         w_T_o = self.world.link_transform(f"{camera}_optical_frame")
         centre = w_T_o[:3, :3] @ np.asarray(centre_opt, dtype=float) + w_T_o[:3, 3]
         return str(self.world.place_fruit(centre, axes_m, stage, fruit_id=fruit_id, seed=seed, hsv=hsv))
 
 
-def make_world(seed: int, *, randomize_lighting: bool, stereo_size: tuple[int, int, float] | None = None
-               ) -> SceneWorld:
+def make_world(
+    seed: int, *, randomize_lighting: bool, stereo_size: tuple[int, int, float] | None = None
+) -> SceneWorld:
     """depth_sweep world; stereo_size = (width, height, fx) re-renders the stereo pair at another resolution
     (a temporary copy of config/ with that stereo camera; everything else unchanged)."""
     wm = world_module()
@@ -76,12 +85,20 @@ def make_world(seed: int, *, randomize_lighting: bool, stereo_size: tuple[int, i
         config_dir = Path(tmp.name) / "config"
         shutil.copytree(ROOT / "config", config_dir)
         robot = yaml.safe_load((config_dir / "robot.yaml").read_text())
-        robot["stereo"].update(width=int(stereo_size[0]), height=int(stereo_size[1]), fx=float(stereo_size[2]),
-                               fy=float(stereo_size[2]))
+        robot["stereo"].update(
+            width=int(stereo_size[0]),
+            height=int(stereo_size[1]),
+            fx=float(stereo_size[2]),
+            fy=float(stereo_size[2]),
+        )
         (config_dir / "robot.yaml").write_text(yaml.safe_dump(robot, sort_keys=False))
     try:
-        w = wm.World("depth_sweep", seed=seed, config_dir=config_dir,
-                     overrides={"lighting": {"randomize": bool(randomize_lighting)}})
+        w = wm.World(
+            "depth_sweep",
+            seed=seed,
+            config_dir=config_dir,
+            overrides={"lighting": {"randomize": bool(randomize_lighting)}},
+        )
     except Exception as exc:  # the world's own errors carry the reason
         if tmp is not None:
             tmp.cleanup()
@@ -91,7 +108,9 @@ def make_world(seed: int, *, randomize_lighting: bool, stereo_size: tuple[int, i
     return SceneWorld(w, w.save_state(), tmp)
 
 
-def disc_px(camera: PinholeCamera, centre: NDArray[np.float64], radius_m: float) -> tuple[float, float, float]:
+def disc_px(
+    camera: PinholeCamera, centre: NDArray[np.float64], radius_m: float
+) -> tuple[float, float, float]:
     """Approximate image disc (u, v, radius px) of a sphere, for non-overlap checks while arranging scenes."""
     uv = camera.project(np.asarray(centre, dtype=float).reshape(1, 3))[0]
     z = float(centre[2])
@@ -101,8 +120,12 @@ def disc_px(camera: PinholeCamera, centre: NDArray[np.float64], radius_m: float)
 
 def inside(camera: PinholeCamera, disc: tuple[float, float, float], margin_px: float) -> bool:
     u, v, r = disc
-    return (u - r - margin_px >= 0 and v - r - margin_px >= 0 and u + r + margin_px <= camera.width - 1
-            and v + r + margin_px <= camera.height - 1)
+    return (
+        u - r - margin_px >= 0
+        and v - r - margin_px >= 0
+        and u + r + margin_px <= camera.width - 1
+        and v + r + margin_px <= camera.height - 1
+    )
 
 
 def overlaps(a: tuple[float, float, float], b: tuple[float, float, float], margin_px: float) -> bool:

@@ -31,10 +31,16 @@ import yaml
 
 from picker_tools.bench.common import ROOT, BenchError, parser, run
 
-CAMERA_RATE_KEYS = {"stereo": "stereo_rate_hz", "fixed_camera": "fixed_camera_rate_hz",
-                    "hand_camera": "hand_camera_rate_hz"}
-CAMERA_MEMBERS = {"stereo": ("stereo_left", "stereo_right"), "fixed_camera": ("fixed_camera",),
-                  "hand_camera": ("hand_camera",)}
+CAMERA_RATE_KEYS = {
+    "stereo": "stereo_rate_hz",
+    "fixed_camera": "fixed_camera_rate_hz",
+    "hand_camera": "hand_camera_rate_hz",
+}
+CAMERA_MEMBERS = {
+    "stereo": ("stereo_left", "stereo_right"),
+    "fixed_camera": ("fixed_camera",),
+    "hand_camera": ("hand_camera",),
+}
 
 
 def default_rates(config: Path) -> dict[str, float]:
@@ -45,8 +51,9 @@ def default_rates(config: Path) -> dict[str, float]:
         raise BenchError(f"cannot read camera rates from {config}: {exc}") from exc
 
 
-def measure(scenario: str, seed: int, duration_s: float, rates: dict[str, float], renderer: str,
-            out: Path) -> dict[str, Any]:
+def measure(
+    scenario: str, seed: int, duration_s: float, rates: dict[str, float], renderer: str, out: Path
+) -> dict[str, Any]:
     from picker_world.bridge import RateGate
     from picker_world.world import World
 
@@ -86,7 +93,9 @@ def measure(scenario: str, seed: int, duration_s: float, rates: dict[str, float]
             "physics_hz": n_steps / physics_wall,
             # per camera group: ms for one frame (the stereo entry is the pair: left + right)
             "render_ms": {cam: statistics.median(v) if v else math.nan for cam, v in render_ms.items()},
-            "render_ms_p90": {cam: float(np.percentile(v, 90)) if v else math.nan for cam, v in render_ms.items()},
+            "render_ms_p90": {
+                cam: float(np.percentile(v, 90)) if v else math.nan for cam, v in render_ms.items()
+            },
             "frames": {cam: len(v) for cam, v in render_ms.items()},
             "camera_rates_hz": rates,
             "arm_moved_rad": moved,
@@ -130,15 +139,27 @@ def node_rtf(seconds: float, scenario: str) -> dict[str, Any]:
     env["ROS_DOMAIN_ID"] = str(200 + os.getpid() % 30)
     env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    cmd = [sys.executable, "-m", "picker_sim.sim_bridge_node", "--ros-args", "-p", f"scenario:={scenario}",
-           "-p", "rtf:=0.0"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "picker_sim.sim_bridge_node",
+        "--ros-args",
+        "-p",
+        f"scenario:={scenario}",
+        "-p",
+        "rtf:=0.0",
+    ]
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     rclpy.init()
     node = rclpy.create_node("bench_sim_listener")
     got: list[dict[str, str]] = []
-    node.create_subscription(DiagnosticArray, "diagnostics",
-                             lambda m: got.append({kv.key: kv.value for kv in m.status[0].values}), 10)
+    def on_diag(msg: DiagnosticArray) -> None:
+        got.append({kv.key: kv.value for kv in msg.status[0].values})
+
+    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, 10)
+
     deadline = time.monotonic() + seconds + 20.0
     first: float | None = None
     try:
@@ -159,8 +180,10 @@ def node_rtf(seconds: float, scenario: str) -> dict[str, Any]:
     if len(got) < 3:
         raise BenchError("no diagnostics from the sim_bridge process (did it start? try it by hand)")
     rtfs = [float(g["rtf_achieved"]) for g in got[2:] if g.get("rtf_achieved") not in (None, "nan")]
-    return {"node_rtf_free_run_no_subscribers": statistics.median(rtfs) if rtfs else math.nan,
-            "node_diagnostics_samples": len(got)}
+    return {
+        "node_rtf_free_run_no_subscribers": statistics.median(rtfs) if rtfs else math.nan,
+        "node_diagnostics_samples": len(got),
+    }
 
 
 def body(args: argparse.Namespace) -> dict[str, Any]:
@@ -173,8 +196,11 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
     res["scenario"] = args.scenario
     if args.node:
         res.update(node_rtf(10.0, args.scenario))
-    print(f"bench sim: rtf {res['rtf']:.2f} with all cameras ({res['renderer']}), {res['rtf_no_cameras']:.1f} "
-          f"without; render ms {', '.join(f'{k} {v:.0f}' for k, v in res['render_ms'].items())}", file=sys.stderr)
+    print(
+        f"bench sim: rtf {res['rtf']:.2f} with all cameras ({res['renderer']}), {res['rtf_no_cameras']:.1f} "
+        f"without; render ms {', '.join(f'{k} {v:.0f}' for k, v in res['render_ms'].items())}",
+        file=sys.stderr,
+    )
     return res
 
 

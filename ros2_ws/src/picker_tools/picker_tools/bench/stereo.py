@@ -59,7 +59,9 @@ def _stereo(sw: SceneWorld) -> StereoCamera:
     return StereoCamera(sw.world.camera("stereo_left"), sw.world.camera("stereo_right"))
 
 
-def _random_centre(rng: np.random.Generator, st: StereoCamera, z: float, r: float) -> NDArray[np.float64] | None:
+def _random_centre(
+    rng: np.random.Generator, st: StereoCamera, z: float, r: float
+) -> NDArray[np.float64] | None:
     """A centre at depth z whose disc fits in both images (None if none found)."""
     for _ in range(PLACE_TRIES):
         u = rng.uniform(0, st.left.width - 1)
@@ -112,7 +114,9 @@ def _ripeness(seed: int, ranger_for: Any) -> dict[str, Any]:
                             continue
                         break
                     stage = stages[order[k]]
-                    fid = sw.place_in("stereo_left", c, (d, d, d), stage, f"t{rep}_{k}", seed=seed * 7919 + rep * 997 + k)
+                    fid = sw.place_in(
+                        "stereo_left", c, (d, d, d), stage, f"t{rep}_{k}", seed=seed * 7919 + rep * 997 + k
+                    )
                     placed.append((fid, stage, c, d))
                     discs.append((dl, dr))
                     k += 1
@@ -123,7 +127,11 @@ def _ripeness(seed: int, ranger_for: Any) -> dict[str, Any]:
                     truth = sw.truth_in("stereo_left", fid)
                     u, v, rad = disc_px(st.left, truth, d / 2)
                     near = [f for f in res.fruits if np.hypot(f.uv_left[0] - u, f.uv_left[1] - v) < 0.5 * rad]
-                    pred = min(near, key=lambda f: np.hypot(f.uv_left[0] - u, f.uv_left[1] - v)).stage if near else 3
+                    pred = (
+                        min(near, key=lambda f: np.hypot(f.uv_left[0] - u, f.uv_left[1] - v)).stage
+                        if near
+                        else 3
+                    )
                     confusion[stage, pred] += 1
                     correct_binary += int((stage == RIPE) == (pred == RIPE))
                     total += 1
@@ -136,9 +144,11 @@ def _ripeness(seed: int, ranger_for: Any) -> dict[str, Any]:
         "detection_rate": float(detected / total),
         "ripeness_trials": total,
         "ripeness_frames": frames,
-        "confusion": {"rows_true": ["unripe", "turning", "ripe"], "cols_pred": ["unripe", "turning", "ripe",
-                                                                                "missed"],
-                      "counts": confusion.tolist()},
+        "confusion": {
+            "rows_true": ["unripe", "turning", "ripe"],
+            "cols_pred": ["unripe", "turning", "ripe", "missed"],
+            "counts": confusion.tolist(),
+        },
     }
 
 
@@ -158,10 +168,16 @@ def _placements(seed: int, st: StereoCamera) -> list[tuple[NDArray[np.float64], 
     return out
 
 
-def _range_run(sw: SceneWorld, ranger: StereoRipenessRanger, placements: list[tuple[NDArray[np.float64], float]],
-               sgbm: SgbmParams | None) -> dict[str, list[float]]:
+def _range_run(
+    sw: SceneWorld,
+    ranger: StereoRipenessRanger,
+    placements: list[tuple[NDArray[np.float64], float]],
+    sgbm: SgbmParams | None,
+) -> dict[str, list[float]]:
     st = ranger.stereo
-    rows: dict[str, list[float]] = {k: [] for k in ("z", "err", "err_raw", "err_z", "ms", "sgbm_ms", "sgbm_err")}
+    rows: dict[str, list[float]] = {
+        k: [] for k in ("z", "err", "err_raw", "err_z", "ms", "sgbm_ms", "sgbm_err")
+    }
     for i, (c, d) in enumerate(placements):
         sw.reset()
         fid = sw.place_in("stereo_left", c, (d, d, d), RIPE, f"r{i}", seed=i)

@@ -41,8 +41,10 @@ SUPPORTED = (
 )
 
 
-# The graph counts as discovered once it has not changed for this long.
+# The graph counts as discovered once it has not changed for this long, and not before the minimum:
+# DDS discovery on one machine takes 0.4-0.5 s typically but 1.2-3 s in ~30 % of runs.
 _STABLE_S = 1.0
+_MIN_DISCOVERY_S = 2.0
 
 
 class CliError(RuntimeError):
@@ -104,7 +106,8 @@ class _Graph:
         while time.monotonic() < deadline:
             if ready is not None and ready(last):
                 return last
-            if ready is None and time.monotonic() - changed >= _STABLE_S:
+            now = time.monotonic()
+            if ready is None and now - changed >= _STABLE_S and now - t0 >= _MIN_DISCOVERY_S:
                 return last
             time.sleep(0.1)
             cur = snapshot()
