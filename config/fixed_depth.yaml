@@ -21,4 +21,4 @@
     band_hue_lo: [155, 4, 33]
     band_hue_hi: [3, 28, 56]
     band_sat_min: [90, 100, 100]
-    band_val_min: [30, 40, 95]
+    band_val_min: [30, 40, 60]

@@ -18,4 +18,4 @@
     band_hue_lo: [8, 33]
     band_hue_hi: [22, 56]
     band_sat_min: [170, 100]
-    band_val_min: [40, 95]
+    band_val_min: [40, 60]

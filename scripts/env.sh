@@ -17,10 +17,14 @@ unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
 export VIRTUAL_ENV="$PICKER_ROOT/.venv"
 case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$PATH" ;; esac
 case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;; esac
+# colcon's setup files are not written for `set -u` (scripts that source this file may use it).
+case $- in *u*) _picker_nounset=1; set +u ;; *) _picker_nounset= ;; esac
 export COLCON_CURRENT_PREFIX="$PICKER_ROOT/ros2_ws/install"
 if [ -n "${ZSH_VERSION:-}" ]; then . "$PICKER_ROOT/ros2_ws/install/local_setup.zsh"
 else . "$PICKER_ROOT/ros2_ws/install/local_setup.bash"; fi
 unset COLCON_CURRENT_PREFIX
+[ -n "$_picker_nounset" ] && set -u
+unset _picker_nounset
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 if [ "${PICKER_DDS_PROFILE:-}" != none ]; then

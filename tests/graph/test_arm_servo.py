@@ -14,7 +14,7 @@ import pytest
 from rosgraph import wait_for
 
 BRIDGE_ARGS = (
-    "-p", "scenario:=lab_box", "-p", "scenario_overrides:={params: {vertex: 2}}", "-p", "rtf:=1.0",
+    "-p", "scenario:=lab_box", "-p", "scenario_overrides:='{params: {vertex: 2}}'", "-p", "rtf:=1.0",
     "-p", "hand_camera_rate_hz:=30.0", "-p", "stereo_rate_hz:=0.0", "-p", "fixed_camera_rate_hz:=0.0",
 )
 SIM_TIME = ("-p", "use_sim_time:=true")
@@ -86,7 +86,7 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
     q0 = c.q()
     handle = c.send(c.goal([0.0, -1.5, 1.0]))
     res = c.result(handle, 20.0)
-    assert not res.success and res.code == Pick.Result.UNREACHABLE, res.message
+    assert not res.success and res.code == Pick.Goal.UNREACHABLE, res.message
     assert "unreachable" in res.message
     wait_for(lambda: len(c.joints) > 20, 10.0, node, "more joint_states")
     assert np.max(np.abs(c.q() - q0)) < 1e-3
@@ -98,11 +98,13 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
     cancel = handle.cancel_goal_async()
     wait_for(cancel.done, 10.0, node, "cancel response")
     res = c.result(handle, 20.0)
-    assert res.code == Pick.Result.CANCELED
+    assert res.code == Pick.Goal.CANCELED
+    t_settle = time.monotonic() + 0.4  # stop latency: cancel -> zero command -> bridge -> joint_states
+    wait_for(lambda: time.monotonic() > t_settle, 5.0, node, "the stop")
     q_stop = c.q()
     t_end = time.monotonic() + 1.0
     wait_for(lambda: time.monotonic() > t_end, 5.0, node, "one more second")
-    assert np.max(np.abs(c.q() - q_stop)) < 0.02
+    assert np.max(np.abs(c.q() - q_stop)) < 0.005  # the arm stays where it stopped
 
     # 3. A full pick: pre-position, servo on pixels, grasp on the beam, detach, store, retreat.
     c.feedback.clear()
@@ -110,7 +112,7 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
     c.events.clear()
     handle = c.send(c.goal(fruit + ESTIMATE_OFFSET))
     res = c.result(handle, 150.0)
-    assert res.success and res.code == Pick.Result.OK, f"{res.code}: {res.message}; phases {set(c.feedback)}"
+    assert res.success and res.code == Pick.Goal.OK, f"{res.code}: {res.message}; phases {set(c.feedback)}"
     for phase in ("pre_position", "servo", "grasp", "detach", "store", "retreat"):
         assert phase in c.feedback, f"no {phase} feedback in {sorted(set(c.feedback))}"
     servo = [s for s in c.states if s.phase in ("servo", "rotation", "blind_approach")]

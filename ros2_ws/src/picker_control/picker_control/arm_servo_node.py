@@ -141,7 +141,8 @@ class ArmServoNode(Node):
         )
         self.features_params = HandFeatureParams()
 
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # guards the latest inputs and outputs
+        self._step_lock = threading.Lock()  # one control step (tick + publish) or a cancel at a time
         self._q: np.ndarray | None = None
         # Hand camera model: robot.yaml's until camera_info arrives (the laws take the model at goal time).
         self._camera: PinholeCamera = self._nominal_camera()
@@ -349,10 +350,11 @@ class ArmServoNode(Node):
         )
 
     def _cancel(self, seq: PickSequencer) -> PickOutputs:
-        with self._lock:
-            out = seq.cancel()
-            self._out = out
-        self._apply(out)
+        with self._step_lock:  # never between a control step's tick and its publication
+            with self._lock:
+                out = seq.cancel()
+                self._out = out
+            self._apply(out)
         return out
 
     # ------------------------------------------------------------------------------------------ control
@@ -370,16 +372,20 @@ class ArmServoNode(Node):
                 beam_blocked=self._beam_blocked,
                 gripper_state=self._gripper_state,
             )
-        try:
-            out = seq.tick(self._now(), inp)
-        except (ServoError, KinematicsError) as exc:
-            self.get_logger().error(f"servo step failed: {exc}")
-            out = seq.cancel()
-        with self._lock:
-            self._out = out
-        self._apply(out)
+        with self._step_lock:
+            try:
+                out = seq.tick(self._now(), inp)
+            except (ServoError, KinematicsError) as exc:
+                self.get_logger().error(f"servo step failed: {exc}")
+                out = seq.cancel()
+            with self._lock:
+                self._out = out
+            self._apply(out)
 
     def _apply(self, out: PickOutputs) -> None:
+        if out.stop_motion:
+            # An empty trajectory cancels a running one; on the same topic, so it cannot overtake it.
+            self.pub_traj.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
         if out.trajectory is not None:
             target, duration = out.trajectory
             msg = JointTrajectory()

@@ -72,12 +72,12 @@ class HueBand:
 
 # Tomato defaults: ripe = Shi's 160-180 widened to 155 and wrapped to 3 (the simulator's turning colours
 # start at OpenCV hue 7, so the near-0 ripe band stops short of it); turning = orange to yellow; unripe =
-# the lit part of green fruit (foliage shares its hue in the simulator but is darker; the shape gate
-# below removes the leaves that pass). See config/stereo_ripeness.yaml.
+# green fruit (foliage shares its hue in the simulator: green blobs are segmented apart from red ones and
+# must pass the shape, edge-contrast and outline gates below). See config/stereo_ripeness.yaml.
 TOMATO_BANDS: tuple[HueBand, ...] = (
     HueBand(RIPE, 155, 3, sat_min=90, val_min=30),
     HueBand(TURNING, 4, 28, sat_min=100, val_min=40),
-    HueBand(UNRIPE, 33, 56, sat_min=100, val_min=95),
+    HueBand(UNRIPE, 33, 56, sat_min=100, val_min=60),
 )
 
 

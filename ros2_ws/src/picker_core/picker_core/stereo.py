@@ -45,8 +45,11 @@ class StereoMatchParams:
     min_visibility: float = 0.15  # blobs showing less of their fitted ellipse are not ranged
     min_arc_coverage: float = 0.25  # cone fits on less of the outline fall back to ellipse centres
     # Ranged "fruit" outside this diameter range (m) are clusters or fragments, not one fruit: dropped.
-    min_diameter_m: float = 0.025
+    min_diameter_m: float = 0.03
     max_diameter_m: float = 0.15
+    # Fruit cut by an image border in either view are ranged from a partial outline: drop them (another
+    # stop sees them whole).
+    drop_border_fruit: bool = True
 
     def __post_init__(self) -> None:
         if not 0 < self.min_disparity_px < self.max_disparity_px:
@@ -240,6 +243,9 @@ def range_fruits(
     dropped = 0
     for i, j, cost in match_blobs(lb, rb, params):
         bl, br = lb[i], rb[j]
+        if params.drop_border_fruit and (bl.touches_border or br.touches_border):
+            dropped += 1
+            continue
         r = range_pair(bl, br, stereo, params, correction)
         if r is None:
             dropped += 1

@@ -42,7 +42,7 @@ class SegmentationNodeParams:
         default_factory=lambda: [90, 100, 100], metadata=param("least saturation of each band (0..255)")
     )
     band_val_min: list[int] = field(
-        default_factory=lambda: [30, 40, 95], metadata=param("least value (brightness) of each band (0..255)")
+        default_factory=lambda: [30, 40, 60], metadata=param("least value (brightness) of each band (0..255)")
     )
 
 

@@ -76,6 +76,15 @@ class StereoRipenessParams(SegmentationNodeParams):
     min_visibility: float = field(
         default=0.15, metadata=param("least visible fraction of a blob's fitted outline", range=(0.0, 1.0))
     )
+    min_diameter_m: float = field(
+        default=0.045, metadata=param("smaller ranged fruit are fragments: dropped (m)", range=(0.005, 0.5))
+    )
+    max_diameter_m: float = field(
+        default=0.11, metadata=param("larger ranged fruit are clusters: dropped (m)", range=(0.01, 1.0))
+    )
+    drop_border_fruit: bool = field(
+        default=True, metadata=param("drop fruit cut by an image border in either view")
+    )
     range_correction_file: str = field(
         default="stereo_range_correction.yaml",
         metadata=param("Shi eq. 11 model file (relative: $PICKER_ROOT/config); empty = no correction"),
@@ -110,10 +119,13 @@ class StereoRipenessNode(Node):
                 max_radius_ratio=self.cfg.max_radius_ratio,
                 max_hue_diff=self.cfg.max_hue_diff,
                 min_visibility=self.cfg.min_visibility,
+                min_diameter_m=self.cfg.min_diameter_m,
+                max_diameter_m=self.cfg.max_diameter_m,
+                drop_border_fruit=self.cfg.drop_border_fruit,
             )
         except StereoError as exc:
             raise ParameterError(
-                f"parameter 'min_disparity_px': must be below max_disparity_px ({exc})"
+                f"parameter 'min_disparity_px' / 'min_diameter_m': must be below the maximum ({exc})"
             ) from exc
         self.correction = load_range_correction(self.cfg.range_correction_file)
         self.tf = TfListener(self)

@@ -5,8 +5,9 @@
 One 7 cm ripe tomato at a time is placed in front of the stereo pair (20-130 cm in 10 cm steps, three lateral
 offsets each, plus seeded random placements); picker_core.stereo ranges it from the rendered pair without
 correction, and the depth error (measured z - true z, from the simulator's truth: this is the calibration
-target, like Shi's tape measure) is fitted against the measured z. The seed differs from the benchmark's
-placements so that the benchmark scores the correction on fresh samples.
+target, like Shi's tape measure) is fitted against the measured z. The model is written only if it also
+lowers the two-fold cross-validated RMS by 5 % or more; otherwise the file holds the identity (a = 0) and
+the rejected candidate. The seed differs from the benchmark's, which scores the result on fresh samples.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from picker_tools.bench.perception_scenes import disc_px, inside, make_world
 DISTANCES = np.round(np.arange(0.2, 1.301, 0.1), 3)
 LATERAL_FRACTIONS = (-0.5, 0.0, 0.5)  # of the largest lateral offset that keeps the fruit in both images
 N_RANDOM = 24
+CV_KEEP_RATIO = 0.95  # the fitted model is kept only if it cuts the cross-validated RMS by >= 5 %
 
 
 def calibrate(seed: int) -> tuple[RangeCorrection, dict[str, float]]:
@@ -64,14 +66,29 @@ def calibrate(seed: int) -> tuple[RangeCorrection, dict[str, float]]:
     if len(z_meas) < 10:
         raise BenchError(f"only {len(z_meas)} fruit ranged during calibration")
     zm, ze = np.asarray(z_meas), np.asarray(z_err)
-    model = RangeCorrection.fit(zm, ze)
-    resid = ze - model.error_m(zm)
+    candidate = RangeCorrection.fit(zm, ze)
+    # Two-fold cross-validation (alternate samples): keep the model only if it also helps on held-out data.
+    cv_before, cv_after = [], []
+    for k in (0, 1):
+        train, test = np.arange(len(zm)) % 2 != k, np.arange(len(zm)) % 2 == k
+        m = RangeCorrection.fit(zm[train], ze[train])
+        cv_before.append(ze[test] ** 2)
+        cv_after.append((ze[test] - m.error_m(zm[test])) ** 2)
+    rms_cv_before = float(np.sqrt(np.mean(np.concatenate(cv_before))))
+    rms_cv_after = float(np.sqrt(np.mean(np.concatenate(cv_after))))
+    model = candidate if rms_cv_after < CV_KEEP_RATIO * rms_cv_before else RangeCorrection()
+    resid = ze - candidate.error_m(zm)
     stats = {
         "samples": float(len(zm)),
         "rms_before_mm": float(np.sqrt(np.mean(ze**2)) * 1e3),
         "rms_after_mm": float(np.sqrt(np.mean(resid**2)) * 1e3),
+        "rms_cv_before_mm": rms_cv_before * 1e3,
+        "rms_cv_after_mm": rms_cv_after * 1e3,
         "mean_before_mm": float(ze.mean() * 1e3),
         "mean_after_mm": float(resid.mean() * 1e3),
+        "candidate_a": float(candidate.a),
+        "candidate_b": float(candidate.b),
+        "kept": float(model == candidate),
     }
     return model, stats
 
@@ -94,12 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     body = {
         "model": {"a": float(model.a), "b": float(model.b)},
-        "fit": {"seed": args.seed, **{k: round(v, 4) for k, v in stats.items()}},
+        "fit": {"seed": args.seed, **{k: float(f"{v:.6g}") for k, v in stats.items()}},
     }
     args.out.write_text(header + yaml.safe_dump(body, sort_keys=False))
     print(
-        f"a={model.a:.6g} b={model.b:.3f} samples={int(stats['samples'])} "
-        f"rms {stats['rms_before_mm']:.2f} -> {stats['rms_after_mm']:.2f} mm; wrote {args.out}"
+        f"a={model.a:.6g} b={model.b:.3f} (candidate a={stats['candidate_a']:.6g} "
+        f"b={stats['candidate_b']:.3f}, kept={bool(stats['kept'])}) samples={int(stats['samples'])} "
+        f"rms {stats['rms_before_mm']:.2f} -> {stats['rms_after_mm']:.2f} mm, cross-validated "
+        f"{stats['rms_cv_before_mm']:.2f} -> {stats['rms_cv_after_mm']:.2f} mm; wrote {args.out}"
     )
     return 0
 

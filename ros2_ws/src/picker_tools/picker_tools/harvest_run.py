@@ -72,6 +72,7 @@ def monitor(args: argparse.Namespace) -> int:
     status: dict[str, Any] = {}
     counts = {"in_bin": 0, "dropped": 0}
     rtf = [float("nan")]
+    sim_time = [float("nan")]
 
     def on_status(msg: String) -> None:
         try:
@@ -88,9 +89,10 @@ def monitor(args: argparse.Namespace) -> int:
     def on_diag(msg: DiagnosticArray) -> None:
         for st in msg.status:
             for kv in st.values:
-                if kv.key in ("rtf", "achieved_rtf"):
+                target = {"rtf_achieved": rtf, "sim_time_s": sim_time}.get(kv.key)
+                if target is not None:
                     try:
-                        rtf[0] = float(kv.value)
+                        target[0] = float(kv.value)
                     except ValueError:
                         pass
 
@@ -127,7 +129,7 @@ def monitor(args: argparse.Namespace) -> int:
             state = str(status.get("phase", "")).lower()
             if now - last_print > (0.5 if tty else 10.0):
                 last_print = now
-                line = (f"[{now - t_start:6.0f} s wall | rtf {rtf[0]:.2f}] "
+                line = (f"[{now - t_start:6.0f} s wall | sim {sim_time[0]:7.1f} s | rtf {rtf[0]:.2f}] "
                         f"{state or '?':7s} picked {status.get('picked', '?')} "
                         f"(in bin {counts['in_bin']}) attempted {status.get('attempts', '?')} "
                         f"remaining {status.get('pending_ripe', '?')} failed {status.get('failed', '?')}")

@@ -17,6 +17,7 @@ The thin node delegates timing to picker_tools.bag.playback.
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import threading
 import time
@@ -42,6 +43,7 @@ from picker_tools.bag.playback import (
     PlaybackError,
     PlaybackOptions,
     PlaybackPlan,
+    Prefetch,
     plan_topics,
 )
 from picker_tools.bag.qos import QosSpec
@@ -49,8 +51,12 @@ from picker_tools.bag.reader import BagReadError, iter_messages, read_info
 
 # A transient-local queue never needs to be deeper than this (it only re-serves late joiners).
 _MAX_LATCHED_DEPTH = 1000
-# Sleep granularity while waiting for a message's due time (responsive to pause/step/shutdown).
+# Sleep granularity while waiting for a message's due time (responsive to pause/step/shutdown), and the
+# final stretch before a due time that is slept in short steps (Event.wait alone overshoots by ~1-4 ms
+# when the executor thread holds the GIL).
 _WAIT_SLICE_S = 0.02
+_FINE_WAIT_S = 0.002
+_FINE_SLEEP_S = 0.0002
 
 
 @dataclass(frozen=True)
@@ -142,6 +148,9 @@ class PlayerNode(Node):
             f"replaying {self.bag} ({len(self.pubs)} topics, {self.info.duration_ns / 1e9:.2f} s at rate "
             f"{self.options.rate:g}, {clock_note}{', paused: Enter steps' if self.options.step else ''})"
         )
+        # The playback thread must get the GIL back promptly when a message is due (default hand-over
+        # interval 5 ms would show up as up to 5 ms of timing error while the executor thread runs).
+        sys.setswitchinterval(0.0005)
         self._thread = threading.Thread(target=self._play, name="player", daemon=True)
         self._thread.start()
         if self.options.step and sys.stdin is not None and sys.stdin.isatty():
@@ -206,7 +215,11 @@ class PlayerNode(Node):
                     remaining = (self.clock.due_wall_ns(t_ns) - time.monotonic_ns()) / 1e9
             if remaining is not None and remaining <= 0.0:
                 return True
-            self._wake.wait(_WAIT_SLICE_S if remaining is None else min(remaining, _WAIT_SLICE_S))
+            if remaining is not None and remaining < _FINE_WAIT_S:
+                time.sleep(_FINE_SLEEP_S)  # the last ms: short sleeps, for sub-ms accuracy without spinning
+                continue
+            timeout = _WAIT_SLICE_S if remaining is None else min(remaining - _FINE_WAIT_S / 2, _WAIT_SLICE_S)
+            self._wake.wait(timeout)
             self._wake.clear()
         return False
 
@@ -224,13 +237,19 @@ class PlayerNode(Node):
                         break
                     self.pubs[topic].publish(data)
             while not self._stop.is_set():
+                ahead = Prefetch(self._messages(self.plan.start_ns))
+                items = iter(ahead)
+                first = next(items, None)  # opening the bag takes time: anchor only once data is there
                 with self._lock:
                     self.clock.anchor(self.plan.start_ns)  # each loop starts at the start point, now
-                for topic, _typ, t_ns, data in self._messages(self.plan.start_ns):
-                    if not self._wait_until_due(t_ns):
-                        return
-                    self.pubs[topic].publish(data)
-                    self.published += 1
+                try:
+                    for topic, _typ, t_ns, data in itertools.chain([first] if first else [], items):
+                        if not self._wait_until_due(t_ns):
+                            return
+                        self.pubs[topic].publish(data)
+                        self.published += 1
+                finally:
+                    ahead.close()
                 if not self.options.loop:
                     break
         except BagReadError as exc:

@@ -93,6 +93,7 @@ class PickOutputs:
     release_gripper: bool = False  # call gripper/release
     servo: LoopStep | None = None  # for arm/servo_state
     result: tuple[int, str] | None = None  # (code, message) once finished
+    stop_motion: bool = False  # cancel any running trajectory (sent with the result)
 
 
 class PickSequencer:
@@ -140,6 +141,7 @@ class PickSequencer:
             self.phase,
             joint_velocity=np.zeros(5),
             result=self.result,
+            stop_motion=True,
             arm_gripper=False if code not in (OK,) and self._armed_requested else None,
         )
 

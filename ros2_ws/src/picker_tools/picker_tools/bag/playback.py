@@ -10,12 +10,16 @@ the player publishes first so late starts still have the static transforms.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import queue
+import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 from .qos import QosSpec, player_offer
 from .reader import BagInfo
 
+T = TypeVar("T")
 CLOCK_TOPIC = "/clock"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
@@ -153,3 +157,51 @@ def latched_prelude(
         if m[0] in wanted:
             last[m[0]] = m
     return sorted(last.values(), key=lambda m: m[2])
+
+
+class Prefetch(Generic[T]):
+    """Iterate `source` in a reader thread, up to `depth` items ahead, so that the publishing loop never
+    waits for a chunk to be read and decompressed. Exceptions of the source re-raise in the consumer."""
+
+    _END = object()
+
+    def __init__(self, source: Iterable[T], depth: int = 128) -> None:
+        self._queue: queue.Queue[object] = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(source,), name="bag-prefetch", daemon=True)
+        self._thread.start()
+
+    def _run(self, source: Iterable[T]) -> None:
+        try:
+            for item in source:
+                while not self._stop.is_set():
+                    try:
+                        self._queue.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if self._stop.is_set():
+                    return
+            self._put_final(self._END)
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer
+            self._put_final(exc)
+
+    def _put_final(self, item: object) -> None:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def __iter__(self) -> Iterator[T]:
+        while True:
+            item = self._queue.get()
+            if item is self._END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item  # type: ignore[misc]
+
+    def close(self) -> None:
+        self._stop.set()

@@ -166,6 +166,9 @@ class _Rosbag2McapStorage(McapWriter):
             level = options.zstd_level
             self.compressor = lambda raw: zstd.compress(raw, level=level)
         self._chunk_opened: float | None = None
+        self._header_end = header_end
+        # (end offset, messages per channel, start, end) of every chunk written so far.
+        self._chunk_log: list[tuple[int, dict[int, int], int, int]] = []
         self.good_end = header_end
         self.persisted_counts: dict[int, int] = defaultdict(int)
         self.persisted_start = 2**63 - 1
@@ -258,13 +261,33 @@ class _Rosbag2McapStorage(McapWriter):
         self.chunks.append(index)
 
         self.good_end = self.bio.tell()
-        for cid, msgs in self.chunk.msgs.items():
-            self.persisted_counts[cid] += len(msgs)
-        if self.chunk.msgs:
-            self.persisted_start = min(self.persisted_start, self.chunk.message_start_time)
-            self.persisted_end = max(self.persisted_end, self.chunk.message_end_time)
+        counts = {cid: len(msgs) for cid, msgs in self.chunk.msgs.items()}
+        self._chunk_log.append((self.good_end, counts, t0, t1))
+        self._recount()
         self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
         self._chunk_opened = None
+
+    def _recount(self) -> None:
+        """Persisted counts and time range from the chunks on disk."""
+        self.persisted_counts = defaultdict(int)
+        self.persisted_start, self.persisted_end = 2**63 - 1, 0
+        for _end, counts, t0, t1 in self._chunk_log:
+            for cid, n in counts.items():
+                self.persisted_counts[cid] += n
+            if counts:
+                self.persisted_start = min(self.persisted_start, t0)
+                self.persisted_end = max(self.persisted_end, t1)
+
+    def drop_last_chunk(self) -> bool:
+        """Give up the newest complete chunk (the summary did not fit after it). False if none is left."""
+        if not self._chunk_log:
+            return False
+        self._chunk_log.pop()
+        self.chunks.pop()
+        self.good_end = self._chunk_log[-1][0] if self._chunk_log else self._header_end
+        self._recount()
+        self.cut_back()
+        return True
 
     def cut_back(self) -> None:
         """After a failed write: drop the pending chunk and any partial bytes; keep what is persisted."""
@@ -440,8 +463,41 @@ class BagWriter:
         except OSError as exc:
             self._handle_write_error(exc)
         storage.bio.budget = None  # type: ignore[attr-defined]  # the summary may use the reserve
-        # Metadata must describe only what is persisted (after a cut-back the pending counts are gone).
+        n_chunks = len(storage.chunks)
+        # When even the summary does not fit (a per-file size limit, a disk filled by others), give up the
+        # newest chunks one by one until it does: the bag stays valid, only shorter.
+        for _ in range(n_chunks + 1):
+            self._prepare_summary(writer, storage)
+            try:
+                writer.close()
+                break
+            except OSError as exc:
+                if exc.errno not in _FULL_ERRNOS:
+                    raise BagWriteError(f"{self.path}: could not write the summary ({exc})") from exc
+                if self._stopped is None:
+                    self._stopped = (
+                        f"disk full ({exc.strerror or exc}); bag kept up to the last complete chunk"
+                    )
+                if not storage.drop_last_chunk():
+                    raise BagWriteError(
+                        f"{self.path}: no room even for an empty summary ({exc}); recover it with "
+                        f"scripts/bag_recover.sh {self.path}"
+                    ) from exc
         by_id = {c.id: c for c in self._connections.values()}
+        counts = {by_id[cid].topic: n for cid, n in writer.counts.items() if cid in by_id}
+        mcap = self.path / f"{self.path.name}.mcap"
+        return BagSummary(
+            path=self.path,
+            messages_per_topic=counts,
+            bytes_on_disk=mcap.stat().st_size if mcap.exists() else 0,
+            chunks=len(storage.chunks),
+            stopped_reason=self._stopped,
+            start_ns=writer.min_timestamp,
+            end_ns=writer.max_timestamp,
+        )
+
+    def _prepare_summary(self, writer: _Rosbag2Writer, storage: _Rosbag2McapStorage) -> None:
+        """Metadata must describe only what is persisted (after a cut-back the pending counts are gone)."""
         for cid in writer.counts:
             writer.counts[cid] = storage.persisted_counts.get(cid, 0)
         writer.min_timestamp = storage.persisted_start
@@ -449,30 +505,16 @@ class BagWriter:
         if storage.persisted_end == 0:
             writer.min_timestamp = writer.max_timestamp = 0
             storage.message_start_time = storage.message_end_time = 0
+        else:
+            storage.message_start_time, storage.message_end_time = (
+                storage.persisted_start,
+                storage.persisted_end,
+            )
         # MCAP statistics list only channels that have messages (pymcap-cli doctor checks this).
         storage.channel_stats = {cid: n for cid, n in storage.persisted_counts.items() if n}
         writer.set_custom_data("complete", "false" if self._stopped else "true")
         if self._stopped:
             writer.set_custom_data("stopped_reason", self._stopped)
-        n_chunks = len(storage.chunks)
-        try:
-            writer.close()
-        except OSError as exc:
-            raise BagWriteError(
-                f"{self.path}: could not write the summary ({exc}); recover it with "
-                f"scripts/bag_recover.sh {self.path}"
-            ) from exc
-        counts = {by_id[cid].topic: n for cid, n in writer.counts.items() if cid in by_id}
-        mcap = self.path / f"{self.path.name}.mcap"
-        return BagSummary(
-            path=self.path,
-            messages_per_topic=counts,
-            bytes_on_disk=mcap.stat().st_size if mcap.exists() else 0,
-            chunks=n_chunks,
-            stopped_reason=self._stopped,
-            start_ns=writer.min_timestamp,
-            end_ns=writer.max_timestamp,
-        )
 
     def abort(self) -> None:
         """Close the file without a summary (as a crash would); for tests and fatal errors."""

@@ -38,7 +38,7 @@ DEPTHS = np.round(np.arange(0.2, 2.001, 0.1), 3)
 LATERAL_FRACTIONS = ((0.0, 0.0), (0.12, 0.08), (-0.18, -0.1), (0.25, -0.05))  # x/z, y/z in the optical frame
 OCCLUSIONS = (0.2, 0.4)
 CITRUS_SEG = SegmentationParams(
-    bands=(HueBand(RIPE, 8, 22, sat_min=170, val_min=40), HueBand(UNRIPE, 33, 56, sat_min=100, val_min=95))
+    bands=(HueBand(RIPE, 8, 22, sat_min=170, val_min=40), HueBand(UNRIPE, 33, 56, sat_min=100, val_min=60))
 )
 LOW_RES = (640, 480, 599.5)
 

@@ -41,22 +41,24 @@ class LoadPublisher(Node):
         self.w, self.h, self.image_hz = (320, 240, 10.0) if small else (640, 480, 30.0)
         y, x = np.mgrid[0 : self.h, 0 : self.w]
         base = np.stack([(x * 255 // self.w), (y * 255 // self.h), ((x + y) % 256)], axis=-1)
-        noise = self.rng.integers(0, 16, size=base.shape)
+        # Full size: sensor-like noise (barely compressible, the recorder's worst case); small: smooth.
+        noise = self.rng.integers(0, 2 if small else 16, size=base.shape)
         self.base = (base + noise).astype(np.uint8)
         self.counts: dict[str, int] = {}
         self.t0_ns = time.time_ns()
         self.streams: list[tuple[str, float, Any, Callable[[int], Any]]] = [
             ("/stereo/left/image_raw", self.image_hz, self._pub(Image, "/stereo/left/image_raw", qos.SENSOR),
-             self._image),
-            ("/tf", 100.0, self._pub(TFMessage, "/tf", qos.TF), self._tf),
-            ("/joint_states", 100.0, self._pub(JointState, "/joint_states", qos.STATE), self._joints),
-            ("/clock", 100.0, self._pub(Clock, "/clock", qos.CLOCK), self._clock),
-            ("/odom", 50.0, self._pub(Odometry, "/odom", qos.STATE), self._odom),
-            ("/arm/servo_state", 30.0, self._pub(ServoState, "/arm/servo_state", qos.STATE), self._servo),
-            ("/sim/fruits", 2.0, self._pub(FruitArray, "/sim/fruits", qos.STATE), self._fruits),
+             self._make_image),
+            ("/tf", 100.0, self._pub(TFMessage, "/tf", qos.TF), self._make_tf),
+            ("/joint_states", 100.0, self._pub(JointState, "/joint_states", qos.STATE), self._make_joints),
+            ("/clock", 100.0, self._pub(Clock, "/clock", qos.CLOCK), self._make_clock),
+            ("/odom", 50.0, self._pub(Odometry, "/odom", qos.STATE), self._make_odom),
+            ("/arm/servo_state", 30.0, self._pub(ServoState, "/arm/servo_state", qos.STATE),
+             self._make_servo),
+            ("/sim/fruits", 2.0, self._pub(FruitArray, "/sim/fruits", qos.STATE), self._make_fruits),
             ("/global/stereo/fruits", 2.0, self._pub(FruitArray, "/global/stereo/fruits", qos.STATE),
-             self._fruits),
-            ("/sim/events", 1.0, self._pub(Event, "/sim/events", qos.STATE), self._event),
+             self._make_fruits),
+            ("/sim/events", 1.0, self._pub(Event, "/sim/events", qos.STATE), self._make_event),
         ]  # fmt: skip
         self.static_pub = self._pub(TFMessage, "/tf_static", qos.LATCHED)
 
@@ -68,7 +70,7 @@ class LoadPublisher(Node):
         ns = int(k * 1e9 / hz)
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
 
-    def _image(self, k: int) -> Image:
+    def _make_image(self, k: int) -> Image:
         msg = Image()
         self._stamp(msg, k, self.image_hz)
         msg.header.frame_id = "stereo_left_optical_frame"
@@ -76,7 +78,7 @@ class LoadPublisher(Node):
         msg.data = np.roll(self.base, k * 3, axis=1).tobytes()
         return msg
 
-    def _tf(self, k: int) -> TFMessage:
+    def _make_tf(self, k: int) -> TFMessage:
         t = TransformStamped()
         self._stamp(t, k, 100.0)
         t.header.frame_id, t.child_frame_id = "odom", "base_link"
@@ -84,7 +86,7 @@ class LoadPublisher(Node):
         t.transform.rotation.w = 1.0
         return TFMessage(transforms=[t])
 
-    def _joints(self, k: int) -> JointState:
+    def _make_joints(self, k: int) -> JointState:
         msg = JointState()
         self._stamp(msg, k, 100.0)
         msg.name = JOINTS
@@ -92,13 +94,13 @@ class LoadPublisher(Node):
         msg.velocity = [0.0] * 5
         return msg
 
-    def _clock(self, k: int) -> Clock:
+    def _make_clock(self, k: int) -> Clock:
         msg = Clock()
         ns = int(k * 1e7)
         msg.clock.sec, msg.clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         return msg
 
-    def _odom(self, k: int) -> Odometry:
+    def _make_odom(self, k: int) -> Odometry:
         msg = Odometry()
         self._stamp(msg, k, 50.0)
         msg.header.frame_id, msg.child_frame_id = "odom", "base_link"
@@ -106,7 +108,7 @@ class LoadPublisher(Node):
         msg.pose.pose.orientation.w = 1.0
         return msg
 
-    def _servo(self, k: int) -> ServoState:
+    def _make_servo(self, k: int) -> ServoState:
         msg = ServoState()
         self._stamp(msg, k, 30.0)
         msg.controller, msg.phase, msg.fruit_id = "shi_p", "approach", "t0"
@@ -117,7 +119,7 @@ class LoadPublisher(Node):
         msg.joint_velocity = [0.0] * 5
         return msg
 
-    def _fruits(self, k: int) -> FruitArray:
+    def _make_fruits(self, k: int) -> FruitArray:
         msg = FruitArray()
         self._stamp(msg, k, 2.0)
         msg.header.frame_id = "map"
@@ -129,7 +131,7 @@ class LoadPublisher(Node):
             msg.fruits.append(f)
         return msg
 
-    def _event(self, k: int) -> Event:
+    def _make_event(self, k: int) -> Event:
         msg = Event()
         self._stamp(msg, k, 1.0)
         msg.kind, msg.fruit_id, msg.detail = "heartbeat", f"t{k % 12}", f"event {k}"

@@ -149,6 +149,8 @@ def _body(args: Any) -> dict[str, Any]:
         raise BenchError(
             f"recorder exited with {rec.returncode}: {rec_log.read_text(errors='replace')[-300:]}"
         )
+    if not counts_file.exists():
+        raise BenchError(f"load publisher failed: {load_log.read_text(errors='replace').strip()[-300:]}")
     published: dict[str, int] = json.loads(counts_file.read_text())
     stats = json.loads(stats_file.read_text())
     check = check_bag(bag)

@@ -2,8 +2,8 @@
 
 In-process against the PyBullet world (picker_world.World), driving the same pure code the arm_servo node
 runs (picker_core.servo.loop.ServoLoop, features from picker_core.segmentation via servo.features):
-  global estimate  the stereo pair (picker_core.stereo, pixels only) from a stop 1.4 m back along the aisle,
-                   carried to the pick stop by the (exact) odometry;
+  global estimate  the stereo pair (picker_core.stereo, pixels only) from an earlier stop ~1.2 m from the
+                   fruit along the aisle, carried to the pick stop by the (exact) odometry;
   pre-position     joint position targets to the IK pose with the estimate at 10 cm on the approach axis;
   servo            hand camera 320x240 at 30 Hz -> features -> law -> joint velocities, until the beam;
   score            simulator truth at the beam contact (evaluation only): the distance of the fruit centre
@@ -44,7 +44,11 @@ from picker_tools.bench.common import ROOT, BenchError, parser, run
 
 CONTROL_HZ = 30.0
 FRUIT_DIAMETER = 0.07
-STEREO_BACKUP_M = 1.4
+STEREO_BACKUP_M = 1.2  # distance stereo camera -> fruit at the global-view stop (m)
+STEREO_AHEAD_OF_BASE_M = 0.20  # stereo pair ahead of the waist axis (robot.yaml stereo offset)
+# Stereo heights (m) at which the fixed camera's body (robot.yaml fixed_camera, 7 cm ahead of the stereo
+# pair on its mast) fills the stereo view; see the report to the lead.
+STEREO_BLOCKED_Z = (0.83, 1.01)
 MAX_PREPOSITION_S = 5.0
 MAX_SERVO_S = 12.0
 
@@ -81,9 +85,10 @@ def _noisy(rgb: NDArray[np.uint8], rng: np.random.Generator, sigma: float) -> ND
 
 
 class Bench:
-    def __init__(self, seed: int, pixel_noise: float) -> None:
+    def __init__(self, seed: int, pixel_noise: float, estimate_jitter_m: float = 0.0) -> None:
         wm = _world_module()
-        self.world = wm.World("lab_box", seed, overrides={"params": {"vertex": 0}})
+        # depth_sweep: one attached fruit without a stem prop (lab_box's stems stay where the fruit was hung).
+        self.world = wm.World("depth_sweep", seed)
         self.fruit_id = self.world.fruits()[0].id
         self.geom = ArmGeometry.from_yaml(self.world.config_dir / "robot.yaml")
         self.hand = self.world.camera("hand_camera")
@@ -93,6 +98,7 @@ class Bench:
         )
         self.pick = PickParams()
         self.pixel_noise = pixel_noise
+        self.estimate_jitter_m = estimate_jitter_m
         self.substeps = max(1, round(1.0 / (CONTROL_HZ * self.world.time_step)))
         self.dt = self.substeps * self.world.time_step
 
@@ -118,12 +124,21 @@ class Bench:
     def global_estimate(
         self, fruit: NDArray[np.float64], rng: np.random.Generator
     ) -> NDArray[np.float64] | None:
-        """Stereo estimate (pixels only) from a stop STEREO_BACKUP_M behind, in the pick stop's base_link.
-        Truth frames the shot only (stereo camera about at the fruit's height, as the planner's lift)."""
+        """Stereo estimate (pixels only) from an earlier stop STEREO_BACKUP_M away along the aisle, carried to
+        the pick stop's base_link by the (exact) odometry. Truth only frames the shot, as the planner's
+        scan would: the chassis (on the aisle centre line) yaws towards the fruit and the lift puts the
+        stereo camera about at the fruit's height, avoiding the band where the fixed-camera mast's camera
+        body sits right in front of the stereo pair (STEREO_BLOCKED_Z)."""
         w = self.world
         cam_z0 = self.geom.arm_base_z(0.0)  # stereo camera height at lift 0 (level with the arm base)
-        lift = float(np.clip(fruit[2] - cam_z0 + rng.uniform(-0.08, 0.08), 0.0, 1.2))
-        w.teleport_base(-STEREO_BACKUP_M, 0.0, 0.0)
+        cam_z = float(fruit[2] + rng.uniform(-0.08, 0.08))
+        lo, hi = STEREO_BLOCKED_Z
+        if lo < cam_z < hi:
+            cam_z = lo if cam_z - lo < hi - cam_z else hi
+        lift = float(np.clip(cam_z - cam_z0, 0.0, 1.2))
+        reach = STEREO_BACKUP_M + STEREO_AHEAD_OF_BASE_M
+        yaw = math.asin(float(np.clip(fruit[1] / reach, -0.9, 0.9)))
+        w.teleport_base(float(fruit[0] - reach * math.cos(yaw)), 0.0, yaw)
         w.reset_joint_positions(home_configuration(self.geom, side_of(self.geom, fruit), lift, self.pick))
         w.step(2)
         left = _noisy(w.render("stereo_left").rgb, rng, self.pixel_noise)
@@ -154,6 +169,8 @@ class Bench:
             return TrialResult(
                 controller, "no_estimate", False, math.nan, math.nan, math.nan, nan3, math.nan, None, math.nan
             )
+        if self.estimate_jitter_m > 0:  # optional stress test: a worse global estimate than the stereo's
+            est = est + rng.normal(0.0, self.estimate_jitter_m, 3)
         est_err = float(np.linalg.norm(est - fruit) * 1000)
         try:
             plan = plan_for_target(self.geom, est, FRUIT_DIAMETER, self.pick)
@@ -328,7 +345,7 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
     for n in names:
         if n not in CONTROLLERS:
             raise BenchError(f"unknown controller {n!r} (known: {', '.join(CONTROLLERS)})")
-    bench = Bench(args.seed, args.pixel_noise)
+    bench = Bench(args.seed, args.pixel_noise, args.estimate_jitter_mm / 1000.0)
     rng = np.random.default_rng(args.seed)
     positions = bench.sample_positions(rng, args.trials)
     repeat_fruit = positions[0]
@@ -362,6 +379,7 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
         "repeats": args.repeats,
         "pixel_noise_dn": args.pixel_noise,
         "control_hz": CONTROL_HZ,
+        "estimate_jitter_mm": args.estimate_jitter_mm,
         "renderer": bench.world.renderer_name,
     }
     bench.world.close()
@@ -378,6 +396,12 @@ def main(argv: list[str] | None = None) -> int:
         "--controllers", default="all", help="comma-separated subset of shi_p,mehta_exp,mehta_tsmc"
     )
     p.add_argument("--pixel-noise", type=float, default=2.0, help="Gaussian image noise (DN, default 2)")
+    p.add_argument(
+        "--estimate-jitter-mm",
+        type=float,
+        default=0.0,
+        help="stress test: Gaussian error (mm per axis) added to the stereo estimate (default 0)",
+    )
     p.add_argument("--paper-runs", type=int, default=100, help="numerical TSMC bound runs (default 100)")
     return run("servo", body, p, argv)
 

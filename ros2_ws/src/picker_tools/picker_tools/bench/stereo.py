@@ -13,7 +13,8 @@ scores. Scenes: the depth_sweep world with its own fruit parked and tomatoes pla
 JSON keys: ripeness_accuracy, ripeness_accuracy_3class, detection_rate, confusion, range_mean_abs_cm,
 range_p90_abs_cm, range_max_abs_cm, uncorrected_range_{mean,p90,max}_abs_cm, range_z_mean_abs_cm,
 latency_ms_median (640x480), latency_ms_median_1280, sgbm_latency_ms_median, sgbm_range_mean_abs_cm,
-range_mean_abs_cm_640, speedup_vs_sgbm, samples, correction.
+range_mean_abs_cm_640, speedup_vs_sgbm, samples, correction; extra greenhouse_* figures from the
+greenhouse_tomato scene (foliage, stems, clusters; fruit published within 2 m).
 """
 
 from __future__ import annotations
@@ -37,7 +38,14 @@ from picker_core.stereo import (
 )
 
 from picker_tools.bench.common import ROOT, BenchError, parser, run
-from picker_tools.bench.perception_scenes import SceneWorld, disc_px, inside, make_world, overlaps
+from picker_tools.bench.perception_scenes import (
+    SceneWorld,
+    disc_px,
+    inside,
+    make_world,
+    overlaps,
+    world_module,
+)
 
 N_RIPE, N_TURNING, N_UNRIPE = 83, 19, 18
 REPEATS = 3
@@ -45,6 +53,7 @@ Z_RANGE = (0.20, 1.30)
 MAX_PER_FRAME = 4
 PLACE_TRIES = 200
 LOW_RES = (640, 480, 599.5)
+GREENHOUSE_MAX_Z = 2.0  # m: fruit farther than this are ignored by the planner's stop-point rule anyway
 
 
 def _correction() -> RangeCorrection:
@@ -206,6 +215,44 @@ def _range_run(
     return rows
 
 
+def _greenhouse(seed: int, ranger_for: Any) -> dict[str, Any]:
+    """Extra: the greenhouse_tomato scene from 5 stops along the aisle (foliage, stems, clusters). A published
+    fruit within 3 cm of a true fruit of any stage counts as found (stage checked separately)."""
+    w = world_module().World("greenhouse_tomato", seed=seed)
+    try:
+        st = StereoCamera(w.camera("stereo_left"), w.camera("stereo_right"))
+        ranger = ranger_for(st)
+        found = wrong = false = 0
+        errs: list[float] = []
+        for x in (0.0, 1.0, 2.0, 3.0, 4.0):
+            w.teleport_base(x, 0.0, 0.0)
+            left, right = w.render("stereo_left"), w.render("stereo_right")
+            res = ranger.process(left.rgb, right.rgb)
+            o_T_w = np.linalg.inv(left.world_T_optical)
+            truth = [(o_T_w[:3, :3] @ np.array(t.position) + o_T_w[:3, 3], t.stage) for t in w.fruits()]
+            for f in res.fruits:
+                if f.position_left[2] > GREENHOUSE_MAX_Z:
+                    continue
+                d = [float(np.linalg.norm(f.position_left - c)) for c, _ in truth]
+                k = int(np.argmin(d))
+                if d[k] < 0.03:
+                    found += 1
+                    errs.append(d[k])
+                    wrong += int(truth[k][1] != f.stage)
+                else:
+                    false += 1
+    finally:
+        w.close()
+    n = found + false
+    return {
+        "greenhouse_published_within_2m": n,
+        "greenhouse_precision_3cm": found / n if n else None,
+        "greenhouse_wrong_stage": wrong,
+        "greenhouse_median_error_cm": float(np.median(errs) * 100) if errs else None,
+        "greenhouse_p90_error_cm": float(np.percentile(errs, 90) * 100) if errs else None,
+    }
+
+
 def _stats_cm(err_m: list[float]) -> tuple[float, float, float, int]:
     e = np.asarray(err_m, dtype=float) * 100.0
     ok = e[np.isfinite(e)]
@@ -253,12 +300,13 @@ def _plots(out: Path, hi: dict[str, list[float]], confusion: list[list[int]]) ->
 def _body(args: Any) -> dict[str, Any]:
     correction = _correction()
     seg = SegmentationParams()
-    match = StereoMatchParams()
+    match = StereoMatchParams(min_diameter_m=0.045, max_diameter_m=0.11)  # as config/stereo_ripeness.yaml
 
     def ranger_for(st: StereoCamera, corr: RangeCorrection = correction) -> StereoRipenessRanger:
         return StereoRipenessRanger(st, seg, match, corr)
 
     ripe = _ripeness(args.seed, ranger_for)
+    green = _greenhouse(args.seed, ranger_for)
     sw = make_world(args.seed, randomize_lighting=False)
     try:
         st = _stereo(sw)
@@ -283,6 +331,7 @@ def _body(args: Any) -> dict[str, Any]:
     plots = _plots(args.out, hi, ripe["confusion"]["counts"])
     return {
         **ripe,
+        **green,
         "range_mean_abs_cm": mean,
         "range_p90_abs_cm": p90,
         "range_max_abs_cm": mx,

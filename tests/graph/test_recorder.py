@@ -1,0 +1,101 @@
+"""Issue 9: the recorder node against real publisher processes (private DDS domain, see conftest)."""
+
+from __future__ import annotations
+
+import signal
+import sys
+from pathlib import Path
+
+import yaml
+from rosgraph import wait_for
+
+PROCS = Path(__file__).parent / "procs"
+sys.path.insert(0, str(PROCS))
+
+
+def _recorded(bag: Path) -> dict[str, list[bytes]]:
+    from picker_tools.bag.reader import iter_messages
+
+    out: dict[str, list[bytes]] = {}
+    for topic, _typ, _t, data in iter_messages(bag):
+        out.setdefault(topic, []).append(data)
+    return out
+
+
+def _same_cdr(recorded: list[bytes], expected: list[bytes]) -> bool:
+    """Byte equality up to the 0-3 zero bytes of CDR end padding that DDS adds on the wire."""
+    return len(recorded) == len(expected) and all(
+        r[: len(e)] == e and len(r) - len(e) < 4 and not any(r[len(e) :]) for r, e in zip(recorded, expected)
+    )
+
+
+def _wait_recording(rec, topics: list[str], timeout: float = 30.0) -> None:  # noqa: ANN001
+    wait_for(lambda: all(f"recording {t} " in rec.output() for t in topics) or not rec.alive(), timeout,
+             what=f"recorder subscribed to {topics}")  # fmt: skip
+    assert rec.alive(), rec.output()
+
+
+def test_records_every_message_byte_for_byte(launch, run_script, tmp_path: Path) -> None:
+    from bag_talker import image, static_tf
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    bag = tmp_path / "run"
+    talker = run_script(PROCS / "bag_talker.py", "--count", "150", "--rate", "150")
+    rec = launch("picker_tools", "recorder", "-p", f"output:={bag}")
+    _wait_recording(rec, ["/chatter", "/cam", "/tf_static"])
+    wait_for(lambda: "bag_talker: done" in talker.output() or not talker.alive(), 60.0, what="talker done")
+    assert "bag_talker: done" in talker.output(), talker.output()
+    talker.wait(10.0)
+    assert rec.stop() == 0, rec.log_path.read_text()
+    assert "messages on" in rec.log_path.read_text()  # the summary line (stop() closed the log)
+
+    got = _recorded(bag)
+    assert _same_cdr(got["/chatter"], [serialize_message(String(data=f"msg {k}")) for k in range(150)])
+    stamps = [int.from_bytes(d[4:8], "little") for d in got["/cam"]]  # header.stamp.sec = k
+    assert stamps == list(range(150)), f"best-effort images lost or reordered: {len(stamps)} recorded"
+    # Images: same messages (serialize_message leaves alignment padding bytes uninitialised, DDS zeroes
+    # them, so compare decoded) and the same sizes.
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import Image
+
+    assert all(deserialize_message(d, Image) == image(k) for k, d in enumerate(got["/cam"]))
+    assert {len(d) for d in got["/cam"]} == {len(serialize_message(image(0)))}
+    # /tf_static was published before the recorder subscribed: transient local matching still got it.
+    from tf2_msgs.msg import TFMessage
+
+    assert [deserialize_message(d, TFMessage) for d in got["/tf_static"]] == [static_tf()]
+
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
+    assert topics["/tf_static"]["offered_qos_profiles"][0]["durability"] == "transient_local"
+    assert topics["/cam"]["offered_qos_profiles"][0]["reliability"] == "best_effort"
+    from picker_tools.bag.types import TypeRegistry
+
+    assert topics["/cam"]["type_description_hash"] == TypeRegistry().rihs01("sensor_msgs/msg/Image")
+    assert meta["custom_data"]["complete"] == "true"
+
+
+def test_late_topic_listed_topics_and_sigterm(launch, run_script, tmp_path: Path) -> None:
+    bag = tmp_path / "listed"
+    rec = launch("picker_tools", "recorder", "-p", f"output:={bag}", "-p", "all_topics:=false",
+                 "-p", "topics:=/chatter,/cam,/late")  # fmt: skip
+    talker = run_script(PROCS / "bag_talker.py", "--count", "60", "--rate", "60", "--late-topic")
+    wait_for(lambda: "bag_talker: done" in talker.output() or not talker.alive(), 90.0, what="talker done")
+    assert "bag_talker: done" in talker.output(), talker.output() + rec.output()
+    talker.wait(10.0)
+    rec.proc.send_signal(signal.SIGTERM)
+    assert rec.wait(30.0) == 0, rec.output()
+    got = _recorded(bag)
+    assert set(got) == {"/chatter", "/cam", "/late"}  # no /tf_static, /rosout: not listed
+    assert len(got["/chatter"]) == 60 and len(got["/late"]) == 30
+
+
+def test_existing_output_is_refused(launch, tmp_path: Path) -> None:
+    bag = tmp_path / "exists"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    rec = launch("picker_tools", "recorder", "-p", f"output:={bag}")
+    assert rec.wait(30.0) == 2
+    assert "--overwrite" in rec.output()
+    assert (bag / "metadata.yaml").read_text() == "rosbag2_bagfile_information: {}\n"
