@@ -54,23 +54,32 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo; echo "harvest.sh: interrupted, stopping the graph"; exit 130' INT TERM
 
+OVR=""
+[ -n "$AISLES" ] && OVR="aisles: $AISLES"
+[ -n "$AISLE_LEN" ] && OVR="${OVR:+$OVR, }aisle_length: $AISLE_LEN"
+[ -n "$OVR" ] && OVR="{params: {$OVR}}"
+# The planner gets the greenhouse layout (rows, not fruit) of the scenario.
+MAP=$(python -m picker_tools.scenario_map --scenario "$SCENARIO" --overrides "$OVR") || exit 2
+read -r -a MAP_ARGS <<< "$MAP"
 SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF")
-[ -n "$AISLES" ] && SIM_ARGS+=(-p "aisles:=$AISLES")
-[ -n "$AISLE_LEN" ] && SIM_ARGS+=(-p "aisle_length:=$AISLE_LEN")
+[ -n "$OVR" ] && SIM_ARGS+=(-p "scenario_overrides:='$OVR'")
 echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLLER, global $GLOBAL, rtf $RTF, domain $ROS_DOMAIN_ID)"
 ./scripts/start_node.sh sim_bridge "${SIM_ARGS[@]}" > /dev/null
 if [ "$RECORD" = 1 ]; then
   ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
 fi
+# Citrus colour bands and crop size priors for the fixed camera (Mehta & Burks).
+FIXED_ARGS=()
+[ "$SCENARIO" = citrus_tree ] && FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
 case "$GLOBAL" in
   stereo) ./scripts/start_node.sh stereo_ripeness -p use_sim_time:=true > /dev/null ;;
-  fixed) ./scripts/start_node.sh fixed_depth -p use_sim_time:=true > /dev/null ;;
+  fixed) ./scripts/start_node.sh fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null ;;
   both) ./scripts/start_node.sh stereo_ripeness -p use_sim_time:=true > /dev/null
-        ./scripts/start_node.sh fixed_depth -p use_sim_time:=true > /dev/null ;;
+        ./scripts/start_node.sh fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null ;;
 esac
 ./scripts/start_node.sh gripper -p use_sim_time:=true > /dev/null
 ./scripts/start_node.sh arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
-./scripts/start_node.sh chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" > /dev/null
+./scripts/start_node.sh chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" > /dev/null
 
 set +e
 python -m picker_tools.harvest_run --run "$RUN" --logdir "$LOGDIR" --timeout "$TIMEOUT" \

@@ -187,3 +187,23 @@ def test_sgbm_baseline_ranges_a_textured_sphere() -> None:
     assert out[0][1][2] == pytest.approx(c[2], rel=0.03)
     with pytest.raises(StereoError, match="multiple of 16"):
         sgbm_disparity(left, right, SgbmParams(num_disparities=100))
+
+
+def test_fruit_cut_by_the_image_border_is_dropped_but_a_touching_one_is_kept() -> None:
+    z = 0.8
+    r_px = ST.left.fx * R / np.sqrt(z * z - R * R)
+    # Centre 0.6 radius inside the right border of the left image: a fifth of the disc is cut off.
+    u_cut = 0.6 * r_px
+    c_cut = ST.left.backproject(np.array([[u_cut + ST.left.width - 1 - 2 * u_cut, 360.0]]), z)[0]
+    left, right = stereo_pair(ST, [(c_cut, R, RIPE_HSV)])
+    res = _ranger().process(left, right)
+    assert res.fruits == () and res.n_dropped == 1
+    keep_all = StereoRipenessRanger(ST, SegmentationParams(), StereoMatchParams(drop_border_fruit=False))
+    assert len(keep_all.process(left, right).fruits) == 1
+    # Touching the right border by about a pixel: still a whole outline, kept.
+    c_touch = ST.left.backproject(np.array([[ST.left.width - 1 - r_px + 0.5, 360.0]]), z)[0]
+    left, right = stereo_pair(ST, [(c_touch, R, RIPE_HSV)])
+    seg = segment(left, SegmentationParams())
+    assert seg.blobs[0].touches_border
+    f = _ranger().process(left, right).fruits
+    assert len(f) == 1 and np.linalg.norm(f[0].position_left - c_touch) < 2e-3

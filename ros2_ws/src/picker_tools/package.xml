@@ -9,6 +9,7 @@
   <exec_depend>picker_common</exec_depend>
   <exec_depend>picker_core</exec_depend>
   <exec_depend>picker_interfaces</exec_depend>
+  <exec_depend>picker_world</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -47,9 +47,10 @@ class StereoMatchParams:
     # Ranged "fruit" outside this diameter range (m) are clusters or fragments, not one fruit: dropped.
     min_diameter_m: float = 0.03
     max_diameter_m: float = 0.15
-    # Fruit cut by an image border in either view are ranged from a partial outline: drop them (another
-    # stop sees them whole).
+    # Fruit cut by an image border in either view (touching it and showing less than border_min_visibility
+    # of the fitted outline) are ranged from a partial outline: dropped (another stop sees them whole).
     drop_border_fruit: bool = True
+    border_min_visibility: float = 0.9
 
     def __post_init__(self) -> None:
         if not 0 < self.min_disparity_px < self.max_disparity_px:
@@ -243,7 +244,9 @@ def range_fruits(
     dropped = 0
     for i, j, cost in match_blobs(lb, rb, params):
         bl, br = lb[i], rb[j]
-        if params.drop_border_fruit and (bl.touches_border or br.touches_border):
+        if params.drop_border_fruit and any(
+            b.touches_border and b.visibility < params.border_min_visibility for b in (bl, br)
+        ):
             dropped += 1
             continue
         r = range_pair(bl, br, stereo, params, correction)

@@ -85,6 +85,9 @@ class StereoRipenessParams(SegmentationNodeParams):
     drop_border_fruit: bool = field(
         default=True, metadata=param("drop fruit cut by an image border in either view")
     )
+    border_min_visibility: float = field(
+        default=0.9, metadata=param("a fruit at the border showing less of its outline is cut", range=(0.0, 1.0))
+    )
     range_correction_file: str = field(
         default="stereo_range_correction.yaml",
         metadata=param("Shi eq. 11 model file (relative: $PICKER_ROOT/config); empty = no correction"),
@@ -122,6 +125,7 @@ class StereoRipenessNode(Node):
                 min_diameter_m=self.cfg.min_diameter_m,
                 max_diameter_m=self.cfg.max_diameter_m,
                 drop_border_fruit=self.cfg.drop_border_fruit,
+                border_min_visibility=self.cfg.border_min_visibility,
             )
         except StereoError as exc:
             raise ParameterError(

@@ -1,0 +1,68 @@
+"""End to end through the user's entry point: scripts/harvest.sh on a short seeded scenario."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+from rosgraph import claim_domain, ros_env  # noqa: E402
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+
+
+def _pids_alive(run_dir: Path) -> list[int]:
+    alive = []
+    for f in run_dir.glob("*.pid"):
+        try:
+            pid = int(f.read_text())
+            os.kill(pid, 0)
+            alive.append(pid)
+        except (OSError, ValueError):
+            pass
+    return alive
+
+
+def _processes_with_env(entry: str) -> list[int]:
+    """Pids of live processes whose environment holds `entry` (every node of a run inherits PICKER_RUN)."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if entry.encode() in (d / "environ").read_bytes().split(b"\0"):
+                found.append(int(d.name))
+        except OSError:
+            continue
+    return found
+
+
+def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
+    run = f"e2e_{os.getpid()}"
+    env = ros_env(claim_domain(221, 232))
+    env["PICKER_KEEP_DOMAIN"] = "1"
+    cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", "lab_hanger", "--seed", "3", "--rtf", "0",
+           "--run", run, "--timeout", "420"]
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-4000:]
+    bag = ROOT / "bags" / run
+    assert (bag / "metadata.yaml").is_file(), out[-2000:]
+    assert list(bag.glob("*.mcap")), "no .mcap in the bag"
+    report = bag / "report"
+    assert (report / "report.html").is_file()
+    metrics = json.loads((report / "metrics.json").read_text())
+    h = metrics.get("harvest", metrics)
+    assert h["unripe_picked"] == 0
+    assert h["picked"] >= 1, h
+    assert 0.0 < h["success_rate"] <= 1.0
+    assert "harvest summary:" in proc.stdout
+    # Every process the run started is gone, and the pid files with them.
+    assert _pids_alive(ROOT / "log" / run) == []
+    assert _processes_with_env(f"PICKER_RUN={run}") == []
