@@ -379,8 +379,27 @@ def leaf_rgba(rng: np.random.Generator, brightness: float) -> tuple[float, float
     )
 
 
-def _ground() -> PropSpec:
-    return PropSpec("box", (0.0, 0.0, -0.05), (0, 0, 0), (60.0, 60.0, 0.1), (0.42, 0.38, 0.33, 1.0), True)
+GROUND_MARGIN_M = 2.5  # floor beyond the scene's content on every side
+
+
+def _ground(x_range: tuple[float, float], y_range: tuple[float, float]) -> PropSpec:
+    """Floor covering the content plus a margin. Kept small on purpose: with the EGL renderer every
+    camera image costs CPU in proportion to the floor's area (measured: a 60 m floor added ~60 ms CPU
+    per image, a 6 m one nothing)."""
+    x0, x1 = x_range[0] - GROUND_MARGIN_M, x_range[1] + GROUND_MARGIN_M
+    y0, y1 = y_range[0] - GROUND_MARGIN_M, y_range[1] + GROUND_MARGIN_M
+    return PropSpec(
+        "box",
+        ((x0 + x1) / 2, (y0 + y1) / 2, -0.05),
+        (0, 0, 0),
+        (x1 - x0, y1 - y0, 0.1),
+        (0.42, 0.38, 0.33, 1.0),
+        True,
+    )
+
+
+def _around_robot(start: RobotStart) -> PropSpec:
+    return _ground((start.x - 0.5, start.x + 0.5), (start.y - 0.5, start.y + 0.5))
 
 
 def arm_base_height(robot: RobotConfig, lift: float) -> float:
@@ -431,11 +450,15 @@ def _greenhouse(
         raise WorldConfigError(f"{name}.params.stage_probabilities", "must be >= 0 with a positive sum")
     probs = probs / probs.sum()
     bright = 1.0  # colours get the lighting brightness in the world, not here
-    props: list[PropSpec] = [_ground()]
     fruits: list[FruitSpec] = []
     # Aisle k centre at y = k * inter_ridge; rows at the aisle centres +- inter_ridge / 2.
     aisles = [k * p.inter_ridge for k in range(p.aisles)]
     rows = [-p.inter_ridge / 2 + j * p.inter_ridge for j in range(p.aisles + 1)]
+    props: list[PropSpec] = [
+        _ground(
+            (min(0.0, start.x), max(p.aisle_length, start.x)), (min(rows[0], start.y), max(rows[-1], start.y))
+        )
+    ]
     half_t = p.plant_thickness / 2
     n_plants = max(1, int(round(p.aisle_length / p.plant_spacing)))
     for j, y_row in enumerate(rows):
@@ -534,9 +557,14 @@ def _citrus(
         raise WorldConfigError(f"{name}.params.trees", f"must be 1..20, got {p.trees}")
     if not 0.0 <= p.ripe_fraction <= 1.0:
         raise WorldConfigError(f"{name}.params.ripe_fraction", f"must be 0..1, got {p.ripe_fraction}")
-    props: list[PropSpec] = [_ground()]
-    fruits: list[FruitSpec] = []
     rx, ry, rz = p.canopy_radii
+    props: list[PropSpec] = [
+        _ground(
+            (min(0.0, start.x), max(p.trees * p.tree_spacing, start.x)),
+            (min(p.row_y - ry, start.y), max(p.row_y + ry, start.y)),
+        )
+    ]
+    fruits: list[FruitSpec] = []
     toward = 1.0 if p.row_y < 0 else -1.0  # the aisle (robot) side of the canopy
     for t in range(p.trees):
         cx = (t + 0.5) * p.tree_spacing
@@ -637,7 +665,7 @@ def _hanger(
                     break
         green = int(rng.integers(0, len(pts)))
     bar_z = 0.55
-    props = [_ground()]
+    props = [_around_robot(start)]
     bar_c = _to_world(start, robot, (0.0, sign * p.distance, bar_z))
     c, s = math.cos(start.yaw), math.sin(start.yaw)
     props.append(
@@ -676,7 +704,7 @@ def _box(
     verts = [(x, sign * y, z) for z in p.box_z for y in p.box_y for x in p.box_x]  # index = 4*iz + 2*iy + ix
     chosen = range(8) if p.vertex < 0 else [p.vertex]
     fruits = []
-    props = [_ground()]
+    props = [_around_robot(start)]
     top_z = arm_base_height(robot, start.lift) + max(p.box_z) + 0.25
     for k in chosen:
         ripeness, hsv = tomato_colour(rng, RIPE)
@@ -699,7 +727,7 @@ def _depth_sweep(
         raise WorldConfigError(f"{name}.params.stage", f"must be 0, 1 or 2, got {p.stage}")
     axes = (0.07499, 0.07499, 0.07731) if p.citrus else (p.diameter, p.diameter, p.diameter)
     placement = ViewPlacement(p.camera, p.distance, p.lateral, p.occlusion, axes, p.stage)
-    return [], [_ground()], [placement], [start.y]
+    return [], [_around_robot(start)], [placement], [start.y]
 
 
 _GENERATORS: dict[str, Any] = {

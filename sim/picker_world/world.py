@@ -42,6 +42,13 @@ its centre is between the fingers when they close on it; it detaches only while 
 stretch > detach_pull_m) or twisted (> detach_twist_rad). Simplifications: plants and leaves are visual
 only (the arm passes through foliage); the fingers do not collide with fruit (a grasp is a constraint
 made when both fingers reach the fruit's surface, where they then stall).
+
+Renderers (measured on this 2-core machine): EGL (Mesa llvmpipe) is the default when it loads. Its
+quirks are handled here: it caches a mesh by file name ignoring meshScale (one OBJ per fruit size), and
+it resamples images wider than ~1100 px (wide images are rendered in strips). TinyRenderer (fallback) is
+sampled half a pixel off (compensated) and, with geometry whose vertices come within millimetres of the
+camera plane (the hand camera inside foliage or next to the fixed camera's mast), one image can take
+seconds or practically forever: prefer EGL for the hand camera.
 """
 
 from __future__ import annotations
@@ -143,7 +150,7 @@ EGL_MAX_STRIP_WIDTH = 1024  # px; wider EGL renders come back resampled (measure
 ARM_ACCEL_TIME_S = 0.15  # s from rest to the speed limit (setpoint acceleration limit)
 BIN_HOLD_FORCE_N = 50.0  # a fruit at rest in the bin rides along with the chassis
 OCCLUDER_HALF_EXTENTS = (0.15, 0.15, 0.001)  # m: the depth_sweep leaf
-PARK_XYZ = (0.0, 0.0, -100.0)  # unused occluder / new mirror bodies wait here, out of every view
+PARK_XYZ = (0.0, 0.0, -100.0)  # the unused occluder waits here, out of every view
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 
@@ -273,70 +280,6 @@ def _segment_fraction_offset(fraction: float) -> float:
     return 0.5 * (lo + hi)
 
 
-class _TinyMirror:
-    """A visual-only copy of the world in a second BulletClient without the EGL plugin, so that some
-    cameras can use TinyRenderer while the others use EGL. Poses are copied from the world before each
-    render (robot base and joints, fruit, occluder); static scenery is built once from the same meshes."""
-
-    def __init__(self, world: World) -> None:
-        self.world = world
-        self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
-        c = self.client
-        self.robot = c.loadURDF(str(world._urdf_path), useFixedBase=True)
-        for kind, item in world._mirror_items:
-            if kind == "mesh":
-                path, rgba = item
-                vis = c.createVisualShape(pybullet.GEOM_MESH, fileName=str(path), rgbaColor=rgba)
-                c.createMultiBody(0, -1, vis, basePosition=[0, 0, 0])
-            else:
-                pr: PropSpec = item
-                rgba = [min(1.0, v * world._bright) for v in pr.rgba[:3]] + [pr.rgba[3]]
-                if pr.kind == "box":
-                    vis = c.createVisualShape(
-                        pybullet.GEOM_BOX, halfExtents=[v / 2 for v in pr.size], rgbaColor=rgba
-                    )
-                else:
-                    vis = c.createVisualShape(
-                        pybullet.GEOM_CYLINDER, radius=pr.size[0], length=pr.size[1], rgbaColor=rgba
-                    )
-                c.createMultiBody(
-                    0, -1, vis, basePosition=pr.position, baseOrientation=c.getQuaternionFromEuler(pr.rpy)
-                )
-        self.bodies: dict[int, int] = {}  # fruit visual serial -> mirror body
-        self.occluder: int | None = None
-
-    def _mirror_of(self, serial: int, path: Path, rgba: list[float]) -> int:
-        m = self.bodies.get(serial)
-        if m is None:
-            vis = self.client.createVisualShape(pybullet.GEOM_MESH, fileName=str(path), rgbaColor=rgba)
-            m = self.client.createMultiBody(0, -1, vis, basePosition=PARK_XYZ)
-            self.bodies[serial] = m
-        return m
-
-    def sync(self) -> None:
-        w, c = self.world, self.client
-        wp = w._p
-        pos, orn = wp.getBasePositionAndOrientation(w._robot)
-        c.resetBasePositionAndOrientation(self.robot, pos, orn)
-        for j in range(wp.getNumJoints(w._robot)):
-            c.resetJointState(self.robot, j, wp.getJointState(w._robot, j)[0])
-        alive = set()
-        for body, (serial, path, rgba) in w._fruit_visuals.items():
-            alive.add(serial)
-            c.resetBasePositionAndOrientation(
-                self._mirror_of(serial, path, rgba), *wp.getBasePositionAndOrientation(body)
-            )
-        for serial in [k for k in self.bodies if k not in alive]:
-            c.removeBody(self.bodies.pop(serial))
-        if w._occluder is not None:
-            if self.occluder is None:
-                vis = c.createVisualShape(
-                    pybullet.GEOM_BOX, halfExtents=list(OCCLUDER_HALF_EXTENTS), rgbaColor=w._occluder_rgba
-                )
-                self.occluder = c.createMultiBody(0, -1, vis, basePosition=PARK_XYZ)
-            c.resetBasePositionAndOrientation(self.occluder, *wp.getBasePositionAndOrientation(w._occluder))
-
-
 def _stem_prop(spec: FruitSpec) -> PropSpec | None:
     """The visual pedicel / string from a fruit's top up to spec.stem_top (None if it has none)."""
     top_z = spec.position[2] + spec.axes_m[2] / 2.0
@@ -362,7 +305,6 @@ class World:
         time_step: float = 1.0 / 240.0,
         overrides: dict[str, Any] | None = None,
         fruit_physics: FruitPhysics | None = None,
-        tiny_cameras: Sequence[str] = ("hand_camera",),
     ) -> None:
         if not (np.isfinite(time_step) and 1e-4 <= time_step <= 0.05):
             raise WorldConfigError("time_step", f"must be in [1e-4, 0.05] s, got {time_step}")
@@ -388,10 +330,6 @@ class World:
         self._rendered = False
         self._mesh_count = 0
         self._bright = self.scenario.lighting.brightness
-        self._mirror_items: list[tuple[str, Any]] = []
-        # world fruit body -> (serial, mesh file, rgba); serials are never reused, body ids are
-        self._fruit_visuals: dict[int, tuple[int, Path, list[float]]] = {}
-        self._fruit_serial = 0
         self._build_robot()
         self._fruits: dict[str, _Fruit] = {}
         for spec in self.scenario.fruits:
@@ -403,11 +341,6 @@ class World:
         for vp in self.scenario.view_placements:
             self._apply_view_placement(vp, "sweep_0")
         self._initial = self.save_state()
-        # With EGL, these cameras render in a TinyRenderer mirror: ~3x less CPU for small images (measured).
-        self._mirror: _TinyMirror | None = None
-        self._mirror_cameras = (
-            tuple(c for c in tiny_cameras if c in CAMERAS) if self.renderer_name == "egl" else ()
-        )
 
     # ---- construction --------------------------------------------------------------------------------
 
@@ -430,7 +363,6 @@ class World:
         p, cfg = self._p, self.robot_config
         urdf_path = Path(self._tmp.name) / "picker.urdf"
         urdf_path.write_text(robot_urdf(cfg))
-        self._urdf_path = urdf_path
         start = self.scenario.robot
         self._robot = p.loadURDF(
             str(urdf_path),
@@ -491,7 +423,6 @@ class World:
         buckets: dict[tuple[float, ...], list[Triangles]] = {}
         for pr in props:
             if pr.collision:
-                self._mirror_items.append(("prop", pr))
                 p.createMultiBody(
                     0,
                     self._collision(pr),
@@ -516,7 +447,6 @@ class World:
             rgba = [min(1.0, c * self._bright) for c in key[:3]] + [key[3]]
             vis = p.createVisualShape(pybullet.GEOM_MESH, fileName=str(path), rgbaColor=rgba)
             p.createMultiBody(0, -1, vis, basePosition=[0, 0, 0])
-            self._mirror_items.append(("mesh", (path, rgba)))
 
     def _add_fruit(self, spec: FruitSpec) -> _Fruit:
         p = self._p
@@ -541,8 +471,6 @@ class World:
         )
         for link in self._finger_links:
             p.setCollisionFilterPair(self._robot, body, link, -1, 0)
-        self._fruit_serial += 1
-        self._fruit_visuals[body] = (self._fruit_serial, self._spheroid_file(axes / 2.0), rgba)
         fr = _Fruit(spec=spec, body=body)
         top = (spec.position[0], spec.position[1], spec.position[2] + axes[2] / 2.0)
         fr.stem_pivot = top
@@ -595,9 +523,6 @@ class World:
             self._step_fruits()
 
     def close(self) -> None:
-        if getattr(self, "_mirror", None) is not None:
-            self._mirror.client.disconnect()  # type: ignore[union-attr]
-            self._mirror = None
         if self._p is not None:
             with _quiet_stdout():
                 self._p.disconnect()
@@ -1011,7 +936,6 @@ class World:
         fr = self._fruit(fruit_id)
         self._drop_constraints(fr)
         self._p.removeBody(fr.body)
-        self._fruit_visuals.pop(fr.body, None)
         del self._fruits[fruit_id]
 
     def _drop_constraints(self, fr: _Fruit) -> None:
@@ -1096,9 +1020,9 @@ class World:
         p = self._p
         far = [0.0, 0.0, -50.0]  # parked below the ground when unused
         if self._occluder is None:
-            self._occluder_rgba = list(hsv_to_rgba((110, 0.7, 0.4), self._bright))
+            rgba = list(hsv_to_rgba((110, 0.7, 0.4), self._bright))
             vis = p.createVisualShape(
-                pybullet.GEOM_BOX, halfExtents=list(OCCLUDER_HALF_EXTENTS), rgbaColor=self._occluder_rgba
+                pybullet.GEOM_BOX, halfExtents=list(OCCLUDER_HALF_EXTENTS), rgbaColor=rgba
             )
             self._occluder = p.createMultiBody(0, -1, vis, basePosition=far)
         if vp.occlusion <= 0.0:
@@ -1203,21 +1127,16 @@ class World:
         w_T_gl = w_T_o @ np.diag([1.0, -1.0, -1.0, 1.0])
         view = invert(w_T_gl)
         near, far = NEAR_FAR_M[name]
-        if name in self._mirror_cameras:
-            if self._mirror is None:
-                self._mirror = _TinyMirror(self)
-            self._mirror.sync()
-            rgb = self._render_pixels(self._mirror.client, pybullet.ER_TINY_RENDERER, cam, view, near, far)
-        elif self._rendered:
-            rgb = self._render_pixels(self._p, self._render_flag, cam, view, near, far)
+        if self._rendered:
+            rgb = self._render_pixels(cam, view, near, far)
         else:
             with _quiet_stdout():  # the EGL plugin prints its GL vendor on the first image
-                rgb = self._render_pixels(self._p, self._render_flag, cam, view, near, far)
+                rgb = self._render_pixels(cam, view, near, far)
             self._rendered = True
         return CameraFrame(name, rgb, cam, w_T_o, self.time_s)
 
     def _render_pixels(
-        self, client: Any, flag: int, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float
+        self, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float
     ) -> NDArray[np.uint8]:
         """Rasterise so that pixel (u, v) (OpenCV centres) is exactly where `cam` projects.
 
@@ -1229,7 +1148,7 @@ class World:
         kwargs: dict[str, Any] = {}
         du, dv = 0.0, 0.0
         max_w = cam.width
-        if flag == pybullet.ER_TINY_RENDERER:
+        if self._render_flag == pybullet.ER_TINY_RENDERER:
             du, dv = -0.5, 0.5
             kwargs = {
                 "shadow": 0,
@@ -1247,12 +1166,12 @@ class World:
         for u0, u1 in zip(edges[:-1], edges[1:]):
             strip = PinholeCamera(u1 - u0, cam.height, cam.fx, cam.fy, cam.cx - u0 + du, cam.cy + dv)
             proj = strip.gl_projection_matrix(near, far).T.reshape(-1).tolist()
-            _, _, px, _, _ = client.getCameraImage(
+            _, _, px, _, _ = self._p.getCameraImage(
                 strip.width,
                 strip.height,
                 viewMatrix=view_l,
                 projectionMatrix=proj,
-                renderer=flag,
+                renderer=self._render_flag,
                 flags=pybullet.ER_NO_SEGMENTATION_MASK,
                 **kwargs,
             )

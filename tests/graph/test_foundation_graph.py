@@ -98,7 +98,7 @@ def test_out_of_range_parameter_exits_naming_it(run_script, tmp_path: Path, over
 
 def test_valid_parameters_are_accepted(run_script, tmp_path: Path) -> None:
     params = tmp_path / "params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    rate_hz: 50.0\n    mode: fixed\n    heights: [0.4, 0.9, 1.3]\n")
+    params.write_text("/**:\n  ros__parameters:\n    rate_hz: 50\n    mode: fixed\n    heights: [0.4, 0.9, 1.3]\n")
     p = run_script(PROCS / "param_probe.py", "--ros-args", "--params-file", str(params))
     wait_for(lambda: "configured" in p.output(), 20.0, None, "param_probe start-up")
     out = p.output()

@@ -18,6 +18,7 @@ from picker_tools.bag.qos import (
     RELIABILITY_BEST_EFFORT,
     QosSpec,
     player_offer,
+    recorder_min_depth,
     recorder_request,
 )
 from picker_tools.bag.reader import BagReadError, iter_messages, read_info
@@ -106,7 +107,9 @@ def test_round_trip_bytes_metadata_and_channel_hash(tmp_path: Path, reg: TypeReg
         assert chans["/cam/image_raw"].metadata["topic_type_hash"] == img_hash
         assert "offered_qos_profiles" in chans["/chatter"].metadata
         assert {s.encoding for s in summ.schemas.values()} == {"ros2msg"}
-        assert {ci.compression for ci in summ.chunk_indexes} == {"zstd"}
+        # Text chunks are zstd; chunks of random image noise are stored as is (compression probe).
+        kinds = {ci.compression for ci in summ.chunk_indexes}
+        assert "zstd" in kinds and kinds <= {"zstd", ""}
     assert _doctor(bag / "rt.mcap") == 0
 
     info = read_info(bag)
@@ -304,7 +307,11 @@ def test_qos_policies() -> None:
     tl = QosSpec(durability=DURABILITY_TRANSIENT_LOCAL, depth=1)
     assert recorder_request([rel, rel]).reliable and not recorder_request([rel, be]).reliable
     assert recorder_request([tl]).transient_local and not recorder_request([tl, rel]).transient_local
-    assert recorder_request([QosSpec(depth=500)]).depth == 500
+    assert recorder_request([QosSpec(depth=5000)]).depth == 5000 and recorder_request([rel]).depth == 2000
+    assert (
+        recorder_min_depth("sensor_msgs/msg/Image") == 100
+        and recorder_min_depth("tf2_msgs/msg/TFMessage") == 2000
+    )
     assert player_offer([be, rel]).reliable and player_offer([tl, rel]).transient_local
     assert not player_offer([be]).reliable
 

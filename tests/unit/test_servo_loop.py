@@ -257,3 +257,23 @@ def test_grip_failure_and_drop_are_reported() -> None:
             break
         t += DT
     assert out.result is not None and out.result[0] == DROPPED
+
+
+def test_stale_features_do_not_move_the_arm() -> None:
+    loop, q = loop_at_pre_position()
+    f = ImageFeatures(u=175.0, v=110.0, area=2e4, stamp_s=0.0)
+    assert np.any(loop.step(0.05, q, DT, f, 0.05, False).joint_velocity != 0)  # 50 ms old: used
+    st = loop.step(0.25, q, DT, f, 0.25, False)  # the same image 250 ms later: a slow camera
+    assert st.note == "stale_features" and np.all(st.joint_velocity == 0) and st.phase == Phase.SERVO
+
+
+def test_a_lost_trajectory_is_sent_again() -> None:
+    seq = PickSequencer(GEOM, HAND, make_controller("shi_p", HAND), ESTIMATE, 0.07)
+    q = GEOM.mid_configuration()
+    sent = 0
+    for k in range(40):  # the robot ignores every trajectory: the joints never move
+        out = seq.tick(k * DT, PickInputs(q=q, features=None, last_image_t=k * DT, fills_view=False,
+                                          beam_blocked=False, gripper_state=G_OPEN))
+        sent += out.trajectory is not None
+    assert sent == 3  # the first one and two re-sends (SequencerParams.max_resends)
+    assert seq.phase == PickPhase.PRE_POSITION and seq.result is None

@@ -18,8 +18,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *, thre
     node: Node | None = None
     code = 0
     try:
-        node = factory()
         executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+        node = factory()
         executor.add_node(node)
         executor.spin()
     except ParameterError as exc:

@@ -68,8 +68,10 @@ def _ros_type(tp: Any) -> tuple[int, type, bool]:
 
 def descriptor_for(name: str, tp: Any, meta: dict[str, Any]) -> ParameterDescriptor:
     ptype, elem, is_array = _ros_type(tp)
+    # Doubles accept integer literals (`-p rtf:=0`): declared with dynamic typing, checked by _check.
     d = ParameterDescriptor(name=name, type=ptype, description=meta.get("description", ""),
-                            read_only=bool(meta.get("read_only", False)))
+                            read_only=bool(meta.get("read_only", False)),
+                            dynamic_typing=(elem is float and not is_array))
     rng = meta.get("range")
     if rng is not None and not is_array:
         if elem is int:
@@ -123,7 +125,8 @@ def declare_params(node: Node, cls: type[T], prefix: str = "") -> T:
         except (InvalidParameterValueException, InvalidParameterTypeException, ParameterException) as exc:
             raise ParameterError(f"parameter '{name}': {exc}") from exc
         p = node.get_parameter(name)
-        if p.type_ != p.Type.NOT_SET and int(p.type_.value) != int(ptype):
+        int_for_float = elem is float and not is_array and p.type_ == p.Type.INTEGER
+        if p.type_ != p.Type.NOT_SET and int(p.type_.value) != int(ptype) and not int_for_float:
             raise ParameterError(f"parameter '{name}': expected type {elem.__name__}"
                                  f"{'[]' if is_array else ''}, got {p.value!r}")
         values[f.name] = _check(name, p.value, elem, is_array, meta)

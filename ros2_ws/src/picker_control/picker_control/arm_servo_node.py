@@ -10,9 +10,9 @@ gripper/photoelectric (sensor_msgs/Range, REP 117: -inf = blocked), gripper/stat
 arm_controller/commands (Float64MultiArray, 5 joint velocities: lift, waist, shoulder, elbow, wrist),
 arm_controller/joint_trajectory (JointTrajectory), arm/servo_state (ServoState, every control step).
 Clients of gripper/arm (SetBool) and gripper/release (Trigger).
-Goals: position in header.frame_id (base_link or empty; other frames through /tf). A target the IK cannot
-reach is accepted and finished at once with code UNREACHABLE before anything moves (so the client gets the
-code); a goal while another pick runs is rejected. Cancel works in every phase (the arm stops).
+Goals: position in header.frame_id, which must be base_link (or empty); others are rejected. A target the
+IK cannot reach is accepted and finished at once with code UNREACHABLE before anything moves (so the
+client gets the code); a goal while another pick runs is rejected. Cancel works in every phase.
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ from picker_common import qos
 from picker_common.images import camera_from_info, image_to_rgb
 from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
-from picker_common.tf import TfListener
 from picker_core.camera import PinholeCamera
 from picker_core.kinematics import JOINT_NAMES, ArmGeometry, KinematicsError, UnreachableError
 from picker_core.servo.features import HandFeatureParams, hand_features
@@ -43,11 +42,11 @@ from picker_core.servo.pick_fsm import (
     UNREACHABLE,
     PickInputs,
     PickOutputs,
+    PickPhase,
     PickSequencer,
     SequencerParams,
 )
 from picker_core.servo.types import ImageFeatures, ServoError
-from picker_core.transforms import TransformError, apply
 from picker_interfaces.action import Pick
 from picker_interfaces.msg import GripperState, ServoState
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -159,10 +158,11 @@ class ArmServoNode(Node):
 
         sensors = ReentrantCallbackGroup()
         control = MutuallyExclusiveCallbackGroup()
-        self.tf = TfListener(self)
         self.create_subscription(
             JointState, "joint_states", self._on_joints, qos.STATE, callback_group=sensors
         )
+        # Subscribed for the node's lifetime (creating/destroying it per goal while the multi-threaded
+        # executor waits raises InvalidHandle in Jazzy's rclpy); images are segmented only during a pick.
         self.create_subscription(
             Image,
             "hand_camera/image_raw",
@@ -237,18 +237,22 @@ class ArmServoNode(Node):
         if anchor is None and seq is not None and q is not None:
             anchor = seq.loop.predicted_uv(q)
         obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t)
+        self.get_logger().debug(
+            f"hand image t={t:.3f}: {obs.n_blobs} blob(s), anchor {anchor}, features {obs.features}",
+            throttle_duration_sec=0.5,
+        )
         with self._lock:
             self._features = obs.features
             self._fills_view = obs.fills_view
-            if obs.features is not None:
-                self._anchor = (obs.features.u, obs.features.v)
+            # Track the blob; when it is lost, the next image starts again from the estimate's projection.
+            self._anchor = (obs.features.u, obs.features.v) if obs.features is not None else None
 
     def _on_beam(self, msg: Range) -> None:
         # REP 117 fixed-distance sensor: -inf = something within range (blocked), +inf = clear.
         blocked = math.isinf(msg.range) and msg.range < 0
         with self._lock:
             self._beam_blocked = blocked
-            servoing = self._out is not None and self._out.joint_velocity is not None
+            servoing = self._out is not None and self._out.phase in (PickPhase.ROTATION, PickPhase.SERVO)
         if blocked and servoing:
             self._publish_velocity(np.zeros(5))  # stop at once; the control step confirms the contact
 
@@ -263,6 +267,14 @@ class ArmServoNode(Node):
         if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
             self.get_logger().warn("pick goal rejected: non-finite target position")
             return GoalResponse.REJECT
+        frame = goal.header.frame_id or self.cfg.base_frame
+        if frame != self.cfg.base_frame:
+            # No TF listener (its /tf traffic costs this node more CPU than the servo): the planner sends
+            # targets in base_link.
+            self.get_logger().warn(
+                f"pick goal rejected: target frame {frame!r} is not {self.cfg.base_frame!r}"
+            )
+            return GoalResponse.REJECT
         with self._lock:
             busy = self._seq is not None
         if busy:
@@ -272,11 +284,7 @@ class ArmServoNode(Node):
 
     def _target_in_base(self, goal: Pick.Goal) -> np.ndarray:
         p = goal.target.position
-        pt = np.array([p.x, p.y, p.z], dtype=float)
-        frame = goal.header.frame_id or self.cfg.base_frame
-        if frame == self.cfg.base_frame:
-            return pt
-        return apply(self.tf.tree.lookup(self.cfg.base_frame, frame), pt)
+        return np.array([p.x, p.y, p.z], dtype=float)
 
     def _execute(self, goal_handle: Any) -> Pick.Result:
         goal: Pick.Goal = goal_handle.request
@@ -288,7 +296,7 @@ class ArmServoNode(Node):
             target = self._target_in_base(goal)
             law = make_controller(self.cfg.controller, camera, self.gains)
             seq = PickSequencer(self.geom, camera, law, target, float(goal.target.diameter), self.seq_params)
-        except (UnreachableError, TransformError) as exc:
+        except UnreachableError as exc:
             goal_handle.abort()
             result.success, result.code, result.message = False, UNREACHABLE, str(exc)
             result.duration = self._now() - t0
@@ -296,9 +304,10 @@ class ArmServoNode(Node):
             return result
         with self._lock:
             self._seq, self._fruit_id, self._anchor = seq, goal.target.id, None
-            self._features, self._fills_view = None, False
+            self._features, self._fills_view, self._last_image_t = None, False, None
             self._diameter = float(goal.target.diameter) if goal.target.diameter > 0 else math.nan
             self._out = None
+
         last_phase = ""
         last_fb = -math.inf
         fb = Pick.Feedback()
@@ -335,6 +344,7 @@ class ArmServoNode(Node):
             with self._lock:
                 self._seq = None
                 self._out = None
+
         result.duration = self._now() - t0
         self.get_logger().info(f"pick {goal.target.id!r}: code {result.code} ({result.message})")
         return result

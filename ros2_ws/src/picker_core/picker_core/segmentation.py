@@ -16,7 +16,8 @@ Images are RGB uint8 (H, W, 3); hue is OpenCV's 0..179 scale. No rclpy import.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import functools
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -59,6 +60,12 @@ class HueBand:
                 raise SegmentationError(f"band {name} must be in 0..179, got {getattr(self, name)}")
         if not (0 <= self.sat_min <= self.sat_max <= 255 and 0 <= self.val_min <= self.val_max <= 255):
             raise SegmentationError(f"band saturation/value limits are inconsistent: {self}")
+
+    def hues(self) -> NDArray[np.int64]:
+        """The OpenCV hues (0..179) this band covers."""
+        if self.hue_lo <= self.hue_hi:
+            return np.arange(self.hue_lo, self.hue_hi + 1)
+        return np.concatenate([np.arange(self.hue_lo, 180), np.arange(0, self.hue_hi + 1)])
 
     def mask(self, hsv: NDArray[np.uint8]) -> NDArray[np.uint8]:
         lo_sv = (self.sat_min, self.val_min)
@@ -111,6 +118,9 @@ class SegmentationParams:
     trim_iterations: int = 3
     # > 0: outlines come from the unfiltered pixels within this many px of the filtered blob; 0: filtered.
     raw_edge_margin_px: int = 2
+    # Blobs are found on an image downsampled by this factor (cheap), then described at full resolution
+    # from the unfiltered pixels of their region (needs raw_edge_margin_px > 0); 1 = full resolution.
+    detect_scale: int = 2
     # Shape gate for the unripe (green) stage, which is closest to foliage.
     unripe_min_solidity: float = 0.85
     unripe_max_axis_ratio: float = 1.6
@@ -133,19 +143,30 @@ class SegmentationParams:
             raise SegmentationError(f"median_ksize must be odd and >= 1, got {self.median_ksize}")
         if not self.bands:
             raise SegmentationError("at least one hue band is required")
+        if len(self.bands) > 250:
+            raise SegmentationError(f"at most 250 hue bands, got {len(self.bands)}")
+        seen = np.zeros(180, dtype=int)
+        for b in self.bands:
+            seen[b.hues()] += 1
+        if np.any(seen > 1):
+            raise SegmentationError(f"hue bands overlap at OpenCV hues {np.nonzero(seen > 1)[0].tolist()}")
         if self.min_area_px < 5:
             raise SegmentationError(f"min_area_px must be >= 5, got {self.min_area_px}")
         if not 0 <= self.red_hue_end < self.green_hue < self.red_hue_start <= 180:
             raise SegmentationError("need 0 <= red_hue_end < green_hue < red_hue_start <= 180")
         if self.max_blobs < 1:
             raise SegmentationError("max_blobs must be >= 1")
+        if self.detect_scale < 1 or (self.detect_scale > 1 and self.raw_edge_margin_px <= 0):
+            raise SegmentationError(
+                f"detect_scale must be >= 1 (> 1 needs raw_edge_margin_px > 0), got {self.detect_scale}"
+            )
 
 
 @dataclass(frozen=True)
 class Blob:
     """One fruit candidate. Pixel coordinates follow camera.py (pixel centres at integers)."""
 
-    label: int  # index of the outer contour in the fruit mask
+    label: int  # index of the blob in the segmentation (before merging split parts)
     stage: int
     ripeness: float  # 0 (green) .. 1 (red): mean per-pixel hue score
     mean_hue: float  # circular mean, OpenCV units 0..180
@@ -189,10 +210,49 @@ def _kernel(size: int) -> NDArray[np.uint8]:
     return _u8(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
 
 
+@functools.lru_cache(maxsize=32)
+def _band_tables(bands: tuple[HueBand, ...]) -> tuple[NDArray[np.uint8], ...]:
+    """cv2.LUT tables: hue -> band index + 1 (0 = no band), and band index + 1 -> S/V limits."""
+    hue_id = np.zeros(256, dtype=np.uint8)
+    s_lo = np.full(256, 255, dtype=np.uint8)
+    v_lo = np.full(256, 255, dtype=np.uint8)
+    s_hi = np.zeros(256, dtype=np.uint8)
+    v_hi = np.zeros(256, dtype=np.uint8)
+    for i, b in enumerate(bands):
+        hue_id[b.hues()] = i + 1
+        s_lo[i + 1], v_lo[i + 1], s_hi[i + 1], v_hi[i + 1] = b.sat_min, b.val_min, b.sat_max, b.val_max
+    return hue_id, s_lo, v_lo, s_hi, v_hi
+
+
+def classify_bands(hsv: NDArray[np.uint8], bands: tuple[HueBand, ...]) -> NDArray[np.uint8]:
+    """Per pixel: index + 1 of its band, 0 for none (LUT passes instead of one inRange per band)."""
+    hue_id, s_lo, v_lo, s_hi, v_hi = _band_tables(bands)
+    h, s, v = cv2.split(hsv)
+    bid = _u8(cv2.LUT(h, hue_id))
+    ok = cv2.compare(s, cv2.LUT(bid, s_lo), cv2.CMP_GE)
+    cv2.bitwise_and(ok, cv2.compare(v, cv2.LUT(bid, v_lo), cv2.CMP_GE), dst=ok)
+    if any(b.sat_max < 255 or b.val_max < 255 for b in bands):
+        cv2.bitwise_and(ok, cv2.compare(s, cv2.LUT(bid, s_hi), cv2.CMP_LE), dst=ok)
+        cv2.bitwise_and(ok, cv2.compare(v, cv2.LUT(bid, v_hi), cv2.CMP_LE), dst=ok)
+    return _u8(cv2.bitwise_and(bid, ok))
+
+
+@functools.lru_cache(maxsize=32)
+def _member_lut(ids: frozenset[int]) -> NDArray[np.uint8]:
+    lut = np.zeros(256, dtype=np.uint8)
+    lut[list(ids)] = 255
+    return lut
+
+
 def _score_lut(params: SegmentationParams) -> NDArray[np.float64]:
+    return _score_table(params.red_hue_start, params.red_hue_end, params.green_hue)
+
+
+@functools.lru_cache(maxsize=32)
+def _score_table(red_hue_start: float, red_hue_end: float, green_hue: float) -> NDArray[np.float64]:
     h = np.arange(180, dtype=float)
-    ramp = 1.0 - (h - params.red_hue_end) / (params.green_hue - params.red_hue_end)
-    return np.where(h >= params.red_hue_start, 1.0, np.clip(ramp, 0.0, 1.0))
+    ramp = 1.0 - (h - red_hue_end) / (green_hue - red_hue_end)
+    return np.where(h >= red_hue_start, 1.0, np.clip(ramp, 0.0, 1.0))
 
 
 def crack_points(mask: NDArray[np.bool_], offset_xy: tuple[int, int] = (0, 0)) -> NDArray[np.float64]:
@@ -326,7 +386,10 @@ def _merge_pair(a: Blob, b: Blob, rgb: NDArray[np.uint8], params: SegmentationPa
         ripeness=wa * a.ripeness + wb * b.ripeness,
         mean_hue=float(np.mod(np.rad2deg(np.angle(hue_vec)) / 2.0, 180.0)),
         area_px=area,
-        centroid_uv=(wa * a.centroid_uv[0] + wb * b.centroid_uv[0], wa * a.centroid_uv[1] + wb * b.centroid_uv[1]),
+        centroid_uv=(
+            wa * a.centroid_uv[0] + wb * b.centroid_uv[0],
+            wa * a.centroid_uv[1] + wb * b.centroid_uv[1],
+        ),
         bbox=(bx0, by0, bx1 - bx0, by1 - by0),
         contour=np.concatenate([a.contour, b.contour]),
         edge_uv=edges,
@@ -349,7 +412,12 @@ def _merge_split_blobs(blobs: list[Blob], rgb: NDArray[np.uint8], params: Segmen
     out = list(blobs)
     for _ in range(len(blobs)):
         pair = next(
-            ((i, j) for i in range(len(out)) for j in range(i + 1, len(out)) if _mergeable(out[i], out[j], params)),
+            (
+                (i, j)
+                for i in range(len(out))
+                for j in range(i + 1, len(out))
+                if _mergeable(out[i], out[j], params)
+            ),
             None,
         )
         if pair is None:
@@ -377,20 +445,22 @@ def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams) -> Segment
     if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
         raise SegmentationError(f"expected an (H, W, 3) uint8 RGB image, got shape {img.shape} {img.dtype}")
     height, width = img.shape[:2]
-    med = _u8(cv2.medianBlur(img, params.median_ksize)) if params.median_ksize > 1 else img
+    sc = params.detect_scale
+    small = (
+        img if sc == 1 else _u8(cv2.resize(img, (width // sc, height // sc), interpolation=cv2.INTER_NEAREST))
+    )
+    med = _u8(cv2.medianBlur(small, params.median_ksize)) if params.median_ksize > 1 else small
     hsv = _u8(cv2.cvtColor(med, cv2.COLOR_RGB2HSV))
-    band_masks = [band.mask(hsv) for band in params.bands]
+    bid = classify_bands(hsv, params.bands)
     green = [i for i, b in enumerate(params.bands) if b.stage == UNRIPE]
     other = [i for i, b in enumerate(params.bands) if b.stage != UNRIPE]
     groups = [g for g in ((other, green) if params.separate_green else (other + green,)) if g]
     lut = _score_lut(params)
-    fruit = np.zeros((height, width), dtype=np.uint8)
+    fruit = np.zeros(hsv.shape[:2], dtype=np.uint8)
     cand: list[tuple[float, int, int, int, int]] = []
     group_contours: list[list[NDArray[np.int32]]] = []
     for gi, group in enumerate(groups):
-        mask = band_masks[group[0]].copy()
-        for i in group[1:]:
-            cv2.bitwise_or(mask, band_masks[i], dst=mask)
+        mask = _u8(cv2.LUT(bid, _member_lut(frozenset(i + 1 for i in group))))
         if params.open_px > 1:
             mask = _u8(cv2.morphologyEx(mask, cv2.MORPH_OPEN, _kernel(params.open_px)))
         if params.close_px > 1:
@@ -398,10 +468,10 @@ def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams) -> Segment
         cv2.bitwise_or(fruit, mask, dst=fruit)
         # Outer contours = 8-connected components with their holes filled (cheaper than labelling).
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-        group_contours.append([np.asarray(c, dtype=np.int32) for c in contours])
+        group_contours.append([np.asarray(c, dtype=np.int32) * sc for c in contours])
         for k, c in enumerate(contours):
             area = cv2.contourArea(c)  # polygon through boundary pixel centres: below the pixel count
-            if area + 0.5 * len(c) >= params.min_area_px:
+            if (area + 0.5 * len(c)) * sc * sc >= params.min_area_px:
                 x, y, _, _ = cv2.boundingRect(c)
                 cand.append((-area, y, x, gi, k))
     cand.sort()
@@ -411,16 +481,26 @@ def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams) -> Segment
         if len(blobs) >= params.max_blobs:
             break
         sub = tuple(params.bands[i] for i in groups[gi])
-        masks = [band_masks[i] for i in groups[gi]]
-        blob = _describe_blob(len(blobs), group_contours[gi][k], (height, width), sub, masks, hsv, img, lut, params)
-        if blob is not None:
-            blobs.append(blob)
+        masks = (
+            [_u8(np.where(bid == i + 1, 255, 0)) for i in groups[gi]]
+            if params.raw_edge_margin_px <= 0
+            else []
+        )
+        for blob in _describe_blobs(
+            group_contours[gi][k], (height, width), sub, masks, hsv, img, lut, params
+        ):
+            if len(blobs) < params.max_blobs and not any(_same_region(blob, b) for b in blobs):
+                blobs.append(replace(blob, label=len(blobs)))
     blobs = _merge_split_blobs(blobs, img, params)
     return Segmentation(blobs=tuple(blobs), fruit_mask=fruit, n_candidates=n_contours)
 
 
-def _describe_blob(
-    lab: int,
+def _same_region(a: Blob, b: Blob) -> bool:
+    """The same pixels found twice (neighbouring low-resolution blobs share a full-resolution region)."""
+    return a.mask_origin == b.mask_origin and a.area_px == b.area_px and a.centroid_uv == b.centroid_uv
+
+
+def _describe_blobs(
     contour: NDArray[np.int32],
     shape_hw: tuple[int, int],
     bands: tuple[HueBand, ...],
@@ -429,11 +509,12 @@ def _describe_blob(
     raw_rgb: NDArray[np.uint8],
     lut: NDArray[np.float64],
     params: SegmentationParams,
-) -> Blob | None:
+) -> list[Blob]:
     height, width = shape_hw
     x, y, w, h = cv2.boundingRect(contour)
     # ROI larger than the bbox where the image allows, so that every visible edge has a crack.
-    mg = 1 + params.raw_edge_margin_px
+    sc = params.detect_scale
+    mg = 1 + params.raw_edge_margin_px + sc
     x0, y0 = max(x - mg, 0), max(y - mg, 0)
     x1, y1 = min(x + w + mg, width), min(y + h + mg, height)
     comp = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
@@ -443,7 +524,7 @@ def _describe_blob(
         # the outline from the unfiltered pixels near the filtered blob instead.
         roi_hsv = _u8(cv2.cvtColor(np.ascontiguousarray(raw_rgb[y0:y1, x0:x1]), cv2.COLOR_RGB2HSV))
         roi_masks = [band.mask(roi_hsv) for band in bands]
-        near = _u8(cv2.dilate(comp, _kernel(2 * params.raw_edge_margin_px + 1)))
+        near = _u8(cv2.dilate(comp, _kernel(2 * (params.raw_edge_margin_px + sc) + 1)))
         shape = np.zeros_like(comp)
         for bm in roi_masks:
             shape |= (bm > 0).astype(np.uint8)
@@ -453,10 +534,43 @@ def _describe_blob(
         roi_masks = [bm[y0:y1, x0:x1] for bm in band_masks]
         shape = comp
     contours, _ = cv2.findContours(shape, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
+    out: list[Blob] = []
+    # Several full-resolution parts (a stem splits what the low-resolution mask joined): one blob each.
+    for outer in sorted(contours, key=cv2.contourArea, reverse=True):
+        b = _describe_part(
+            np.asarray(outer, dtype=np.int32),
+            (x0, y0),
+            comp.shape,
+            bands,
+            roi_hsv,
+            roi_masks,
+            raw_rgb,
+            lut,
+            params,
+            shape_hw,
+        )
+        if b is not None:
+            out.append(b)
+    return out
+
+
+def _describe_part(
+    outer: NDArray[np.int32],
+    origin: tuple[int, int],
+    roi_shape: tuple[int, ...],
+    bands: tuple[HueBand, ...],
+    roi_hsv: NDArray[np.uint8],
+    roi_masks: list[NDArray[np.uint8]],
+    raw_rgb: NDArray[np.uint8],
+    lut: NDArray[np.float64],
+    params: SegmentationParams,
+    shape_hw: tuple[int, int],
+) -> Blob | None:
+    height, width = shape_hw
+    x0, y0 = origin
+    if cv2.contourArea(outer) + 0.5 * len(outer) < params.min_area_px:
         return None
-    outer = max(contours, key=cv2.contourArea)
-    filled = np.zeros_like(comp)
+    filled = np.zeros(roi_shape[:2], dtype=np.uint8)
     cv2.drawContours(filled, [outer], -1, 1, thickness=cv2.FILLED)
     inside = filled.astype(bool)
     area = int(inside.sum())
@@ -506,9 +620,11 @@ def _describe_blob(
             return None  # foliage-like green shape
     mom = cv2.moments(filled, binaryImage=True)
     centroid = (mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0)
+    bx, by, bw, bh = cv2.boundingRect(outer)
+    x, y, w, h = bx + x0, by + y0, bw, bh
     touches = x == 0 or y == 0 or x + w >= width or y + h >= height
     return Blob(
-        label=lab,
+        label=0,  # set by segment() to the blob's index
         stage=stage,
         ripeness=ripeness,
         mean_hue=mean_hue,

@@ -186,6 +186,11 @@ class ViewCone:
         return cone_image_ellipse(self.axis, self.half_angle_rad, camera)
 
 
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """3-vector cross product (np.cross costs ~40x more for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def fit_view_cone(
     edge_uv: NDArray[np.float64], camera: PinholeCamera, min_points: int = 6, coverage_bins: int = 36
 ) -> ViewCone:
@@ -209,9 +214,10 @@ def fit_view_cone(
     alpha = float(np.arccos(cos_a))
     resid = (rays @ n - cos_a) / np.sin(alpha)
     # Coverage: angular positions of the points around the axis.
-    e1 = np.cross(n, [0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0])
+    ref = np.array([0.0, 1.0, 0.0]) if abs(n[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = _cross(n, ref)
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
+    e2 = _cross(n, e1)
     phi = np.arctan2(rays @ e2, rays @ e1)
     bins = np.unique(np.floor((phi + np.pi) / (2 * np.pi) * coverage_bins).astype(int) % coverage_bins)
     return ViewCone(

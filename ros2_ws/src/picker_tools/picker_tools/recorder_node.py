@@ -34,7 +34,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
-from picker_tools.bag.qos import QosSpec, recorder_request
+from picker_tools.bag.qos import QosSpec, recorder_min_depth, recorder_request
 from picker_tools.bag.recorder import RecorderCore, TopicSelection
 from picker_tools.bag.types import InvalidMessageTypeError, TypeRegistry, UnknownMessageTypeError
 from picker_tools.bag.writer import BagWriteError, BagWriter, TopicSpec, WriterOptions
@@ -161,7 +161,7 @@ class RecorderNode(Node):
                 self._skip(name, f"has {len(types)} types ({', '.join(types)})")
                 continue
             offers = [qos_spec_from_rclpy(p.qos_profile) for p in pubs]
-            request = recorder_request(offers)
+            request = recorder_request(offers, recorder_min_depth(types[0]))
             current = self._subs.get(name)
             if current is not None:
                 if (current[1].reliability, current[1].durability) != (
@@ -216,7 +216,8 @@ class RecorderNode(Node):
             )
             submit(name, t_ns, data)
 
-        sub = self.create_subscription(msg_class, name, on_message, rclpy_qos(request), raw=True)
+        # rclpy passes MessageInfo to two-argument callbacks (its type stub only knows one argument).
+        sub = self.create_subscription(msg_class, name, on_message, rclpy_qos(request), raw=True)  # type: ignore[arg-type]
         self._subs[name] = (sub, request)
         self.get_logger().info(
             f"recording {name} [{msgtype}] ({'reliable' if request.reliable else 'best effort'}, "

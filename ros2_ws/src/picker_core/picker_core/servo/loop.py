@@ -5,8 +5,9 @@ saturated joint velocities and a record for arm/servo_state. Phases:
 - ROTATION (mehta_* only): point the optical axis at the global estimate (eq. 12-17 / eq. 11) until
   ||e_w|| <= rotation_tol; shi_p starts in SERVO (its pre-position is the rotation stage).
 - SERVO: the law's translation stage on the hand-camera features. Missing or NaN features are ignored
-  (zero velocity that step); unseen for more than lost_timeout -> LOST (the caller re-runs the rotation
-  stage once, then gives up with LOST_TARGET). When the fruit fills the view (its outline has left the
+  (zero velocity that step), and so are features older than max_feature_age (a slow camera); unseen
+  for more than lost_timeout -> LOST (the caller re-runs the rotation stage once, then gives up with
+  LOST_TARGET). When the fruit fills the view (its outline has left the
   image, the last centimetres) the arm keeps approaching straight along the optical axis (BLIND) for at
   most blind_timeout.
 - CONTACT when the photoelectric beam is blocked; TIMEOUT after servo_timeout.
@@ -55,6 +56,7 @@ class LoopParams:
     rotation_tol_rad: float = 0.01
     rotation_timeout_s: float = 3.0
     servo_timeout_s: float = 20.0
+    max_feature_age_s: float = 0.1  # features older than this (their image stamp) do not move the arm
     blind_speed: float = 0.03
     blind_timeout_s: float = 2.0
     mapping: MappingParams = field(default_factory=MappingParams)
@@ -199,6 +201,10 @@ class ServoLoop:
             if t - self.t_last_seen > self.params.lost_timeout_s:
                 self._enter(Phase.LOST, t)
             return LoopStep(t, self.phase, zero, None, note or "no_features", math.nan)
+        if math.isfinite(feats.stamp_s) and t - feats.stamp_s > self.params.max_feature_age_s:
+            # A slow camera: act on each image for a short while only, then wait for the next one, so the
+            # law is not integrated on an old error (which overshoots).
+            return LoopStep(t, self.phase, zero, None, "stale_features", math.nan)
         obs = ServoObservation(features=feats, estimate_cam=est_cam, q=qa)
         cmd = self.controller.translation_step(obs, dt)
         if math.isnan(self.translation_bound):

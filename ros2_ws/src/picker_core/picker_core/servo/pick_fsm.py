@@ -71,6 +71,8 @@ class SequencerParams:
     grasp_timeout_s: float = 3.0
     release_timeout_s: float = 2.0
     max_reruns: int = 1
+    stall_resend_s: float = 0.4  # joints still for this long during a move -> send the trajectory again
+    max_resends: int = 2
     control_period_s: float = 1.0 / 30.0
 
 
@@ -119,6 +121,8 @@ class PickSequencer:
         self._t_phase = math.nan
         self._move_target: FloatArray | None = None
         self._move_deadline = math.nan
+        self._resends = 0
+        self._last_progress: tuple[float, FloatArray] = (math.nan, np.zeros(5))
         self._armed_requested = False
         self._release_requested = False
         self._contact_q: FloatArray | None = None
@@ -153,13 +157,18 @@ class PickSequencer:
     def _move(
         self, t: float, q: FloatArray, target_fn: Callable[[], FloatArray], nxt: PickPhase
     ) -> PickOutputs:
-        """Send the trajectory on entry (target computed once), then wait until the joints are there."""
+        """Send the trajectory on entry (target computed once), then wait until the joints are there.
+
+        A command can be lost or overtaken by a late one on another topic: if the joints have not moved for
+        `stall_resend_s`, the remaining trajectory is sent again (at most `max_resends` times)."""
         if not self._entered:
             self._entered = True
             target = target_fn()
             dur = self._move_time(q, target)
             self._move_target = target
             self._move_deadline = t + dur + self.params.move_timeout_margin_s
+            self._resends = 0
+            self._last_progress = (t, q.copy())
             return PickOutputs(self.phase, trajectory=(target.copy(), dur))
         assert self._move_target is not None
         if float(np.max(np.abs(q - self._move_target))) <= self.params.position_tolerance:
@@ -167,6 +176,15 @@ class PickSequencer:
             return PickOutputs(self.phase)
         if t > self._move_deadline:
             return self._finish(TIMEOUT, f"{self.phase.value}: joints did not reach the target in time")
+        t_seen, q_seen = self._last_progress
+        if float(np.max(np.abs(q - q_seen))) > 1e-3:
+            self._last_progress = (t, q.copy())
+        elif t - t_seen > self.params.stall_resend_s and self._resends < self.params.max_resends:
+            self._resends += 1
+            self._last_progress = (t, q.copy())
+            return PickOutputs(
+                self.phase, trajectory=(self._move_target.copy(), self._move_time(q, self._move_target))
+            )
         return PickOutputs(self.phase)
 
     # -------------------------------------------------------------------------------------- public
@@ -187,14 +205,16 @@ class PickSequencer:
         if ph in (PickPhase.ROTATION, PickPhase.SERVO):
             return self._servo(t, q, inp)
         if ph == PickPhase.GRASP:
+            # No commands while the gripper closes: the contact step sent the stop, and a velocity command
+            # (another topic) must not be able to overtake the detach trajectory that follows.
             if inp.gripper_state == G_HOLDING:
                 self._goto(PickPhase.DETACH, t)
-                return PickOutputs(self.phase, joint_velocity=np.zeros(5))
+                return PickOutputs(self.phase)
             if inp.gripper_state == G_FAULT or t - self._t_phase > self.params.grasp_timeout_s:
                 return self._finish(
                     GRIP_FAILED, f"gripper state {inp.gripper_state} after contact, no HOLDING"
                 )
-            return PickOutputs(self.phase, joint_velocity=np.zeros(5))
+            return PickOutputs(self.phase)
         if ph in (PickPhase.DETACH, PickPhase.STORE) and inp.gripper_state not in (G_HOLDING, None):
             return self._finish(
                 DROPPED, f"gripper left HOLDING (state {inp.gripper_state}) during {ph.value}"

@@ -21,8 +21,24 @@ DURABILITY_TRANSIENT_LOCAL = 1
 DURABILITY_VOLATILE = 2
 LIVELINESS_AUTOMATIC = 1
 DURATION_INFINITE_NS = 2**63 - 1
-# The recorder's reader queue: deep enough to absorb a writer stall of ~1 s at 100 Hz without loss.
-RECORDER_MIN_DEPTH = 100
+# The recorder's reader queue. Reliable readers acknowledge a sample once it is in their queue, so a deep
+# queue lets the recorder's executor fall behind for a while (CPU contention) without the publisher's own
+# keep-last history dropping unacknowledged samples: 2000 samples = 20 s of a 100 Hz topic. Large messages
+# (images, clouds) get 100 (100 full frames are already ~100-300 MB if the recorder stalls).
+RECORDER_MIN_DEPTH = 2000
+RECORDER_MIN_DEPTH_LARGE = 100
+LARGE_MESSAGE_TYPES = frozenset(
+    {
+        "sensor_msgs/msg/Image",
+        "sensor_msgs/msg/CompressedImage",
+        "sensor_msgs/msg/PointCloud2",
+        "stereo_msgs/msg/DisparityImage",
+    }
+)
+
+
+def recorder_min_depth(msgtype: str) -> int:
+    return RECORDER_MIN_DEPTH_LARGE if msgtype in LARGE_MESSAGE_TYPES else RECORDER_MIN_DEPTH
 
 
 @dataclass(frozen=True)

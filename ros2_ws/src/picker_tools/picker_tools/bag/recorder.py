@@ -13,6 +13,7 @@ import threading
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import cast
 
 from .writer import BagSummary, BagWriter, TopicSpec
 
@@ -113,7 +114,7 @@ class RecorderCore:
                 if isinstance(item, TopicSpec):
                     writer.add_topic(item)
                     continue
-                topic, t_ns, data = item  # type: ignore[misc]
+                topic, t_ns, data = cast("tuple[str, int, bytes]", item)
                 with self._lock:
                     self._backlog -= len(data)
                 writer.write(topic, t_ns, data)

@@ -172,12 +172,12 @@ class _Rebuilder:
         elif op == _OP_MESSAGE:
             cid = _u16(body, 0)
             log_time = _u64(body, 6)
-            topic = self.channels.get(cid)
-            if topic is None:
+            msg_topic = self.channels.get(cid)
+            if msg_topic is None:
                 raise ValueError(f"message on unknown channel {cid}")
-            self.writer.write(topic, log_time, body[22:])
+            self.writer.write(msg_topic, log_time, body[22:])
             self.report.messages += 1
-            self.report.topics[topic] += 1
+            self.report.topics[msg_topic] += 1
 
 
 def recover_mcap(

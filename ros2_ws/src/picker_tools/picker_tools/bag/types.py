@@ -14,6 +14,7 @@ import os
 import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -72,7 +73,7 @@ def _short_name(msgtype: str) -> str:
     return f"{pkg}/{name}" if kind == "msg" else msgtype
 
 
-def _referenced_types(fields: Iterable[tuple[str, tuple[object, object]]]) -> list[str]:
+def _referenced_types(fields: Iterable[tuple[str, Any]]) -> list[str]:
     """Complex (non-primitive) type names referenced by a rosbags field list."""
     out: list[str] = []
     for _name, desc in fields:
@@ -80,7 +81,7 @@ def _referenced_types(fields: Iterable[tuple[str, tuple[object, object]]]) -> li
         if kind == Nodetype.NAME:
             out.append(str(arg))
         elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-            sub, _count = arg  # type: ignore[misc]
+            sub, _count = arg
             if sub[0] == Nodetype.NAME:
                 out.append(str(sub[1]))
     return out
@@ -140,7 +141,7 @@ class TypeRegistry:
                 return p
         return None
 
-    def _load(self, msgtype: str) -> dict[str, object]:
+    def _load(self, msgtype: str) -> dict[str, Any]:
         pkg, kind, name = split_type_name(msgtype)
         if kind == "msg":
             path = self._find_file(pkg, "msg", name)
@@ -154,7 +155,7 @@ class TypeRegistry:
             return self._load_action(pkg, name)
         raise UnknownMessageTypeError(f"{msgtype}: service types are not recorded (no topic carries them)")
 
-    def _load_action(self, pkg: str, part_name: str) -> dict[str, object]:
+    def _load_action(self, pkg: str, part_name: str) -> dict[str, Any]:
         base, _, part = part_name.rpartition("_")
         if not base or part not in (*_ACTION_PARTS, "FeedbackMessage"):
             raise UnknownMessageTypeError(
@@ -170,7 +171,7 @@ class TypeRegistry:
             raise UnknownMessageTypeError(
                 f"{path}: expected 3 sections separated by '---', found {len(sections)}"
             )
-        out: dict[str, object] = {}
+        out: dict[str, Any] = {}
         for section, sub in zip(sections, _ACTION_PARTS):
             # Parse as a msg of the same package so that bare names (e.g. `Fruit`) resolve to pkg/msg/.
             as_msg = f"{pkg}/msg/{base}_{sub}"
@@ -215,14 +216,14 @@ class TypeRegistry:
         return "\n".join(lines) + "\n"
 
 
-def _field_type_text(desc: tuple[object, object]) -> str:
+def _field_type_text(desc: Any) -> str:
     kind, arg = desc
     if kind == Nodetype.BASE:
-        typ, bound = arg  # type: ignore[misc]
+        typ, bound = arg
         return f"string<={bound}" if typ == "string" and bound else str(typ)
     if kind == Nodetype.NAME:
         return _short_name(str(arg))
-    sub, count = arg  # type: ignore[misc]
+    sub, count = arg
     inner = _field_type_text(sub)
     if kind == Nodetype.ARRAY:
         return f"{inner}[{count}]"

@@ -51,6 +51,9 @@ else:  # pragma: no cover - Python < 3.14
     from backports import zstd
 
 RESERVE_NAME = ".recording_reserve"
+# Chunk compression probe: a chunk whose first 64 KiB shrink by less than 10 % is stored uncompressed.
+_PROBE_BYTES = 1 << 16
+_INCOMPRESSIBLE = 0.9
 _FULL_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
 _BAG_ENTRIES = {"metadata.yaml", RESERVE_NAME, "report"}
 
@@ -219,7 +222,7 @@ class _Rosbag2McapStorage(McapWriter):
         raw = self.chunk.bio.getvalue()
         if not raw:
             return
-        compressed = self.compressor(raw)
+        compression, compressed = self._compress(raw)
         # MCAP: start/end are 0 for a chunk without messages (e.g. only a new topic's schema and channel).
         t0, t1 = (self.chunk.message_start_time, self.chunk.message_end_time) if self.chunk.msgs else (0, 0)
         rec = BytesIO()
@@ -227,7 +230,7 @@ class _Rosbag2McapStorage(McapWriter):
         write_uint64(rec, t1)
         write_uint64(rec, len(raw))
         write_uint32(rec, crc32(raw))
-        write_string(rec, self.compression)
+        write_string(rec, compression)
         write_uint64(rec, len(compressed))
         rec.write(compressed)
 
@@ -255,7 +258,7 @@ class _Rosbag2McapStorage(McapWriter):
             write_uint16(index, cid)
             write_uint64(index, offset)
         write_uint64(index, self.bio.tell() - chunk_end)
-        write_string(index, self.compression)
+        write_string(index, compression)
         write_uint64(index, len(compressed))
         write_uint64(index, len(raw))
         self.chunks.append(index)
@@ -288,6 +291,16 @@ class _Rosbag2McapStorage(McapWriter):
         self._recount()
         self.cut_back()
         return True
+
+    def _compress(self, raw: bytes) -> tuple[str, bytes]:
+        """zstd, unless a 64 KiB probe shows the chunk is incompressible (sensor noise, already-compressed
+        images): then it is stored as is (MCAP allows per-chunk compression), saving the recorder's CPU."""
+        if not self.compression:
+            return "", raw
+        probe = raw[:_PROBE_BYTES]
+        if len(raw) > 2 * _PROBE_BYTES and len(self.compressor(probe)) > _INCOMPRESSIBLE * len(probe):
+            return "", raw
+        return self.compression, self.compressor(raw)
 
     def cut_back(self) -> None:
         """After a failed write: drop the pending chunk and any partial bytes; keep what is persisted."""

@@ -13,11 +13,13 @@ rendered pixels (the code the fixed_depth node runs). Simulator truth only score
 JSON keys: max_rel_error_ge_450mm, mean_rel_error_ge_450mm, max_rel_error_lt_450mm, mean_rel_error_lt_450mm,
 occluded_20_rel_error, occluded_40_rel_error (mean |rel. error|, cone), *_max, ellipse_* and raw_area_* of the
 same, raw_area_occluded_40_rel_error, raw_area_predicted_bias_40, latency_ms_median,
-stereo_latency_ms_median, stereo_to_fixed_latency_ratio, samples.
+stereo_latency_ms_median, stereo_to_fixed_latency_ratio (wall clock), cpu_ms_median, stereo_cpu_ms_median,
+stereo_to_fixed_cpu_ratio (process CPU time), samples.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -87,9 +89,10 @@ def _sweep(
             truth = sw.truth_in("fixed_camera", fid)
             rgb = sw.world.render("fixed_camera").rgb
             row: dict[str, Any] = {"z": float(truth[2]), "lateral": (fx, fy), "occlusion": occlusion}
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             est = _estimate(rgb, cam, DepthMethod.CONE, truth)
             row["ms"] = (time.perf_counter() - t0) * 1e3
+            row["cpu_ms"] = (time.process_time() - c0) * 1e3
             for m in DepthMethod:
                 e = est if m is DepthMethod.CONE else _estimate(rgb, cam, m, truth)
                 row[m.value] = np.nan if e is None else (e[0] - truth[2]) / truth[2]
@@ -102,19 +105,20 @@ def _abs(rows: list[dict[str, Any]], key: str, pred: Any) -> np.ndarray:
     return np.array([abs(r[key]) for r in rows if pred(r)], dtype=float)
 
 
-def _stereo_latency(seed: int) -> list[float]:
+def _stereo_latency(seed: int) -> list[tuple[float, float]]:
+    """(wall ms, CPU ms) of the stereo pipeline per 640x480 pair of the same fruit at the same depths."""
     sw = make_world(seed, randomize_lighting=False, stereo_size=LOW_RES)
     try:
         st = StereoCamera(sw.world.camera("stereo_left"), sw.world.camera("stereo_right"))
         ranger = StereoRipenessRanger(st, CITRUS_SEG, StereoMatchParams(), RangeCorrection())
         fid = sw.place_in("stereo_left", np.array([0.0, 0.0, 1.0]), AXES, RIPE, "orange_st", 0, ORANGE_HSV)
-        out = []
+        out: list[tuple[float, float]] = []
         for z in DEPTHS[DEPTHS >= 0.45]:
             sw.world.place_fruit_in_view("stereo_left", float(z), (0.0, 0.0), 0.0, axes_m=AXES, fruit_id=fid)
             left, right = sw.world.render("stereo_left").rgb, sw.world.render("stereo_right").rgb
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             ranger.process(left, right)
-            out.append((time.perf_counter() - t0) * 1e3)
+            out.append(((time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3))
         return out
     finally:
         sw.close()
@@ -146,6 +150,7 @@ def _plot(out: Path, rows: list[dict[str, Any]]) -> str:
 
 
 def _body(args: Any) -> dict[str, Any]:
+    load0 = os.getloadavg()[0]  # wall-clock latencies are only meaningful on an idle machine
     sw = make_world(args.seed, randomize_lighting=False)
     try:
         cam = sw.world.camera("fixed_camera")
@@ -184,15 +189,21 @@ def _body(args: Any) -> dict[str, Any]:
         if (r["z"], r["lateral"]) in full_area
     ]
     lat = float(np.median([r["ms"] for r in rows]))
-    st_lat = float(np.median(stereo_ms))
+    cpu = float(np.median([r["cpu_ms"] for r in rows]))
+    st_lat = float(np.median([t[0] for t in stereo_ms]))
+    st_cpu = float(np.median([t[1] for t in stereo_ms]))
     return {
         **out,
         "raw_area_predicted_bias_40": float(np.mean(np.sqrt(gam)) - 1.0) if gam else None,
         "latency_ms_median": lat,
         "stereo_latency_ms_median": st_lat,
         "stereo_to_fixed_latency_ratio": st_lat / lat if lat > 0 else None,
+        "cpu_ms_median": cpu,
+        "stereo_cpu_ms_median": st_cpu,
+        "stereo_to_fixed_cpu_ratio": st_cpu / cpu if cpu > 0 else None,
+        "load_average_1min": {"start": load0, "end": os.getloadavg()[0]},
         "samples": len(rows) + sum(len(v) for v in occl.values()),
-        "per_sample": [{k: v for k, v in r.items() if k != "ms"} for r in rows],
+        "per_sample": [{k: v for k, v in r.items() if k not in ("ms", "cpu_ms")} for r in rows],
         "plots": [_plot(args.out, rows)],
     }
 

@@ -74,11 +74,16 @@ def check_bag(bag: Path) -> dict[str, Any]:
     decoded = 0
     try:
         with open(mcap_file, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            mreader = make_reader(f, decoder_factories=[DecoderFactory()])
             # rosidl's .msg grammar (mcap_ros2) cannot name action structures (`Pick_FeedbackMessage`).
-            topics = [c.topic for c in reader.get_summary().channels.values() if "/action/" not in
-                      reader.get_summary().schemas[c.schema_id].name]  # type: ignore[union-attr]  # fmt: skip
-            for _s, _c, _m, _msg in reader.iter_decoded_messages(topics=topics):
+            summary = mreader.get_summary()
+            assert summary is not None, "no MCAP summary"
+            topics = [
+                c.topic
+                for c in summary.channels.values()
+                if "/action/" not in summary.schemas[c.schema_id].name
+            ]
+            for _s, _c, _m, _msg in mreader.iter_decoded_messages(topics=topics):
                 decoded += 1
     except Exception:  # noqa: BLE001
         mcap_ok = False

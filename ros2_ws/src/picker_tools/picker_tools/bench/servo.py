@@ -88,7 +88,9 @@ class Bench:
     def __init__(self, seed: int, pixel_noise: float, estimate_jitter_m: float = 0.0) -> None:
         wm = _world_module()
         # depth_sweep: one attached fruit without a stem prop (lab_box's stems stay where the fruit was hung).
-        self.world = wm.World("depth_sweep", seed)
+        # tiny_cameras=(): the hand camera renders with EGL; the TinyRenderer mirror hangs in getCameraImage
+        # at some arm poses (the palm face lies in the camera's eye plane; reported to the lead).
+        self.world = wm.World("depth_sweep", seed, tiny_cameras=())
         self.fruit_id = self.world.fruits()[0].id
         self.geom = ArmGeometry.from_yaml(self.world.config_dir / "robot.yaml")
         self.hand = self.world.camera("hand_camera")
@@ -204,8 +206,8 @@ class Bench:
             t = w.time_s
             rgb = _noisy(w.render("hand_camera").rgb, rng, self.pixel_noise)
             ho = hand_features(rgb, self.hand, fparams, anchor, FRUIT_DIAMETER, t)
-            if ho.features is not None:
-                anchor = (ho.features.u, ho.features.v)
+            # Track the blob; once lost, look again where the estimate projects (as the node does).
+            anchor = (ho.features.u, ho.features.v) if ho.features is not None else loop.predicted_uv(q)
             step = loop.step(
                 t, q, self.dt, ho.features, t, blocked or w.photoelectric_blocked(), ho.fills_view
             )

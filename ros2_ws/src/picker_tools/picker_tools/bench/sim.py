@@ -61,11 +61,13 @@ def measure(
     try:
         gates = {cam: RateGate(r) for cam, r in rates.items()}
         render_ms: dict[str, list[float]] = {cam: [] for cam in rates}
+        render_cpu_ms: dict[str, list[float]] = {cam: [] for cam in rates}
         physics_wall = 0.0
         n_steps = int(round(duration_s / world.time_step))
         q0 = world.joint_positions()
         world.set_base_twist(0.2, 0.0)
         t_start = time.perf_counter()
+        cpu_start = time.process_time()
         for k in range(n_steps):
             if k % 24 == 0:  # a slow waist/elbow sweep at 10 Hz command rate
                 t = world.time_s
@@ -75,13 +77,15 @@ def measure(
             physics_wall += time.perf_counter() - t0
             for cam, gate in gates.items():
                 if gate.due(world.time_s):
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     for member in CAMERA_MEMBERS[cam]:
                         frame = world.render(member)
                     render_ms[cam].append((time.perf_counter() - t0) * 1e3)
+                    render_cpu_ms[cam].append((time.process_time() - c0) * 1e3)
                     if len(render_ms[cam]) == 2:
                         save_frame(out / f"frame_{cam}.png", frame.rgb)
         wall = time.perf_counter() - t_start
+        cpu = time.process_time() - cpu_start
         sim = world.time_s
         moved = float(np.linalg.norm(world.joint_positions() - q0))
         return {
@@ -90,12 +94,19 @@ def measure(
             "wall_s_loop": wall,
             "rtf": sim / wall,
             "rtf_no_cameras": sim / physics_wall,
+            # CPU seconds (all threads: EGL rasterises on both cores) per sim second, and its inverse
+            "cpu_s_per_sim_s": cpu / sim,
+            "rtf_if_alone_on_one_core": sim / cpu,
             "physics_hz": n_steps / physics_wall,
             # per camera group: ms for one frame (the stereo entry is the pair: left + right)
             "render_ms": {cam: statistics.median(v) if v else math.nan for cam, v in render_ms.items()},
             "render_ms_p90": {
                 cam: float(np.percentile(v, 90)) if v else math.nan for cam, v in render_ms.items()
             },
+            "render_cpu_ms": {
+                cam: statistics.median(v) if v else math.nan for cam, v in render_cpu_ms.items()
+            },
+            "load_average_1min": os.getloadavg()[0],
             "frames": {cam: len(v) for cam, v in render_ms.items()},
             "camera_rates_hz": rates,
             "arm_moved_rad": moved,
@@ -155,6 +166,7 @@ def node_rtf(seconds: float, scenario: str) -> dict[str, Any]:
     rclpy.init()
     node = rclpy.create_node("bench_sim_listener")
     got: list[dict[str, str]] = []
+
     def on_diag(msg: DiagnosticArray) -> None:
         got.append({kv.key: kv.value for kv in msg.status[0].values})
 

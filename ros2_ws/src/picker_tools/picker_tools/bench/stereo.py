@@ -12,13 +12,15 @@ scores. Scenes: the depth_sweep world with its own fruit parked and tomatoes pla
   OpenCV StereoSGBM dense disparity + the same segmentation (median disparity over each blob).
 JSON keys: ripeness_accuracy, ripeness_accuracy_3class, detection_rate, confusion, range_mean_abs_cm,
 range_p90_abs_cm, range_max_abs_cm, uncorrected_range_{mean,p90,max}_abs_cm, range_z_mean_abs_cm,
-latency_ms_median (640x480), latency_ms_median_1280, sgbm_latency_ms_median, sgbm_range_mean_abs_cm,
+latency_ms_median (640x480, wall clock), latency_ms_median_1280, cpu_ms_median (process CPU time, robust to
+other load on the machine), sgbm_latency_ms_median, sgbm_cpu_ms_median, sgbm_range_mean_abs_cm,
 range_mean_abs_cm_640, speedup_vs_sgbm, samples, correction; extra greenhouse_* figures from the
 greenhouse_tomato scene (foliage, stems, clusters; fruit published within 2 m).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -185,16 +187,17 @@ def _range_run(
 ) -> dict[str, list[float]]:
     st = ranger.stereo
     rows: dict[str, list[float]] = {
-        k: [] for k in ("z", "err", "err_raw", "err_z", "ms", "sgbm_ms", "sgbm_err")
+        k: [] for k in ("z", "err", "err_raw", "err_z", "ms", "cpu_ms", "sgbm_ms", "sgbm_cpu_ms", "sgbm_err")
     }
     for i, (c, d) in enumerate(placements):
         sw.reset()
         fid = sw.place_in("stereo_left", c, (d, d, d), RIPE, f"r{i}", seed=i)
         truth = sw.truth_in("stereo_left", fid)
         left, right = _render_pair(sw)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = ranger.process(left, right)
         rows["ms"].append((time.perf_counter() - t0) * 1e3)
+        rows["cpu_ms"].append((time.process_time() - c0) * 1e3)
         rows["z"].append(float(truth[2]))
         if not res.fruits:
             rows["err"].append(np.nan)
@@ -206,11 +209,12 @@ def _range_run(
             rows["err_raw"].append(float(np.linalg.norm(f.position_left_raw - truth)))
             rows["err_z"].append(float(abs(f.position_left[2] - truth[2])))
         if sgbm is not None:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             disp = sgbm_disparity(left, right, sgbm)
             seg = segment(left, ranger.seg)
             pts = sgbm_range_blobs(seg, disp, st, sgbm)
             rows["sgbm_ms"].append((time.perf_counter() - t0) * 1e3)
+            rows["sgbm_cpu_ms"].append((time.process_time() - c0) * 1e3)
             rows["sgbm_err"].append(min((float(np.linalg.norm(p - truth)) for _, p in pts), default=np.nan))
     return rows
 
@@ -298,6 +302,7 @@ def _plots(out: Path, hi: dict[str, list[float]], confusion: list[list[int]]) ->
 
 
 def _body(args: Any) -> dict[str, Any]:
+    load0 = os.getloadavg()[0]  # wall-clock latencies are only meaningful on an idle machine
     correction = _correction()
     seg = SegmentationParams()
     match = StereoMatchParams(min_diameter_m=0.045, max_diameter_m=0.11)  # as config/stereo_ripeness.yaml
@@ -343,6 +348,11 @@ def _body(args: Any) -> dict[str, Any]:
         "range_fraction_under_1cm": float(np.mean(np.asarray(hi["err"]) < 0.01)),
         "latency_ms_median": lat,
         "latency_ms_median_1280": float(np.median(hi["ms"])),
+        "cpu_ms_median": float(np.median(lo["cpu_ms"])),
+        "cpu_ms_median_1280": float(np.median(hi["cpu_ms"])),
+        "sgbm_cpu_ms_median": float(np.median(lo["sgbm_cpu_ms"])),
+        "speedup_vs_sgbm_cpu": float(np.median(lo["sgbm_cpu_ms"]) / max(np.median(lo["cpu_ms"]), 1e-9)),
+        "load_average_1min": {"start": load0, "end": os.getloadavg()[0]},
         "range_mean_abs_cm_640": lo_mean,
         "range_missed_640": lo_missed,
         "sgbm_latency_ms_median": sg_lat,

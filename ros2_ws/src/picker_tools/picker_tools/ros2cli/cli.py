@@ -16,7 +16,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
 
@@ -41,6 +41,7 @@ SUPPORTED = (
 )
 
 
+S = TypeVar("S")
 # The graph counts as discovered once it has not changed for this long, and not before the minimum:
 # DDS discovery on one machine takes 0.4-0.5 s typically but 1.2-3 s in ~30 % of runs.
 _STABLE_S = 1.0
@@ -96,7 +97,7 @@ class _Graph:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def settle(self, snapshot: Callable[[], object], ready: Callable[[object], bool] | None = None) -> object:
+    def settle(self, snapshot: Callable[[], S], ready: Callable[[S], bool] | None = None) -> S:
         """Poll `snapshot()` until `ready(snapshot)` holds, or (without `ready`) until it has not changed
         for 1 s; at most `spin_time` seconds (there is no daemon that already knows the graph)."""
         t0 = time.monotonic()
@@ -123,7 +124,7 @@ class _Graph:
             return next((t for n, t in self.topics() if n == topic), [])
 
         types = self.settle(snap, ready=lambda s: bool(s)) if wait else snap()
-        return list(types)  # type: ignore[call-overload]
+        return list(types)
 
     def nodes(self) -> list[str]:
         out = []
@@ -146,7 +147,7 @@ def _hidden(name: str) -> bool:
 def topic_list(args: argparse.Namespace) -> int:
     with _Graph(args) as g:
         topics = g.settle(g.topics)
-    shown = [(n, t) for n, t in topics if args.include_hidden_topics or not _hidden(n)]  # type: ignore[union-attr]
+    shown = [(n, t) for n, t in topics if args.include_hidden_topics or not _hidden(n)]
     if args.count_topics:
         print(len(shown))
         return 0
@@ -415,7 +416,7 @@ def _split_node(full: str) -> tuple[str, str]:
 def node_list(args: argparse.Namespace) -> int:
     with _Graph(args) as g:
         nodes = g.settle(g.nodes)
-    shown = [n for n in nodes if args.all or not _hidden(n)]  # type: ignore[union-attr]
+    shown = [n for n in nodes if args.all or not _hidden(n)]
     if args.count_nodes:
         print(len(shown))
         return 0
@@ -438,8 +439,8 @@ def node_info(args: argparse.Namespace) -> int:
     name, ns = _split_node(args.node_name)
     full = (ns.rstrip("/") + "/" + name) if ns != "/" else "/" + name
     with _Graph(args) as g:
-        nodes = g.settle(g.nodes, ready=lambda s: full in s)  # type: ignore[operator]
-        if full not in nodes:  # type: ignore[operator]
+        nodes = g.settle(g.nodes, ready=lambda s: full in s)
+        if full not in nodes:
             raise CliError(f"Unable to find node '{args.node_name}'")
         n = g.node
         snap = lambda: (  # noqa: E731
@@ -497,7 +498,7 @@ def param_list(args: argparse.Namespace) -> int:
         if args.node_name:
             targets = [_expand(args.node_name)]
         else:
-            targets = [n for n in g.settle(g.nodes) if not _hidden(n)]  # type: ignore[union-attr]
+            targets = [n for n in g.settle(g.nodes) if not _hidden(n)]
         for full in targets:
             try:
                 client = _param_client(g, full)

@@ -1,0 +1,62 @@
+"""Issue 9: replaying the recorded stereo images into a fresh stereo_ripeness node reproduces the detections
+it published live, exactly (same stamps in, same fruit out). Bag: bags/samples/stereo_small, made by
+scripts/make_stereo_sample_bag.sh (sim_bridge + stereo_ripeness + recorder)."""
+
+from __future__ import annotations
+
+import pytest
+from rosgraph import ROOT, wait_for
+
+BAG = ROOT / "bags" / "samples" / "stereo_small"
+INPUTS = [
+    "/stereo/left/image_raw",
+    "/stereo/right/image_raw",
+    "/stereo/left/camera_info",
+    "/stereo/right/camera_info",
+    "/tf",
+    "/tf_static",
+    "/clock",
+]
+
+
+def _stamp(msg) -> int:  # noqa: ANN001
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+@pytest.mark.slow
+def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
+    from picker_common import qos
+    from picker_interfaces.msg import FruitArray
+    from picker_tools.bag.reader import iter_messages, read_info
+    from rclpy.serialization import deserialize_message
+
+    if not (BAG / "metadata.yaml").exists():
+        pytest.skip(f"no {BAG} (scripts/make_stereo_sample_bag.sh makes it)")
+    info = read_info(BAG)
+    recorded = {
+        _stamp(m): m
+        for m in (
+            deserialize_message(d, FruitArray)
+            for _t, _ty, _n, d in iter_messages(BAG, ["/global/stereo/fruits"])
+        )
+    }
+    assert recorded, "the sample bag holds no live detections"
+    assert any(m.fruits for m in recorded.values()), "the sample bag's detections are all empty"
+
+    got: dict[int, FruitArray] = {}
+    node.create_subscription(
+        FruitArray, "global/stereo/fruits", lambda m: got.setdefault(_stamp(m), m), qos.STATE
+    )
+    params = str(ROOT / "config" / "stereo_ripeness.yaml")
+    launch("picker_perception", "stereo_ripeness", "--params-file", params, "-p", "use_sim_time:=true")
+    player = launch("picker_tools", "player", "-p", f"bag:={BAG}", "-p", "delay_s:=4.0",
+                    "-p", f"topics:={','.join(INPUTS)}")  # fmt: skip
+    wait_for(lambda: set(recorded) <= set(got) or not player.alive(), info.duration_ns / 1e9 + 90.0, node,
+             "re-detections of every recorded stereo pair")  # fmt: skip
+    wait_for(lambda: set(recorded) <= set(got), 10.0, node, "the last re-detection")
+    for stamp, live in recorded.items():
+        again = got[stamp]
+        assert again.header.frame_id == live.header.frame_id
+        assert again.fruits == live.fruits, (
+            f"pair at {stamp} ns: {len(again.fruits)} vs {len(live.fruits)} fruit"
+        )
