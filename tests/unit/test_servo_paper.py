@@ -6,14 +6,18 @@ import math
 
 import numpy as np
 import pytest
-from picker_core.servo.laws import MehtaExpGains
+from picker_core.servo.laws import MehtaExpGains, MehtaTsmc, MehtaTsmcGains
 from picker_core.servo.paper_sim import (
     PAIRS_2014,
+    PAPER_CAMERA,
     R_R,
     bound_monte_carlo,
     orthonormalize,
+    random_cases,
     run_2014,
     run_2019,
+    simulate,
+    simulate_tsmc_batch,
 )
 
 
@@ -53,9 +57,23 @@ def test_2019_reaches_the_fruit_in_about_two_seconds_within_the_bound() -> None:
 
 def test_tsmc_settling_time_bound_holds_over_100_seeded_runs() -> None:
     runs = bound_monte_carlo(100, seed=2026)
-    assert all(r.reached for r in runs)
-    within = np.mean([r.within_bound for r in runs])
-    assert within == 1.0
+    assert np.all(runs.reached)
+    assert np.mean(runs.within_bound) == 1.0
     # The bound is informative, not vacuous: the worst run uses a good part of it.
-    ratio = max(max(r.t_xy_settle, r.t_stop) / r.bound_translation for r in runs)
+    ratio = float(np.max(np.maximum(runs.t_xy_settle, runs.t_stop) / runs.bound_translation))
     assert 0.4 < ratio <= 1.0
+    assert np.all(runs.t_rotation <= runs.bound_rotation)
+
+
+def test_batch_simulation_equals_the_scalar_one() -> None:
+    rng = np.random.default_rng(5)
+    fruits, ests = random_cases(rng, 3)
+    batch = simulate_tsmc_batch(MehtaTsmcGains.paper(), fruits, ests, rng, noise_px=0.0)
+    law = MehtaTsmc(PAPER_CAMERA, MehtaTsmcGains.paper())
+    for i in range(3):
+        r = simulate(law, fruits[i], ests[i], rng, noise_px=0.0)
+        assert batch.t_rotation[i] == pytest.approx(r.t_rotation, abs=1e-9)
+        assert batch.t_stop[i] == pytest.approx(r.t_stop, abs=1e-9)
+        assert batch.t_xy_settle[i] == pytest.approx(r.t_xy_settle, abs=1e-9)
+        assert batch.bound_translation[i] == pytest.approx(r.bound_translation, rel=1e-9)
+        assert bool(batch.within_bound[i]) == r.within_bound

@@ -1,6 +1,5 @@
 """Test process: publishes a FruitArray with two fruits at 10 Hz on `global/stereo/fruits`."""
 
-import rclpy
 from picker_common import qos
 from picker_common.node_main import run_node
 from picker_interfaces.msg import Fruit, FruitArray

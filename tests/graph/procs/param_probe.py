@@ -2,7 +2,6 @@
 
 from dataclasses import dataclass, field
 
-import rclpy
 from picker_common.node_main import run_node
 from picker_common.params import declare_params, param
 from rclpy.node import Node

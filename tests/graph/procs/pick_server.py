@@ -1,6 +1,5 @@
 """Test process: a Pick action server that succeeds for any ripe target and echoes its id."""
 
-import rclpy
 from picker_common.node_main import run_node
 from picker_interfaces.action import Pick
 from picker_interfaces.msg import Fruit

@@ -1,7 +1,5 @@
 """Test process: /tf_static camera mount and a moving odom->base_link on /tf at 20 Hz."""
 
-import numpy as np
-import rclpy
 from picker_common.node_main import run_node
 from picker_common.tf import TfPublisher, stamped
 from picker_core.transforms import BODY_R_OPTICAL, make_transform, rot_z

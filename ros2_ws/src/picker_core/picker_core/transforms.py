@@ -6,6 +6,7 @@ like geometry_msgs. Units: metres, radians.
 
 from __future__ import annotations
 
+import builtins
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -134,7 +135,7 @@ class TransformTree:
         for tf in tfs:
             self.set(tf)
 
-    def frames(self) -> set[str]:
+    def frames(self) -> builtins.set[str]:
         return set(self._edges) | {e.parent for e in self._edges.values()}
 
     def _chain(self, frame: str) -> list[str]:

@@ -40,6 +40,8 @@ from picker_tools.bag.types import InvalidMessageTypeError, TypeRegistry, Unknow
 from picker_tools.bag.writer import BagWriteError, BagWriter, TopicSpec, WriterOptions
 
 _INFINITE_NS = 2**63 - 1
+# At most this many queued messages are taken per topic at shutdown (the deepest reader queue is 2000).
+_DRAIN_CAP = 10_000
 
 
 @dataclass(frozen=True)
@@ -224,11 +226,38 @@ class RecorderNode(Node):
             f"{'transient local' if request.transient_local else 'volatile'})"
         )
 
+    def _drain_dds_queues(self) -> int:
+        """Take what DDS already received but the executor had not taken yet (a reader lagging behind
+        under CPU contention): without this, SIGINT would drop it. Works after the context's shutdown."""
+        total = 0
+        clock, use_sim = self.get_clock(), self._use_sim_time
+        for name, (sub, _req) in self._subs.items():
+            for _ in range(_DRAIN_CAP):
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # noqa: BLE001 - a subscription that is already gone has nothing to give
+                    break
+                if taken is None:
+                    break
+                data, info = taken
+                t_ns = (
+                    clock.now().nanoseconds
+                    if use_sim
+                    else int(info.get("received_timestamp", 0)) or time.time_ns()
+                )
+                self.core.submit(name, t_ns, data)
+                total += 1
+        return total
+
     def close(self) -> None:
         """Stop subscribing, drain, close the bag; print one summary line."""
         if self._closed:
             return
         self._closed = True
+        drained = self._drain_dds_queues()
+        if drained:
+            self.get_logger().info(f"took {drained} messages still queued in DDS at shutdown")
         for sub, _ in self._subs.values():
             self.destroy_subscription(sub)
         summary = self.core.stop()

@@ -216,12 +216,137 @@ def random_case(rng: np.random.Generator, spread_mm: float = 200.0) -> tuple[Flo
     return fruit, est
 
 
-def bound_monte_carlo(n_runs: int, seed: int, dt: float = 2e-3) -> list[PaperRun]:
+@dataclass(frozen=True)
+class BatchOutcome:
+    """Per-run settling figures of `simulate_tsmc_batch` (same definitions as PaperRun)."""
+
+    t_rotation: FloatArray
+    t_xy_settle: FloatArray
+    t_stop: FloatArray
+    bound_rotation: FloatArray
+    bound_translation: FloatArray
+
+    @property
+    def reached(self) -> NDArray[np.bool_]:
+        return np.isfinite(self.t_stop)
+
+    @property
+    def within_bound(self) -> NDArray[np.bool_]:
+        settle = np.maximum(self.t_xy_settle, self.t_stop)
+        return (self.t_rotation <= self.bound_rotation) & (settle <= self.bound_translation) & self.reached
+
+
+def simulate_tsmc_batch(
+    gains: MehtaTsmcGains,
+    fruits_mm: ArrayLike,
+    estimates_mm: ArrayLike,
+    rng: np.random.Generator,
+    noise_px: float,
+    dt: float = 2e-3,
+    t_max: float = 10.0,
+    rot_tol: float = 1e-3,
+    stop_depth_mm: float = 60.0,
+    settle_px: float = 3.0,
+    camera: PinholeCamera = PAPER_CAMERA,
+) -> BatchOutcome:
+    """`simulate` with MehtaTsmc for many runs at once (numpy over runs; the same equations, eq. 11, 24,
+    27, 17, 32, 35). tests/unit/test_servo_paper.py checks it against the scalar `simulate`."""
+    fr = np.asarray(fruits_mm, dtype=float).reshape(-1, 3)
+    es = np.asarray(estimates_mm, dtype=float).reshape(-1, 3)
+    n = len(fr)
+    g = gains
+    rot = np.repeat(orthonormalize(R_R)[None], n, axis=0)
+    pos = np.repeat(T_R_MM[None], n, axis=0).astype(float)
+    phase = np.zeros(n, dtype=np.int8)  # 0 rotation, 1 translation, 2 done
+    t_rot = np.full(n, np.inf)
+    t_stop = np.full(n, np.inf)
+    settled = np.full(n, np.nan)
+    bound_rot = np.full(n, np.nan)
+    bound_tr = np.full(n, np.nan)
+    c = np.array([camera.cx, camera.cy])
+    f = np.array([camera.fx, camera.fy])
+    mu1, mu2, mu3 = (0.5 * (a + 1.0) for a in (g.alpha1, g.alpha2, g.alpha3))
+
+    def bound(err: FloatArray, lam: float, mu: float) -> FloatArray:
+        v0 = 0.5 * np.sum(err * err, axis=1)
+        return np.asarray(v0 ** (1.0 - mu) / (lam * 2.0**mu * (1.0 - mu)), dtype=float)
+
+    for k in range(int(math.ceil(t_max / dt)) + 1):
+        t = k * dt
+        est_cam = np.einsum("nji,nj->ni", rot, es - pos)
+        fruit_cam = np.einsum("nji,nj->ni", rot, fr - pos)
+        m = est_cam / np.linalg.norm(est_cam, axis=1, keepdims=True)
+        s_ = np.hypot(m[:, 0], m[:, 1])
+        theta = np.arctan2(s_, m[:, 2])
+        scale = np.where(s_ > 1e-12, theta / np.maximum(s_, 1e-300), 0.0)
+        e_w = np.stack([m[:, 1] * scale, -m[:, 0] * scale, np.zeros(n)], axis=1)
+        rot_now = phase == 0
+        first = rot_now & np.isnan(bound_rot)
+        bound_rot[first] = bound(e_w[first], g.lam_w, mu1)
+        switch = rot_now & (np.linalg.norm(e_w, axis=1) <= rot_tol)
+        phase[switch], t_rot[switch] = 1, t
+        trans = phase == 1
+        arrived = trans & (fruit_cam[:, 2] <= stop_depth_mm)
+        t_stop[arrived] = t - t_rot[arrived]
+        phase[arrived] = 2
+        trans &= ~arrived
+        if not np.any(phase < 2):
+            break
+        twist = np.zeros((n, 6))
+        rot_now = phase == 0
+        twist[rot_now, 3:] = -g.lam_w * np.sign(e_w[rot_now]) * np.abs(e_w[rot_now]) ** g.alpha1
+        if np.any(trans):
+            p_true = f * fruit_cam[trans, :2] / fruit_cam[trans, 2:3] + c
+            e1 = p_true + rng.normal(0.0, noise_px, p_true.shape) - c
+            z_hat = est_cam[trans, 2]
+            e2 = z_hat - g.depth_offset
+            firsttr = np.isnan(bound_tr[trans])
+            idx = np.flatnonzero(trans)[firsttr]
+            bound_tr[idx] = np.maximum(
+                bound(e1[firsttr], g.lam_xy, mu3), bound(e2[firsttr, None], g.lam_z, mu2)
+            )
+            v_cz = g.lam_z * np.sign(e2) * np.abs(e2) ** g.alpha2
+            z_jac = z_hat + g.depth_margin
+            sig3 = np.sign(e1) * np.abs(e1) ** g.alpha3
+            twist[trans, :2] = (z_jac[:, None] * g.lam_xy * sig3 + e1 * v_cz[:, None]) / f
+            twist[trans, 2] = v_cz
+            err_true = np.linalg.norm(p_true - c, axis=1)
+            ti = np.flatnonzero(trans)
+            ok = err_true <= settle_px
+            newly = ok & np.isnan(settled[ti])
+            settled[ti[newly]] = t - t_rot[ti[newly]]
+            settled[ti[~ok]] = np.nan
+        pos = pos + np.einsum("nij,nj->ni", rot, twist[:, :3]) * dt
+        rot = np.einsum("nij,njk->nik", rot, _rodrigues_batch(twist[:, 3:] * dt))
+    return BatchOutcome(
+        t_rotation=t_rot,
+        t_xy_settle=np.where(np.isnan(settled), np.inf, settled),
+        t_stop=t_stop,
+        bound_rotation=bound_rot,
+        bound_translation=bound_tr,
+    )
+
+
+def _rodrigues_batch(w_dt: FloatArray) -> FloatArray:
+    th = np.linalg.norm(w_dt, axis=1)
+    safe = np.where(th > 1e-12, th, 1.0)
+    k = w_dt / safe[:, None]
+    kx = np.zeros((len(w_dt), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
+    out = np.eye(3)[None] + s * kx + c1 * (kx @ kx)
+    out[th <= 1e-12] = np.eye(3)
+    return np.asarray(out, dtype=float)
+
+
+def random_cases(rng: np.random.Generator, n_runs: int) -> tuple[FloatArray, FloatArray]:
+    cases = [random_case(rng) for _ in range(n_runs)]
+    return np.array([c[0] for c in cases]), np.array([c[1] for c in cases])
+
+
+def bound_monte_carlo(n_runs: int, seed: int, dt: float = 2e-3) -> BatchOutcome:
     """`n_runs` seeded TSMC runs (1 px noise) at random fruit/estimate pairs around the paper's case."""
-    law = MehtaTsmc(PAPER_CAMERA, MehtaTsmcGains.paper())
     rng = np.random.default_rng(seed)
-    runs = []
-    for _ in range(n_runs):
-        fruit, est = random_case(rng)
-        runs.append(simulate(law, fruit, est, rng, noise_px=1.0, dt=dt))
-    return runs
+    fruits, ests = random_cases(rng, n_runs)
+    return simulate_tsmc_batch(MehtaTsmcGains.paper(), fruits, ests, rng, noise_px=1.0, dt=dt)

@@ -371,9 +371,9 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
     if args.paper_runs > 0:
         runs = bound_monte_carlo(args.paper_runs, args.seed)
         out["paper"] = {
-            "tsmc_runs": len(runs),
-            "within_bound_rate": float(np.mean([r.within_bound for r in runs])),
-            "reached_rate": float(np.mean([r.reached for r in runs])),
+            "tsmc_runs": int(len(runs.t_stop)),
+            "within_bound_rate": float(np.mean(runs.within_bound)),
+            "reached_rate": float(np.mean(runs.reached)),
         }
     _plot(per, args.out)
     out["protocol"] = {

@@ -150,10 +150,10 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
     ws = _plot_workspace(args.seed, args.out)
     return {
         **ws,
-        "runs": len(mc),
-        "within_bound_rate": float(np.mean([r.within_bound for r in mc])),
-        "reached_rate": float(np.mean([r.reached for r in mc])),
-        "bound_use_max": float(max(max(r.t_xy_settle, r.t_stop) / r.bound_translation for r in mc)),
+        "runs": int(len(mc.t_stop)),
+        "within_bound_rate": float(np.mean(mc.within_bound)),
+        "reached_rate": float(np.mean(mc.reached)),
+        "bound_use_max": float(np.max(np.maximum(mc.t_xy_settle, mc.t_stop) / mc.bound_translation)),
         "time_to_fruit_2019_s": r19.t_rotation + r19.t_stop,
         "bound_2019_s": r19.bound_rotation + r19.bound_translation,
         "final_pixel_error_2014_px": [r.final_pixel_error for r in runs14],
