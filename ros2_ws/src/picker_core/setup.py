@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='Global-Local Picker developers',
     maintainer_email='picker@example.org',
-    description='Pure algorithms (no rclpy): camera model, segmentation, ranging, kinematics, servo laws, planning, gripper logic, bag analysis.',
+    description='Pure algorithms of the picker (no rclpy).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

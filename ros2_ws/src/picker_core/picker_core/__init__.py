@@ -1,1 +1,1 @@
-"""Pure algorithms (no rclpy): camera model, segmentation, ranging, kinematics, servo laws, planning, gripper logic, bag analysis."""
+"""Pure algorithms (no rclpy): camera, segmentation, ranging, kinematics, servo laws, planning, gripper logic."""
