@@ -2,14 +2,15 @@
 # The main job: harvest a seeded scenario end to end, record it, write the report, print a summary.
 # Usage: scripts/harvest.sh [--scenario greenhouse_tomato|citrus_tree|lab_hanger|lab_box] [--seed N]
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
-#          [--aisles N] [--aisle-length M] [--timeout S] [--no-record] [--run NAME]
+#          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--timeout S] [--no-record] [--run NAME]
+#   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger.
 # Exit code 0 only when the run completed (every planned stop visited); 2 on bad arguments.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 die() { echo "harvest.sh: $*" >&2; exit 2; }
 SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=1.0; RECORD=1; RUN=""; TIMEOUT=840
-AISLES=""; AISLE_LEN=""
+AISLES=""; AISLE_LEN=""; SET=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
@@ -20,9 +21,11 @@ while [ $# -gt 0 ]; do
     --aisles) AISLES="${2:?}"; shift 2 ;;
     --aisle-length) AISLE_LEN="${2:?}"; shift 2 ;;
     --timeout) TIMEOUT="${2:?}"; shift 2 ;;
+    --set) [[ "${2:-}" =~ ^[a-z_]+=[^=]+$ ]] || die "--set needs KEY=VALUE (a scenario param), got '${2:-}'"
+           SET+=("${2/=/: }"); shift 2 ;;
     --no-record) RECORD=0; shift ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
@@ -57,6 +60,7 @@ trap 'echo; echo "harvest.sh: interrupted, stopping the graph"; exit 130' INT TE
 OVR=""
 [ -n "$AISLES" ] && OVR="aisles: $AISLES"
 [ -n "$AISLE_LEN" ] && OVR="${OVR:+$OVR, }aisle_length: $AISLE_LEN"
+for kv in "${SET[@]+"${SET[@]}"}"; do OVR="${OVR:+$OVR, }$kv"; done
 [ -n "$OVR" ] && OVR="{params: {$OVR}}"
 # The planner gets the greenhouse layout (rows, not fruit) of the scenario.
 MAP=$(python -m picker_tools.scenario_map --scenario "$SCENARIO" --overrides "$OVR") || exit 2

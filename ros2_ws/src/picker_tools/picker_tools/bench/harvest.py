@@ -1,0 +1,75 @@
+"""`scripts/bench.sh harvest`: whole-graph harvests through scripts/harvest.sh, figures from the recorded bag.
+
+Every figure comes from the run's own report (scripts/evaluate.sh on the bag), i.e. from what the nodes did in
+the simulator; the perception in the loop works from rendered pixels only.
+Default: greenhouse_tomato (one aisle, both sides). `--lab-hanger` adds Shi's Table 5 rig, 5 arrangements.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from typing import Any
+
+from picker_tools.bench.common import ROOT, BenchError, parser, run
+
+KEYS = ("success_rate", "unripe_picked", "mean_cycle_s", "fruits_ripe_reachable", "picked",
+        "failed_by_reason", "driving_share")
+
+
+def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]:  # noqa: ANN001
+    run_name = f"bench_{scenario}_s{seed}_{os.getpid()}"
+    cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", scenario, "--seed", str(seed), "--rtf",
+           str(args.rtf), "--controller", args.controller, "--run", run_name, "--timeout", str(args.timeout),
+           *extra]
+    print(f"bench harvest: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=args.timeout + 600)
+    metrics_path = ROOT / "bags" / run_name / "report" / "metrics.json"
+    out: dict[str, Any] = {"run": run_name, "exit_code": proc.returncode}
+    if not metrics_path.is_file():
+        tail = (proc.stderr.strip().splitlines() or proc.stdout.strip().splitlines() or ["no output"])[-1]
+        raise BenchError(f"{scenario} seed {seed}: no report ({tail})")
+    m = json.loads(metrics_path.read_text())
+    h = m.get("harvest", m)
+    out.update({k: h.get(k) for k in KEYS})
+    try:
+        summary = json.loads((ROOT / "log" / run_name / "summary.json").read_text())
+        out["rtf"] = summary.get("rtf")
+    except (OSError, ValueError):
+        out["rtf"] = None
+    out["completed"] = proc.returncode == 0
+    return out
+
+
+def _body(args) -> dict[str, Any]:  # noqa: ANN001
+    extra = [] if args.aisles is None else ["--aisles", str(args.aisles)]
+    if args.aisle_length is not None:
+        extra += ["--aisle-length", str(args.aisle_length)]
+    res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller, "rtf_target": args.rtf}
+    res.update(_harvest(args.scenario, args.seed, args, extra))
+    if args.lab_hanger:
+        per = []
+        for k in range(5):
+            r = _harvest("lab_hanger", args.seed + k, args, ["--set", f"arrangement={k}"])
+            r["arrangement"] = k
+            per.append(r)
+        res["lab_hanger"] = per
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = parser("harvest", __doc__ or "")
+    p.add_argument("--scenario", default="greenhouse_tomato")
+    p.add_argument("--controller", default="shi_p")
+    p.add_argument("--rtf", type=float, default=0.0, help="0 = free-run (default), 1 = real time")
+    p.add_argument("--aisles", type=int, default=None)
+    p.add_argument("--aisle-length", type=float, default=None)
+    p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
+    p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
+    return run("harvest", _body, p, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
