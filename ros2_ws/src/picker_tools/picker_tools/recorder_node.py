@@ -44,6 +44,23 @@ _INFINITE_NS = 2**63 - 1
 _DRAIN_CAP = 10_000
 
 
+def python_message_class(msgtype: str) -> Any:
+    """The rosidl Python class of `pkg/kind/Name`, including action topic types such as
+    `pkg/action/Name_FeedbackMessage` (generated as `Name.Impl.FeedbackMessage`)."""
+    pkg, kind, typ = msgtype.split("/")
+    module = __import__(f"{pkg}.{kind}", fromlist=[typ.split("_")[0]])
+    if hasattr(module, typ):
+        return getattr(module, typ)
+    base, _, part = typ.partition("_")
+    impl = getattr(getattr(module, base), "Impl", None)
+    if kind == "action" and impl is not None:
+        if part == "FeedbackMessage":
+            return impl.FeedbackMessage
+        service, _, which = part.rpartition("_")
+        return getattr(getattr(impl, service + "Service"), which)
+    raise AttributeError(f"no Python class for {msgtype}")
+
+
 @dataclass(frozen=True)
 class RecorderParams:
     output: str = field(
@@ -179,6 +196,11 @@ class RecorderNode(Node):
             except (UnknownMessageTypeError, InvalidMessageTypeError) as exc:
                 self._skip(name, str(exc))
                 continue
+            try:
+                python_message_class(types[0])
+            except (ImportError, AttributeError) as exc:
+                self._skip(name, f"type {types[0]} is not importable here ({exc})")
+                continue
             self.core.add_topic(spec)
             self._subscribe(name, types[0], request)
 
@@ -203,9 +225,7 @@ class RecorderNode(Node):
         )
 
     def _subscribe(self, name: str, msgtype: str, request: QosSpec) -> None:
-        pkg, kind, typ = msgtype.split("/")
-        module = __import__(f"{pkg}.{kind}", fromlist=[typ])
-        msg_class = getattr(module, typ)
+        msg_class = python_message_class(msgtype)
         submit = self.core.submit
         clock = self.get_clock()
         use_sim = self._use_sim_time
