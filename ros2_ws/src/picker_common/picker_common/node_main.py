@@ -27,6 +27,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *, thre
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT/SIGTERM shut the context down while a callback was publishing: that is a clean stop.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -115,11 +115,18 @@ def monitor(args: argparse.Namespace) -> int:
             if time.monotonic() - t0 > 120:
                 raise RuntimeError("graph not up after 120 s (planner/start or arm/pick missing)")
         print(f"harvest: graph up after {time.monotonic() - t0:.1f} s, starting the planner", flush=True)
-        fut = start.call_async(Trigger.Request())
-        while not fut.done():
-            rclpy.spin_once(node, timeout_sec=0.1)
-        if not fut.result().success:
-            raise RuntimeError(f"planner/start refused: {fut.result().message}")
+        # The planner's own action client may match the arm server a moment after ours: retry briefly.
+        for attempt in range(60):
+            fut = start.call_async(Trigger.Request())
+            while not fut.done():
+                rclpy.spin_once(node, timeout_sec=0.1)
+            if fut.result().success:
+                break
+            if attempt == 59 or "not available" not in fut.result().message:
+                raise RuntimeError(f"planner/start refused: {fut.result().message}")
+            t_retry = time.monotonic()
+            while time.monotonic() - t_retry < 0.5:
+                rclpy.spin_once(node, timeout_sec=0.1)
         t_start = time.monotonic()
         last_print = 0.0
         stopped_since: float | None = None
