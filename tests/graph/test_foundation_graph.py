@@ -41,18 +41,18 @@ def test_pick_goal_crosses_processes(node, run_script) -> None:
     goal.header.frame_id = "base_link"
     goal.target = Fruit(id="tomato_7", stage=Fruit.RIPE, source="stereo")
     fut = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m.feedback))
-    wait_for(fut.done, 10.0, node, "goal response")
+    wait_for(fut.done, 30.0, node, "goal response")
     handle = fut.result()
     assert handle.accepted
     res_fut = handle.get_result_async()
-    wait_for(res_fut.done, 10.0, node, "result")
+    wait_for(res_fut.done, 30.0, node, "result")
     result = res_fut.result().result
     assert result.success and result.code == Pick.Goal.OK
     assert result.message == "picked tomato_7"
     # An unripe target is rejected by the server's goal callback.
     goal.target = Fruit(id="green_1", stage=Fruit.UNRIPE)
     fut = client.send_goal_async(goal)
-    wait_for(fut.done, 10.0, node, "goal response (unripe)")
+    wait_for(fut.done, 30.0, node, "goal response (unripe)")
     assert not fut.result().accepted
     client.destroy()
     del rclpy

@@ -88,9 +88,7 @@ class Bench:
     def __init__(self, seed: int, pixel_noise: float, estimate_jitter_m: float = 0.0) -> None:
         wm = _world_module()
         # depth_sweep: one attached fruit without a stem prop (lab_box's stems stay where the fruit was hung).
-        # tiny_cameras=(): the hand camera renders with EGL; the TinyRenderer mirror hangs in getCameraImage
-        # at some arm poses (the palm face lies in the camera's eye plane; reported to the lead).
-        self.world = wm.World("depth_sweep", seed, tiny_cameras=())
+        self.world = wm.World("depth_sweep", seed)
         self.fruit_id = self.world.fruits()[0].id
         self.geom = ArmGeometry.from_yaml(self.world.config_dir / "robot.yaml")
         self.hand = self.world.camera("hand_camera")
