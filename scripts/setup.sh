@@ -43,7 +43,15 @@ if [ "$RELOCK" = 1 ]; then
   log "resolving requirements.in afresh"
   "$VPY" -m pip install -q --upgrade -r requirements.in || die "pip install -r requirements.in failed"
   { echo "# Full pinned set, generated from requirements.in by scripts/setup.sh --relock."
-    "$VPY" -m pip freeze --exclude-editable | grep -vE '^(-e|rclpy|rcutils|rcl_interfaces|ament_cmake_test|rmw_dds_common|type_description_interfaces|rosidl_[a-z_]+|[a-z_]+_(msgs|srvs))==' | sort; } > requirements.lock
+    # The ROS wheels also install egg-info records of their Python packages (rclpy, std_msgs, ...): those
+    # are not PyPI distributions, so they stay out of the lock.
+    "$VPY" - <<'PY'
+import importlib.metadata as md
+for d in sorted(md.distributions(), key=lambda d: d.metadata["Name"].lower()):
+    if not str(getattr(d, "_path", "")).endswith(".egg-info"):
+        print(f'{d.metadata["Name"]}=={d.version}')
+PY
+  } > requirements.lock
 fi
 want=$(stamp_of requirements.lock)
 if [ "$(cat "$VENV/.picker_lock" 2>/dev/null)" != "$want" ]; then

@@ -37,7 +37,6 @@ class Client:
         from picker_interfaces.msg import Event, FruitArray, ServoState
         from rclpy.action import ActionClient
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
 
         self.node = node
@@ -50,15 +49,10 @@ class Client:
         self.feedback: list[str] = []
         node.create_subscription(FruitArray, "sim/fruits", lambda m: self.fruits.append(m), qos.STATE)
         node.create_subscription(Event, "sim/events", lambda m: self.events.append(m.kind), qos.STATE)
-        node.create_subscription(ServoState, "arm/servo_state", self.states.append, qos.STATE)
+        # A deep reliable queue: this test process spins one callback at a time and must not drop any.
+        deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(ServoState, "arm/servo_state", self.states.append, deep)
         node.create_subscription(JointState, "joint_states", self.joints.append, qos.STATE)
-        self.clock: list[float] = []
-        node.create_subscription(
-            Clock,
-            "/clock",
-            lambda m: self.clock.append(m.clock.sec + m.clock.nanosec * 1e-9),
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT),
-        )
 
     def goal(self, position, diameter: float = 0.07):  # noqa: ANN001, ANN201
         g = self.Pick.Goal()
@@ -158,14 +152,12 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
     assert len(servo) >= 10
     stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in servo]
     rate = (len(stamps) - 1) / max(stamps[-1] - stamps[0], 1e-6)
-    # The node's ROS timer runs on /clock: it cannot tick more often than /clock updates, which a loaded
-    # machine's sim_bridge publishes more coarsely (one update per physics batch).
-    ticks = [t for t in c.clock if stamps[0] <= t <= stamps[-1]]
-    clock_rate = (len(ticks) - 1) / max(stamps[-1] - stamps[0], 1e-6)
-    assert rate >= min(25.0, 0.8 * clock_rate), (
-        f"arm/servo_state at {rate:.1f} Hz, /clock {clock_rate:.1f} Hz"
-    )
+    gaps = np.round(np.diff(stamps) * 30.0).astype(int)  # in control periods
+    assert rate >= 25.0, f"arm/servo_state at {rate:.1f} Hz (sim time); gaps {np.bincount(gaps).tolist()}"
     speeds = np.array([s.joint_velocity for s in c.states])
     assert np.all(np.abs(speeds) <= np.array([0.5, 1.5, 1.2, 1.5, 2.0]) + 1e-9)
-    assert all(math.isfinite(s.time_bound) for s in servo if s.phase == "servo")
+    # mehta_tsmc publishes its settling-time bound on every step that computed a command.
+    commanded = [s for s in servo if s.phase == "servo" and math.isfinite(s.pixel_error)]
+    assert len(commanded) >= 5
+    assert all(math.isfinite(s.time_bound) and s.time_bound > 0 for s in commanded)
     wait_for(lambda: "fruit_in_bin" in c.events, 20.0, node, "fruit_in_bin event")

@@ -88,6 +88,11 @@ def test_bound_is_exact_for_a_scalar_and_conservative_for_vectors() -> None:
         settling_time_bound([1.0], 0.0, 0.5)
 
 
+def twist_of(cmd: ServoCommand) -> np.ndarray:
+    assert cmd.camera_twist is not None
+    return cmd.camera_twist
+
+
 def obs(u: float, v: float, area: float, est: np.ndarray | None) -> ServoObservation:
     return ServoObservation(features=ImageFeatures(u=u, v=v, area=area), estimate_cam=est)
 
@@ -107,15 +112,15 @@ def test_tsmc_translation_gives_the_designed_image_dynamics() -> None:
     assert cmd.time_bound == pytest.approx(max(t_xy, t_z))
     # The depth margin makes xi >= 1: a faster image loop than the bound assumes.
     law2 = MehtaTsmc(HAND, MehtaTsmcGains(depth_margin=0.03))
-    pdot2 = point_interaction(HAND, p, z) @ law2.translation_step(obs(p[0], p[1], 1.0, np.array([0, 0, z])),
-                                                                  0.033).camera_twist
+    cmd2 = law2.translation_step(obs(p[0], p[1], 1.0, np.array([0, 0, z])), 0.033)
+    pdot2 = point_interaction(HAND, p, z) @ twist_of(cmd2)
     assert np.all(np.abs(pdot2) > np.abs(pdot))
 
 
 def test_tsmc_rotation_decreases_v_at_the_sliding_mode_rate() -> None:
     law = MehtaTsmc(HAND, MehtaTsmcGains(lam_w=2.0, alpha1=0.5))
     e = np.array([0.2, -0.1, 0.0])
-    w = law.rotation_step(e, 0.01).camera_twist[3:]
+    w = twist_of(law.rotation_step(e, 0.01))[3:]
     # dV/dt = e^T w = -lam sum |e_i|^(a+1)
     assert e @ w == pytest.approx(-2.0 * np.sum(np.abs(e) ** 1.5))
     assert law.rotation_bound(e) == pytest.approx(settling_time_bound(e, 2.0, 0.5))
@@ -139,7 +144,7 @@ def test_mehta_exp_eq27_solves_the_eq25_26_implicit_law() -> None:
     assert pdot @ (p - np.array([HAND.cx, HAND.cy])) < 0
     # Rotation PD (eq. 17): dV/dt = -k_pw/(1 + k_dw) |e|^2 exactly.
     e = np.array([0.1, 0.25, 0.0])
-    w = law.rotation_step(e, 0.01).camera_twist[3:]
+    w = twist_of(law.rotation_step(e, 0.01))[3:]
     assert e @ w == pytest.approx(-g.k_pw / (1 + g.k_dw) * (e @ e))
 
 

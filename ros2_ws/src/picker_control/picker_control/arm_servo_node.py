@@ -236,9 +236,11 @@ class ArmServoNode(Node):
             return
         if anchor is None and seq is not None and q is not None:
             anchor = seq.loop.predicted_uv(q)
+        w0 = time.perf_counter()
         obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t)
         self.get_logger().debug(
-            f"hand image t={t:.3f}: {obs.n_blobs} blob(s), anchor {anchor}, features {obs.features}",
+            f"hand image t={t:.3f}: {obs.n_blobs} blob(s) in {1e3 * (time.perf_counter() - w0):.1f} ms wall, "
+            f"anchor {anchor}, features {obs.features}",
             throttle_duration_sec=0.5,
         )
         with self._lock:
@@ -383,6 +385,7 @@ class ArmServoNode(Node):
                 gripper_state=self._gripper_state,
             )
         with self._step_lock:
+            w0 = time.perf_counter()
             try:
                 out = seq.tick(self._now(), inp)
             except (ServoError, KinematicsError) as exc:
@@ -391,6 +394,10 @@ class ArmServoNode(Node):
             with self._lock:
                 self._out = out
             self._apply(out)
+            self.get_logger().debug(
+                f"control step {out.phase.value}: {1e3 * (time.perf_counter() - w0):.1f} ms wall",
+                throttle_duration_sec=0.5,
+            )
 
     def _apply(self, out: PickOutputs) -> None:
         if out.stop_motion:
