@@ -14,9 +14,9 @@ from picker_tools.bench.common import ROOT, BenchError, machine, parser, run
 # (benchmark, key path, ours-label, paper figure, goal)
 ROWS: list[tuple[str, str, str, str, str]] = [
     ("stereo", "ripeness_accuracy", "ripeness accuracy", "0.928 (Shi)", ">= 0.99"),
-    ("stereo", "range_mean_abs_cm", "ranging mean |error| (cm)", "0.485 (Shi)", "<= 0.25"),
-    ("stereo", "range_p90_abs_cm", "ranging p90 |error| (cm)", "< 1.0 (Shi, 90 %)", "<= 0.5"),
-    ("stereo", "range_max_abs_cm", "ranging max |error| (cm)", "2.0 (Shi)", "<= 1.0"),
+    ("stereo", "range_mean_abs_cm", "ranging mean abs. error (cm)", "0.485 (Shi)", "<= 0.25"),
+    ("stereo", "range_p90_abs_cm", "ranging p90 abs. error (cm)", "< 1.0 (Shi, 90 %)", "<= 0.5"),
+    ("stereo", "range_max_abs_cm", "ranging max abs. error (cm)", "2.0 (Shi)", "<= 1.0"),
     ("stereo", "latency_ms_median", "stereo latency per pair (ms)", "-", "<= 15"),
     ("stereo", "speedup_vs_sgbm", "speed-up vs StereoSGBM", "-", ">= 5"),
     ("depth", "max_rel_error_ge_450mm", "fixed-camera depth max rel. error >= 450 mm", "< 0.02 (Mehta)", "< 0.01"),
@@ -50,6 +50,13 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
     results: dict[str, Any] = {}
     errors: dict[str, str] = {}
     for name in args.only or BENCHES:
+        if args.from_results:
+            saved = ROOT / "results" / name / f"{name}.json"
+            if saved.is_file():
+                results[name] = json.loads(saved.read_text())
+            else:
+                errors[name] = "not run"
+            continue
         t0 = time.monotonic()
         print(f"bench all: running {name} ...", file=sys.stderr, flush=True)
         proc = subprocess.run([sys.executable, "-m", f"picker_tools.bench.{name}", "--json", "--seed",
@@ -65,18 +72,28 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
     table = [("benchmark", "figure", "ours", "paper", "goal")]
     for bench, key, label, paper, goal in ROWS:
         v = _get(results.get(bench, {}), key)
-        shown = "failed: " + errors[bench] if bench in errors else ("n/a" if v is None else
-                                                                   (f"{v:.4g}" if isinstance(v, float) else str(v)))
+        if bench in errors:
+            shown = "not run" if errors[bench] == "not run" else "failed: " + errors[bench]
+        elif v is None:
+            shown = "n/a"
+        else:
+            shown = f"{v:.4g}" if isinstance(v, float) else str(v)
         table.append((bench, label, shown, paper, goal))
     width = [max(len(r[i]) for r in table) for i in range(5)]
     text = "\n".join("  ".join(c.ljust(w) for c, w in zip(r, width)) for r in table)
     print(text, file=sys.stderr)
+    how = ("collected by `scripts/bench.sh all --from-results` from the last run of each benchmark "
+           "(`scripts/bench.sh NAME --json`; seeds and wall times in results/NAME/NAME.json)"
+           if args.from_results else f"produced by `scripts/bench.sh all --json --seed {args.seed}`")
     md = ["# Results", "",
-          f"Produced by `scripts/bench.sh all --json --seed {args.seed}` on "
-          f"{dt.datetime.now().strftime('%Y-%m-%d %H:%M')} ({json.dumps(machine())}).", "",
+          f"Figures {how} on {dt.datetime.now().strftime('%Y-%m-%d %H:%M')} ({json.dumps(machine())}).", "",
           "| " + " | ".join(table[0]) + " |", "|" + "---|" * 5]
     md += ["| " + " | ".join(r) + " |" for r in table[1:]]
-    md += ["", "Full JSON of each benchmark: `results/NAME/NAME.json`; plots beside it.", ""]
+    md += ["", "Full JSON of each benchmark: `results/NAME/NAME.json`; plots beside it. Notes:",
+           "- servo figures come from the in-process loop (rendered hand-camera pixels -> the nodes' pure "
+           "controllers -> simulated joints), not from the ROS graph;",
+           "- wall-clock figures were measured while other jobs loaded the 2-core machine (load average 2-8); "
+           "the benchmark JSON files also carry CPU-time figures.", ""]
     if errors:
         md += ["Failed benchmarks: " + "; ".join(f"{k}: {v}" for k, v in errors.items()), ""]
     (ROOT / "docs" / "RESULTS.md").write_text("\n".join(md))
@@ -86,6 +103,8 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
 def main(argv: list[str] | None = None) -> int:
     p = parser("all", __doc__ or "")
     p.add_argument("--only", nargs="*", default=None, help="subset of " + ", ".join(BENCHES))
+    p.add_argument("--from-results", action="store_true",
+                   help="do not run: tabulate the last results/NAME/NAME.json of each benchmark")
     return run("all", _body, p, argv)
 
 
