@@ -17,7 +17,7 @@
     diagnostics_rate_hz: 1.0    # wall clock
     stereo_rate_hz: 1.0         # the pair, 1280x720 each
     fixed_camera_rate_hz: 2.0   # 640x480
-    hand_camera_rate_hz: 10.0   # 320x240
+    hand_camera_rate_hz: 30.0   # 320x240; arm_servo drops features older than 0.1 s, so >= 30 Hz while servoing
     cmd_vel_timeout_s: 0.5      # chassis watchdog
     arm_command_timeout_s: 0.2  # arm velocity watchdog
     publish_map_odom: true

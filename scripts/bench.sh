@@ -1,17 +1,16 @@
 #!/usr/bin/env bash
 # Benchmarks. Usage: scripts/bench.sh NAME [--seed N] [--json] [more options]
-#   NAME: sim | stereo | depth | servo | grasp | harvest | record | all
+#   NAME: sim | stereo | depth | servo | servo_paper | grasp | harvest | record | all
 #   With --json the last line of stdout is one JSON object; plots and full results go to results/NAME/.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 NAME="${1:-}"; [ -n "$NAME" ] || { sed -n '2,4p' "$0"; exit 2; }; shift
-[ -f "$ROOT/ros2_ws/install/.picker_build" ] || PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
 PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 case "$NAME" in
-  sim|stereo|depth|servo|grasp|harvest|record|all) ;;
-  *) echo "bench.sh: unknown benchmark '$NAME' (sim, stereo, depth, servo, grasp, harvest, record, all)" >&2; exit 2 ;;
+  sim|stereo|depth|servo|servo_paper|grasp|harvest|record|all) ;;
+  *) echo "bench.sh: unknown benchmark '$NAME' (sim, stereo, depth, servo, servo_paper, grasp, harvest, record, all)" >&2; exit 2 ;;
 esac
 exec python -m "picker_tools.bench.$NAME" "$@"
