@@ -33,8 +33,9 @@ def test_pick_goal_crosses_processes(node, run_script) -> None:
     from picker_interfaces.msg import Fruit
     from rclpy.action import ActionClient
 
-    run_script(PROCS / "pick_server.py")
-    client = ActionClient(node, Pick, "arm/pick")
+    # In its own namespace (as a second robot would be), apart from arm_servo servers of other tests.
+    run_script(PROCS / "pick_server.py", "--ros-args", "-r", "__ns:=/foundation")
+    client = ActionClient(node, Pick, "/foundation/arm/pick")
     wait_for(lambda: client.server_is_ready(), 20.0, node, "arm/pick action server")
     feedback: list = []
     goal = Pick.Goal()

@@ -108,13 +108,20 @@ class _Graph:
             if ready is not None and ready(last):
                 return last
             now = time.monotonic()
-            if ready is None and now - changed >= _STABLE_S and now - t0 >= _MIN_DISCOVERY_S:
+            # "Stable" only counts once another participant is known: on a loaded machine the first
+            # seconds can show nothing but this process, which is stable too.
+            if (ready is None and now - changed >= _STABLE_S and now - t0 >= _MIN_DISCOVERY_S
+                    and self._others_known()):
                 return last
             time.sleep(0.1)
             cur = snapshot()
             if cur != last:
                 last, changed = cur, time.monotonic()
         return last
+
+    def _others_known(self) -> bool:
+        me = (self.node.get_name(), self.node.get_namespace())
+        return any((n, ns) != me for n, ns in self.node.get_node_names_and_namespaces())
 
     def topics(self) -> list[tuple[str, list[str]]]:
         return sorted((n, list(t)) for n, t in self.node.get_topic_names_and_types())
