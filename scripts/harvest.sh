@@ -4,12 +4,14 @@
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
 #          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--timeout S] [--no-record] [--run NAME]
 #   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger.
+#   --rtf 0 (default) free-runs the simulator (all nodes follow /clock); --rtf 1 paces it to real time.
+#   --timeout S: wall seconds for the harvest (default 1800).
 # Exit code 0 only when the run completed (every planned stop visited); 2 on bad arguments.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 die() { echo "harvest.sh: $*" >&2; exit 2; }
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=1.0; RECORD=1; RUN=""; TIMEOUT=840
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=0; RECORD=1; RUN=""; TIMEOUT=1800
 AISLES=""; AISLE_LEN=""; SET=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -25,7 +27,7 @@ while [ $# -gt 0 ]; do
            SET+=("${2/=/: }"); shift 2 ;;
     --no-record) RECORD=0; shift ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
