@@ -6,6 +6,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 die() { echo "setup.sh: $*" >&2; exit 1; }
+trap 'echo "setup.sh: failed at line $LINENO (command: $BASH_COMMAND)" >&2' ERR
 log() { [ -n "${PICKER_QUIET:-}" ] || echo "setup.sh: $*"; }
 
 RELOCK=0; CLEAN=0
@@ -66,7 +67,7 @@ fi
 if [ ! -f "$VENV/.picker_cmake_fixed" ]; then
   inc=$("$VPY" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
   npinc=$("$VPY" -c 'import numpy; print(numpy.get_include())')
-  grep -rlE '/opt/python/cp3[0-9]+-cp3[0-9]+' "$VENV/share" --include='*.cmake' 2>/dev/null | while read -r f; do
+  { grep -rlE '/opt/python/cp3[0-9]+-cp3[0-9]+' "$VENV/share" --include='*.cmake' 2>/dev/null || true; } | while read -r f; do
     sed -i -E "s#/opt/python/cp3[0-9]+-cp3[0-9]+/lib/python3\.[0-9]+/site-packages/numpy/_core/include#${npinc}#g; s#/opt/python/cp3[0-9]+-cp3[0-9]+/include/python3\.[0-9]+#${inc}#g" "$f"
   done
   touch "$VENV/.picker_cmake_fixed"
