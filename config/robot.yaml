@@ -42,8 +42,9 @@ stereo:
   fx: 1199.0
   fy: 1199.0
 fixed_camera:
-  # Mehta & Burks' camera (640x480, fx 833.57, fy 767.02) on a chassis mast, looking forward.
-  xyz_in_base_link: [0.30, 0.0, 0.95]
+  # Mehta & Burks' camera (640x480, fx 833.57, fy 767.02) on a chassis mast, looking forward. It sits at
+  # the right chassis edge: on the centre line it would fill the stereo pair's view at lift 0.8 m.
+  xyz_in_base_link: [0.30, -0.18, 0.95]
   rpy_in_base_link: [0.0, 0.0, 0.0]     # optical axis along base_link +x
   width: 640
   height: 480

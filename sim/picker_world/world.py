@@ -43,8 +43,10 @@ stretch > detach_pull_m) or twisted (> detach_twist_rad). Simplifications: plant
 only (the arm passes through foliage); the fingers do not collide with fruit (a grasp is a constraint
 made when both fingers reach the fruit's surface, where they then stall).
 
-Renderers (measured on this 2-core machine): EGL (Mesa llvmpipe) is the default when it loads. Its
-quirks are handled here: it caches a mesh by file name ignoring meshScale (one OBJ per fruit size), and
+Renderers (measured on this 2-core machine): EGL (Mesa llvmpipe) is the default when it loads. It renders
+in one projective-texture pass: PyBullet's default EGL path first draws a 4096 x 4096 shadow map, a fixed
+~35 ms per image even at 8 x 8 px; without it images keep their colours and lighting, not cast shadows
+(as TinyRenderer with shadow=0). Its quirks are handled here: it caches a mesh by file name ignoring meshScale (one OBJ per fruit size), and
 it resamples images wider than ~1100 px (wide images are rendered in strips). TinyRenderer (fallback) is
 sampled half a pixel off (compensated) and, with geometry whose vertices come within millimetres of the
 camera plane (the hand camera inside foliage or next to the fixed camera's mast), one image can take
@@ -139,11 +141,13 @@ STATE_NAMES = {
 }
 # Hand camera optical frame in tool_link: z_opt = approach (x4), x_opt = finger axis (z4), y_opt = -y4.
 TOOL_R_HAND_OPTICAL = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+# Clip planes (m). Farther geometry costs raster time and no consumer needs it: the global cameras range
+# fruit to ~2.2 m, the hand camera servos within ~0.6 m (background colour beyond).
 NEAR_FAR_M = {
-    "stereo_left": (0.05, 20.0),
-    "stereo_right": (0.05, 20.0),
-    "fixed_camera": (0.05, 20.0),
-    "hand_camera": (0.005, 10.0),
+    "stereo_left": (0.05, 6.0),
+    "stereo_right": (0.05, 6.0),
+    "fixed_camera": (0.05, 6.0),
+    "hand_camera": (0.005, 2.0),
 }
 COLOUR_LEVELS = 12  # scenery colours are quantised to 1/12 steps to merge meshes
 EGL_MAX_STRIP_WIDTH = 1024  # px; wider EGL renders come back resampled (measured)
@@ -328,6 +332,9 @@ class World:
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, numSolverIterations=50)
         self.renderer_name = self._init_renderer(renderer)
         self._rendered = False
+        # EGL: single projective-texture pass (no cast shadows, ~2x faster); False = PyBullet's default
+        # two-pass shadow-mapped render (kept for comparison in the sim benchmark).
+        self.egl_single_pass = True
         self._mesh_count = 0
         self._bright = self.scenario.lighting.brightness
         self._build_robot()
@@ -1159,6 +1166,12 @@ class World:
             }
         else:
             max_w = EGL_MAX_STRIP_WIDTH
+        flags = pybullet.ER_NO_SEGMENTATION_MASK
+        if self._render_flag != pybullet.ER_TINY_RENDERER and self.egl_single_pass:
+            # The projective-texture pass is a single pass without the 4096^2 shadow map: half the time of
+            # the default EGL path (measured, see benches), the same colours and lighting minus cast shadows
+            # (TinyRenderer runs with shadow=0 too). Untextured bodies sample the default white texture.
+            flags |= pybullet.ER_USE_PROJECTIVE_TEXTURE
         n_strips = -(-cam.width // max_w)
         edges = [round(k * cam.width / n_strips) for k in range(n_strips + 1)]
         out = np.empty((cam.height, cam.width, 3), dtype=np.uint8)
@@ -1166,13 +1179,16 @@ class World:
         for u0, u1 in zip(edges[:-1], edges[1:]):
             strip = PinholeCamera(u1 - u0, cam.height, cam.fx, cam.fy, cam.cx - u0 + du, cam.cy + dv)
             proj = strip.gl_projection_matrix(near, far).T.reshape(-1).tolist()
+            if flags & pybullet.ER_USE_PROJECTIVE_TEXTURE:
+                kwargs["projectiveTextureView"] = view_l
+                kwargs["projectiveTextureProj"] = proj
             _, _, px, _, _ = self._p.getCameraImage(
                 strip.width,
                 strip.height,
                 viewMatrix=view_l,
                 projectionMatrix=proj,
                 renderer=self._render_flag,
-                flags=pybullet.ER_NO_SEGMENTATION_MASK,
+                flags=flags,
                 **kwargs,
             )
             out[:, u0:u1] = np.reshape(np.asarray(px, dtype=np.uint8), (strip.height, strip.width, 4))[

@@ -33,7 +33,7 @@ def talker(node, run_script):  # noqa: ANN001, ANN201
 
 
 def test_topic_list_echo_info(env: dict[str, str], talker) -> None:  # noqa: ANN001
-    out = ros2(env, "topic", "list", "-t", "--spin-time", "8").stdout.splitlines()
+    out = ros2(env, "topic", "list", "-t", "--spin-time", "6").stdout.splitlines()
     assert "/global/stereo/fruits [picker_interfaces/msg/FruitArray]" in out
     assert "/rosout [rcl_interfaces/msg/Log]" in out
     assert not any(line.startswith("/_") for line in out)
@@ -56,7 +56,7 @@ def test_topic_list_echo_info(env: dict[str, str], talker) -> None:  # noqa: ANN
     assert "Node name: fruit_talker\n" in info and "Endpoint type: PUBLISHER\n" in info
     assert "Topic type hash: RIHS01_" in info and "  Reliability: RELIABLE\n" in info
 
-    nodes = ros2(env, "node", "list", "--spin-time", "8").stdout.splitlines()
+    nodes = ros2(env, "node", "list", "--spin-time", "6").stdout.splitlines()
     assert "/fruit_talker" in nodes and not any(n.startswith("/_ros2cli") for n in nodes)
 
 

@@ -105,10 +105,20 @@ def test_cameras_render_on_demand_with_matching_camera_info(bridge, node) -> Non
     from picker_common.images import camera_from_info, image_to_rgb
     from sensor_msgs.msg import CameraInfo, Image
 
+    from std_srvs.srv import SetBool
+
     hand = Inbox(node, Image, "hand_camera/image_raw", qos.SENSOR)
     hand_info = Inbox(node, CameraInfo, "hand_camera/camera_info", qos.CAMERA_INFO)
     right_info = Inbox(node, CameraInfo, "stereo/right/camera_info", qos.CAMERA_INFO)
-    wait_for(lambda: hand.msgs and hand_info.msgs and right_info.msgs, 30.0, node, "hand image + infos")
+    # The hand camera is on demand: camera_info flows, images only once enabled.
+    wait_for(lambda: len(hand_info.msgs) >= 3 and right_info.msgs, 30.0, node, "hand + right camera_info")
+    assert hand.msgs == []
+    enable = node.create_client(SetBool, "hand_camera/enable")
+    assert enable.wait_for_service(timeout_sec=10.0)
+    fut = enable.call_async(SetBool.Request(data=True))
+    wait_for(lambda: fut.done(), 10.0, node, "hand_camera/enable response")
+    assert fut.result().success
+    wait_for(lambda: hand.msgs, 30.0, node, "hand image after enabling")
     img = hand.last
     assert (img.width, img.height, img.encoding) == (320, 240, "rgb8")
     assert img.header.frame_id == "hand_camera_optical_frame"

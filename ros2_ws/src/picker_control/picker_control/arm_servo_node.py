@@ -9,7 +9,8 @@ Topics (relative names): subscribes joint_states, hand_camera/image_raw, hand_ca
 gripper/photoelectric (sensor_msgs/Range, REP 117: -inf = blocked), gripper/state; publishes
 arm_controller/commands (Float64MultiArray, 5 joint velocities: lift, waist, shoulder, elbow, wrist),
 arm_controller/joint_trajectory (JointTrajectory), arm/servo_state (ServoState, every control step).
-Clients of gripper/arm (SetBool) and gripper/release (Trigger).
+Clients of gripper/arm (SetBool), gripper/release (Trigger) and, when available, hand_camera/enable
+(SetBool: the camera runs during picks only).
 Goals: position in header.frame_id, which must be base_link (or empty); others are rejected. A target the
 IK cannot reach is accepted and finished at once with code UNREACHABLE before anything moves (so the
 client gets the code); a goal while another pick runs is rejected. Cancel works in every phase.
@@ -69,6 +70,13 @@ class ArmServoParams:
     )
     robot_config: str = field(
         default="", metadata=param("robot.yaml path ('' = $PICKER_ROOT/config/robot.yaml)")
+    )
+    hand_camera_enable_service: str = field(
+        default="hand_camera/enable",
+        metadata=param(
+            "SetBool service that starts/stops the hand camera for a pick (optional: a camera without it "
+            "streams all the time; '' = never call)"
+        ),
     )
     camera_timeout_s: float = field(
         default=0.3, metadata=param("hand camera silence -> zero velocity (s)", range=(0.05, 5.0))
@@ -184,6 +192,11 @@ class ArmServoNode(Node):
         self.pub_state = self.create_publisher(ServoState, "arm/servo_state", qos.STATE)
         self.cli_arm = self.create_client(SetBool, "gripper/arm", callback_group=sensors)
         self.cli_release = self.create_client(Trigger, "gripper/release", callback_group=sensors)
+        self.cli_camera = (
+            self.create_client(SetBool, self.cfg.hand_camera_enable_service, callback_group=sensors)
+            if self.cfg.hand_camera_enable_service
+            else None
+        )
         self.create_timer(self.period, self._on_timer, callback_group=control)
         self.action = ActionServer(
             self,
@@ -304,6 +317,7 @@ class ArmServoNode(Node):
             result.duration = self._now() - t0
             self.get_logger().warn(f"pick {goal.target.id!r}: {exc}")
             return result
+        self._camera_enable(True)
         with self._lock:
             self._seq, self._fruit_id, self._anchor = seq, goal.target.id, None
             self._features, self._fills_view, self._last_image_t = None, False, None
@@ -346,10 +360,22 @@ class ArmServoNode(Node):
             with self._lock:
                 self._seq = None
                 self._out = None
+            self._camera_enable(False)
 
         result.duration = self._now() - t0
         self.get_logger().info(f"pick {goal.target.id!r}: code {result.code} ({result.message})")
         return result
+
+    def _camera_enable(self, on: bool) -> None:
+        if self.cli_camera is None:
+            return
+        if not self.cli_camera.service_is_ready():
+            self.get_logger().info(
+                f"{self.cfg.hand_camera_enable_service} not available: assuming the hand camera streams",
+                once=True,
+            )
+            return
+        self.cli_camera.call_async(SetBool.Request(data=on))
 
     def _nominal_camera(self) -> PinholeCamera:
         """Hand camera model from robot.yaml until the first camera_info arrives."""

@@ -137,6 +137,29 @@ class SegmentationParams:
     # than merge_radius_frac are merged and refitted.
     merge_centre_frac: float = 0.35
     merge_radius_frac: float = 0.3
+    # Cluster splitting: a blob whose single-ellipse fit is implausible for one fruit (axis ratio above
+    # split_min_axis_ratio, fit RMS / radius above split_min_fit_rms, or solidity below split_max_solidity)
+    # is tested for overlapping fruit by RANSAC circle fits on its outline (split_circles() below).
+    split_clusters: bool = True
+    split_min_axis_ratio: float = 1.25
+    split_min_fit_rms: float = 0.05
+    split_max_solidity: float = 0.9
+    split_max_fruit: int = 4
+    split_samples: int = 128  # RANSAC triples per circle (seeded: results are reproducible)
+    split_seed: int = 0
+    split_inlier_px: float = 1.5  # outline points this close to a circle are its inliers
+    split_hypothesis_frac: float = 0.08  # ... and hypotheses score points within this x radius (perspective)
+    split_refine: int = 4  # distinct best hypotheses refined and tested per fruit
+    split_ellipse_arc_deg: float = 200.0  # fruit outlines are refined to ellipses on this much arc ...
+    split_max_axis_ratio: float = 1.3  # ... and stay near-circular
+    split_min_arc_deg: float = 100.0  # least outline arc (10 degree bins with inliers) of each fruit
+    split_min_density: float = 0.6  # inliers / crack points expected along the covered arc
+    split_min_inside_first: float = 0.85  # least fraction of the first fruit's disc inside the blob, ...
+    split_min_inside: float = 0.45  # ... of further fruit's (another group's fruit or a leaf may hide them) ...
+    split_min_own: float = 0.1  # ... and not inside an earlier fruit (not a second fit of the same one)
+    split_min_cover: float = 0.85  # the fruit found must cover this fraction of the blob's pixels
+    split_min_radius_px: float = 6.0
+    split_max_radius_ratio: float = 1.8  # radius of every further fruit within this factor of the first's
 
     def __post_init__(self) -> None:
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
@@ -156,6 +179,8 @@ class SegmentationParams:
             raise SegmentationError("need 0 <= red_hue_end < green_hue < red_hue_start <= 180")
         if self.max_blobs < 1:
             raise SegmentationError("max_blobs must be >= 1")
+        if self.split_max_fruit < 1 or self.split_samples < 1 or self.split_max_radius_ratio < 1.0:
+            raise SegmentationError("need split_max_fruit >= 1, split_samples >= 1, split_max_radius_ratio >= 1")
         if self.detect_scale < 1 or (self.detect_scale > 1 and self.raw_edge_margin_px <= 0):
             raise SegmentationError(
                 f"detect_scale must be >= 1 (> 1 needs raw_edge_margin_px > 0), got {self.detect_scale}"
@@ -184,6 +209,7 @@ class Blob:
     mask: NDArray[np.bool_]  # filled visible pixels in the ROI starting at mask_origin
     mask_origin: tuple[int, int]  # (u, v) of mask[0, 0]
     stage_fractions: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0))  # unripe, turning, ripe
+    cluster_size: int = 1  # number of fruit the connected region was split into (1: not split)
 
     @property
     def center_uv(self) -> tuple[float, float]:
@@ -353,7 +379,7 @@ def _fit_trimmed(
 
 
 def _mergeable(a: Blob, b: Blob, params: SegmentationParams) -> bool:
-    if a.stage != b.stage or a.ellipse is None or b.ellipse is None:
+    if a.stage != b.stage or a.ellipse is None or b.ellipse is None or a.cluster_size > 1 or b.cluster_size > 1:
         return False
     ra, rb = a.radius_px, b.radius_px
     r = max(ra, rb)
@@ -549,9 +575,31 @@ def _describe_blobs(
             params,
             shape_hw,
         )
-        if b is not None:
-            out.append(b)
+        out.extend(b)
     return out
+
+
+def _pixel_stats(
+    inside: NDArray[np.bool_],
+    bands: tuple[HueBand, ...],
+    roi_hsv: NDArray[np.uint8],
+    roi_masks: list[NDArray[np.uint8]],
+    lut: NDArray[np.float64],
+) -> tuple[int, NDArray[np.float64], float, float] | None:
+    """(stage, stage fractions, ripeness, mean hue) of the pixels in `inside`; None if no band matches."""
+    # Per-pixel stage inside the blob: the first band that matches wins.
+    free = inside.copy()
+    counts = np.zeros(3)
+    for band, bm in zip(bands, roi_masks):
+        hit = free & (bm > 0)
+        counts[band.stage] += np.count_nonzero(hit)
+        free &= ~hit
+    if counts.sum() <= 0:
+        return None
+    fractions = counts / counts.sum()
+    stage = int(np.argmax(counts))  # ties -> the less ripe stage (argmax takes the first)
+    hist = np.bincount(roi_hsv[:, :, 0][inside & ~free], minlength=180)[:180].astype(float)
+    return stage, fractions, float(hist @ lut / hist.sum()), _circular_mean_hue(hist)
 
 
 def _describe_part(
@@ -565,31 +613,22 @@ def _describe_part(
     lut: NDArray[np.float64],
     params: SegmentationParams,
     shape_hw: tuple[int, int],
-) -> Blob | None:
+) -> list[Blob]:
+    """The fruit blob of one outer contour: none (gated), one, or one per fruit of a split cluster."""
     height, width = shape_hw
     x0, y0 = origin
     if cv2.contourArea(outer) + 0.5 * len(outer) < params.min_area_px:
-        return None
+        return []
     filled = np.zeros(roi_shape[:2], dtype=np.uint8)
     cv2.drawContours(filled, [outer], -1, 1, thickness=cv2.FILLED)
     inside = filled.astype(bool)
     area = int(inside.sum())
     if area < params.min_area_px:
-        return None
-    # Per-pixel stage inside the blob: the first band that matches wins.
-    free = inside.copy()
-    counts = np.zeros(3)
-    for band, bm in zip(bands, roi_masks):
-        hit = free & (bm > 0)
-        counts[band.stage] += np.count_nonzero(hit)
-        free &= ~hit
-    if counts.sum() <= 0:
-        return None
-    fractions = counts / counts.sum()
-    stage = int(np.argmax(counts))  # ties -> the less ripe stage (argmax takes the first)
-    hist = np.bincount(roi_hsv[:, :, 0][inside & ~free], minlength=180)[:180].astype(float)
-    ripeness = float(hist @ lut / hist.sum())
-    mean_hue = _circular_mean_hue(hist)
+        return []
+    stats = _pixel_stats(inside, bands, roi_hsv, roi_masks, lut)
+    if stats is None:
+        return []
+    stage, fractions, ripeness, mean_hue = stats
     hull_area = float(cv2.contourArea(cv2.convexHull(outer)))
     solidity = float(area / hull_area) if hull_area > 0 else 0.0
     all_edges = crack_points(inside, (x0, y0))
@@ -599,6 +638,12 @@ def _describe_part(
     if ell is None:  # too little clean arc: fall back to every edge point
         edges = all_edges
         ell = _fit_ellipse(edges, params.min_fit_points)
+    if params.split_clusters and _suspicious_fit(ell, edges, solidity, params) and _thick(filled, params):
+        circles = split_circles(all_edges, inside, (x0, y0), params)
+        if len(circles) > 1:
+            return _cluster_blobs(
+                circles, all_edges, inside, origin, bands, roi_hsv, roi_masks, raw_rgb, lut, params, shape_hw
+            )
     visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
     contrast = edge_contrast(raw_rgb, edges)
     if stage == UNRIPE:
@@ -607,7 +652,7 @@ def _describe_part(
             or contrast < params.unripe_min_edge_contrast
             or len(edges) < params.unripe_min_outline_fraction * len(all_edges)
         ):
-            return None
+            return []
         ratio = ell.semi_major / ell.semi_minor
         rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) / np.sqrt(
             ell.semi_major * ell.semi_minor
@@ -617,32 +662,331 @@ def _describe_part(
             or ratio > params.unripe_max_axis_ratio
             or rms > params.unripe_max_fit_rms
         ):
-            return None  # foliage-like green shape
+            return []  # foliage-like green shape
     mom = cv2.moments(filled, binaryImage=True)
     centroid = (mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0)
     bx, by, bw, bh = cv2.boundingRect(outer)
     x, y, w, h = bx + x0, by + y0, bw, bh
     touches = x == 0 or y == 0 or x + w >= width or y + h >= height
-    return Blob(
-        label=0,  # set by segment() to the blob's index
-        stage=stage,
-        ripeness=ripeness,
-        mean_hue=mean_hue,
-        area_px=area,
-        centroid_uv=(float(centroid[0]), float(centroid[1])),
-        bbox=(x, y, w, h),
-        contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
-        edge_uv=edges,
-        n_edge_total=len(all_edges),
-        ellipse=ell,
-        visibility=visibility,
-        solidity=solidity,
-        edge_contrast=contrast,
-        touches_border=bool(touches),
-        mask=inside,
-        mask_origin=(x0, y0),
-        stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
-    )
+    return [
+        Blob(
+            label=0,  # set by segment() to the blob's index
+            stage=stage,
+            ripeness=ripeness,
+            mean_hue=mean_hue,
+            area_px=area,
+            centroid_uv=(float(centroid[0]), float(centroid[1])),
+            bbox=(x, y, w, h),
+            contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
+            edge_uv=edges,
+            n_edge_total=len(all_edges),
+            ellipse=ell,
+            visibility=visibility,
+            solidity=solidity,
+            edge_contrast=contrast,
+            touches_border=bool(touches),
+            mask=inside,
+            mask_origin=(x0, y0),
+            stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
+        )
+    ]
+
+
+# --- Cluster splitting -------------------------------------------------------------------------------------
+# Overlapping fruit of one colour group form one connected blob. Its outline is the union of the visible
+# arcs of each fruit, so RANSAC circle fits on the outline crack points find them one at a time: the circle
+# with the most inliers whose disc lies inside the blob (the least occluded fruit, usually the front one),
+# then the same on the outline that is left. A leaf's chord or a dent cannot pass as a further fruit: too
+# little arc, or a disc outside the blob. Fewer than two fruit found: the blob is left as it was.
+
+_ARC_BINS = 36
+
+
+def _suspicious_fit(
+    ell: Ellipse | None, edges: NDArray[np.float64], solidity: float, params: SegmentationParams
+) -> bool:
+    """True when one ellipse is an implausible model of the blob (elongated, rough fit or not solid)."""
+    if ell is None or solidity < params.split_max_solidity:
+        return True
+    if ell.semi_major > params.split_min_axis_ratio * ell.semi_minor:
+        return True
+    r = float(np.sqrt(ell.semi_major * ell.semi_minor))
+    rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) if len(edges) else 0.0
+    return rms > params.split_min_fit_rms * r
+
+
+def _thick(filled: NDArray[np.uint8], params: SegmentationParams) -> bool:
+    """Whether the blob holds a disc of radius split_min_radius_px (thin shapes such as stems never split)."""
+    dist = cv2.distanceTransform(np.pad(filled, 1), cv2.DIST_L2, 3)
+    return float(dist.max()) >= params.split_min_radius_px
+
+
+def _circles_through(
+    a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Circumcircles (K, 3: cx, cy, r) of point triples (K, 2) each; NaN rows for (near) collinear triples."""
+    bx, by = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+    cx, cy = c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
+    d = 2.0 * (bx * cy - by * cx)
+    d = np.where(np.abs(d) > 1e-9, d, np.nan)
+    b2, c2 = bx * bx + by * by, cx * cx + cy * cy
+    ux = (cy * b2 - by * c2) / d
+    uy = (bx * c2 - cx * b2) / d
+    return np.stack([ux + a[:, 0], uy + a[:, 1], np.hypot(ux, uy)], axis=1)
+
+
+def fit_circle(points: NDArray[np.float64]) -> tuple[float, float, float] | None:
+    """Algebraic least-squares circle (Kasa) through (N, 2) points: (cx, cy, r), None if degenerate."""
+    if len(points) < 3:
+        return None
+    m = points.mean(axis=0)
+    p = points - m
+    a = np.column_stack([p, np.ones(len(p))])
+    sol, *_ = np.linalg.lstsq(a, (p**2).sum(axis=1), rcond=None)
+    cx, cy = 0.5 * sol[0], 0.5 * sol[1]
+    r2 = sol[2] + cx * cx + cy * cy
+    if not np.isfinite(r2) or r2 <= 0:
+        return None
+    return float(cx + m[0]), float(cy + m[1]), float(np.sqrt(r2))
+
+
+def _arc_fraction(points: NDArray[np.float64], cx: float, cy: float) -> float:
+    """Fraction of 10 degree bins around (cx, cy) that hold at least one point."""
+    if len(points) == 0:
+        return 0.0
+    ang = np.arctan2(points[:, 1] - cy, points[:, 0] - cx)
+    bins = np.floor((ang + np.pi) * (_ARC_BINS / (2.0 * np.pi))).astype(int) % _ARC_BINS
+    return float(np.count_nonzero(np.bincount(bins, minlength=_ARC_BINS)) / _ARC_BINS)
+
+
+# Fixed sample pattern of the unit disc: the centre and 4 rings of 8..32 points at equal-area radii.
+_DISC_PATTERN = np.concatenate(
+    [np.zeros((1, 2))]
+    + [
+        np.sqrt((k + 0.5) / 4.0)
+        * np.stack(
+            [
+                np.cos(np.arange(8 * (k + 1)) * 2 * np.pi / (8 * (k + 1))),
+                np.sin(np.arange(8 * (k + 1)) * 2 * np.pi / (8 * (k + 1))),
+            ],
+            axis=1,
+        )
+        for k in range(4)
+    ]
+)
+
+
+def _disc_samples(ell: Ellipse) -> NDArray[np.float64]:
+    """The fixed disc pattern mapped into an ellipse (image px)."""
+    ca, sa = np.cos(ell.angle_rad), np.sin(ell.angle_rad)
+    x = _DISC_PATTERN[:, 0] * ell.semi_major
+    y = _DISC_PATTERN[:, 1] * ell.semi_minor
+    return np.stack([ell.cx + ca * x - sa * y, ell.cy + sa * x + ca * y], axis=1)
+
+
+def _on_mask(points: NDArray[np.float64], inside: NDArray[np.bool_], origin: tuple[int, int]) -> NDArray[np.bool_]:
+    """Whether each image point (u, v) falls on a True pixel of the ROI mask at origin."""
+    u = np.rint(points[:, 0] - origin[0]).astype(int)
+    v = np.rint(points[:, 1] - origin[1]).astype(int)
+    ok = (u >= 0) & (v >= 0) & (u < inside.shape[1]) & (v < inside.shape[0])
+    hit = np.zeros(len(points), dtype=bool)
+    hit[ok] = inside[v[ok], u[ok]]
+    return hit
+
+
+def _refine_fruit(
+    points: NDArray[np.float64], cx: float, cy: float, r: float, params: SegmentationParams
+) -> tuple[Ellipse, NDArray[np.bool_]]:
+    """Circle hypothesis -> least-squares circle on its inliers; on a long enough arc then an ellipse (a
+    sphere off the optical axis projects to a slightly elongated ellipse) while it stays near-circular.
+    Returns (model, inlier mask over points)."""
+
+    def tol(radius: float) -> float:  # circle inliers: slack for that elongation, at most twice the ellipse's
+        return float(np.clip(params.split_hypothesis_frac * radius, params.split_inlier_px, 2 * params.split_inlier_px))
+
+    inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= tol(r)
+    for _ in range(2):
+        fit = fit_circle(points[inl])
+        if fit is None:
+            break
+        cx, cy, r = fit
+        inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= tol(r)
+    ell = Ellipse(cx, cy, r, r, 0.0)
+    if _arc_fraction(points[inl], cx, cy) * 360.0 >= params.split_ellipse_arc_deg:
+        for _ in range(2):
+            e = _fit_ellipse(points[inl], params.min_fit_points)
+            if e is None or e.semi_major > params.split_max_axis_ratio * e.semi_minor:
+                break
+            ell = e
+            inl = np.abs(ellipse_inset_px(ell, points)) <= params.split_inlier_px
+    return ell, inl
+
+
+def _ransac_fruit(
+    points: NDArray[np.float64],
+    inside: NDArray[np.bool_],
+    origin: tuple[int, int],
+    taken: list[Ellipse],
+    r_lo: float,
+    r_hi: float,
+    rng: np.random.Generator,
+    params: SegmentationParams,
+) -> tuple[Ellipse, NDArray[np.bool_]] | None:
+    """Best fruit outline (ellipse, inlier mask over points) among RANSAC circles that pass the fruit
+    tests (radius, arc, inlier density, disc inside the blob and not mostly inside `taken` fruit)."""
+    n = len(points)
+    if n < max(params.min_fit_points, 3):
+        return None
+    idx = rng.integers(0, n, size=(params.split_samples, 3))
+    circ = _circles_through(points[idx[:, 0]], points[idx[:, 1]], points[idx[:, 2]])
+    circ = circ[np.isfinite(circ).all(axis=1) & (circ[:, 2] >= r_lo) & (circ[:, 2] <= r_hi)]
+    if len(circ) == 0:
+        return None
+    p32, c32 = points.astype(np.float32), circ.astype(np.float32)
+    dist = np.abs(np.hypot(p32[None, :, 0] - c32[:, 0:1], p32[None, :, 1] - c32[:, 1:2]) - c32[:, 2:3])
+    tol = np.maximum(params.split_inlier_px, params.split_hypothesis_frac * c32[:, 2:3])
+    score = (dist <= tol).sum(axis=1)
+    # Best hypotheses first (ties by sample order: deterministic); refine each, keep the first that passes;
+    # hypotheses near one already refined are skipped (they refine to the same outline).
+    tried: list[NDArray[np.float64]] = []
+    for k in np.argsort(-score, kind="stable"):
+        if score[k] < params.min_fit_points or len(tried) >= params.split_refine:
+            break
+        c = circ[k]
+        if any(np.hypot(c[0] - t[0], c[1] - t[1]) < 0.2 * t[2] and abs(c[2] - t[2]) < 0.2 * t[2] for t in tried):
+            continue
+        tried.append(c)
+        ell, inl = _refine_fruit(points, float(c[0]), float(c[1]), float(c[2]), params)
+        r = float(np.sqrt(ell.semi_major * ell.semi_minor))
+        n_in = int(inl.sum())
+        if not (r_lo <= r <= r_hi) or n_in < params.min_fit_points:
+            continue
+        arc = _arc_fraction(points[inl], ell.cx, ell.cy)
+        expected = 8.0 * r * arc  # crack points per px of outline: 4 / pi on average
+        if arc * 360.0 < params.split_min_arc_deg or n_in < params.split_min_density * expected:
+            continue
+        samples = _disc_samples(ell)
+        free = np.ones(len(samples), dtype=bool)
+        for t in taken:
+            free &= ellipse_inset_px(t, samples) < 0.0
+        on = _on_mask(samples, inside, origin)
+        min_inside = params.split_min_inside if taken else params.split_min_inside_first
+        if on.mean() < min_inside or (on & free).mean() < params.split_min_own:
+            continue
+        return ell, inl
+    return None
+
+
+def split_circles(
+    outline: NDArray[np.float64],
+    inside: NDArray[np.bool_],
+    origin: tuple[int, int],
+    params: SegmentationParams,
+) -> list[tuple[Ellipse, NDArray[np.float64]]]:
+    """Fruit outlines (near-circular ellipse, inlier outline points) of a cluster blob, least occluded first.
+
+    `outline` are the blob's crack points (image px), `inside` its filled mask in the ROI at `origin`.
+    Each found fruit's inliers and the outline inside it are removed before the next fit; at most
+    params.split_max_fruit fruit. The result is empty unless the fruit found cover split_min_cover of the
+    blob. Deterministic (RNG seeded with params.split_seed).
+    """
+    rng = np.random.default_rng(params.split_seed)
+    area = int(inside.sum())
+    r_lo, r_hi = params.split_min_radius_px, 1.05 * float(np.sqrt(area / np.pi))
+    out: list[tuple[Ellipse, NDArray[np.float64]]] = []
+    pts = outline
+    for _ in range(params.split_max_fruit):
+        if len(pts) < params.split_min_density * 8.0 * r_lo * params.split_min_arc_deg / 360.0:
+            break  # too little outline left for another fruit's arc
+        found = _ransac_fruit(pts, inside, origin, [e for e, _ in out], r_lo, r_hi, rng, params)
+        if found is None:
+            break
+        ell, inl = found
+        out.append((ell, pts[inl]))
+        if len(out) == 1:
+            r = float(np.sqrt(ell.semi_major * ell.semi_minor))
+            r_lo = max(r_lo, r / params.split_max_radius_ratio)
+            r_hi = min(r_hi, r * params.split_max_radius_ratio)
+        pts = pts[~inl & (ellipse_inset_px(ell, pts) < -params.split_inlier_px)]
+    if len(out) < 2:
+        return out
+    vv, uu = np.nonzero(inside)
+    pix = np.stack([uu + origin[0], vv + origin[1]], axis=1).astype(float)
+    covered = np.zeros(len(pix), dtype=bool)
+    for ell, _ in out:
+        covered |= ellipse_inset_px(ell, pix) >= -0.5
+    return out if covered.mean() >= params.split_min_cover else []
+
+
+def _cluster_blobs(
+    fruit: list[tuple[Ellipse, NDArray[np.float64]]],
+    outline: NDArray[np.float64],
+    inside: NDArray[np.bool_],
+    origin: tuple[int, int],
+    bands: tuple[HueBand, ...],
+    roi_hsv: NDArray[np.uint8],
+    roi_masks: list[NDArray[np.uint8]],
+    raw_rgb: NDArray[np.uint8],
+    lut: NDArray[np.float64],
+    params: SegmentationParams,
+    shape_hw: tuple[int, int],
+) -> list[Blob]:
+    """One Blob per fruit outline (in the given order): the blob pixels inside it, where outlines overlap
+    given to the larger fruit (the nearer one if the fruit are of one size)."""
+    height, width = shape_hw
+    x0, y0 = origin
+    vv, uu = np.nonzero(inside)
+    pix = np.stack([uu + x0, vv + y0], axis=1).astype(float)
+    owner = np.full(len(pix), -1)
+    for k in sorted(range(len(fruit)), key=lambda i: -fruit[i][0].area):
+        owner[(owner < 0) & (ellipse_inset_px(fruit[k][0], pix) >= -0.5)] = k
+    out: list[Blob] = []
+    for k, (ell, edges) in enumerate(fruit):
+        sel = owner == k
+        own = np.zeros_like(inside)
+        own[vv[sel], uu[sel]] = True
+        area = int(sel.sum())
+        if area < params.min_area_px:
+            continue
+        stats = _pixel_stats(own, bands, roi_hsv, roi_masks, lut)
+        if stats is None:
+            continue
+        stage, fractions, ripeness, mean_hue = stats
+        contrast = edge_contrast(raw_rgb, edges)
+        if stage == UNRIPE and contrast < params.unripe_min_edge_contrast:
+            continue
+        own_u8 = own.astype(np.uint8)
+        contours, _ = cv2.findContours(own_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        outer = max(contours, key=cv2.contourArea)
+        hull_area = float(cv2.contourArea(cv2.convexHull(outer)))
+        mom = cv2.moments(own_u8, binaryImage=True)
+        bx, by, bw, bh = cv2.boundingRect(own_u8)
+        x, y = bx + x0, by + y0
+        n_near = int(np.count_nonzero(ellipse_inset_px(ell, outline) >= -params.split_inlier_px))
+        out.append(
+            Blob(
+                label=0,
+                stage=stage,
+                ripeness=ripeness,
+                mean_hue=mean_hue,
+                area_px=area,
+                centroid_uv=(mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0),
+                bbox=(x, y, bw, bh),
+                contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
+                edge_uv=edges,
+                n_edge_total=max(n_near, len(edges)),
+                ellipse=ell,
+                visibility=float(min(1.0, area / ell.area)),
+                solidity=float(area / hull_area) if hull_area > 0 else 0.0,
+                edge_contrast=contrast,
+                touches_border=bool(x == 0 or y == 0 or x + bw >= width or y + bh >= height),
+                mask=own,
+                mask_origin=(x0, y0),
+                stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
+                cluster_size=len(fruit),
+            )
+        )
+    return out
 
 
 _STAGE_BGR = {UNRIPE: (0, 200, 0), TURNING: (0, 165, 255), RIPE: (0, 0, 255)}

@@ -2,13 +2,14 @@
 
 Publishes /clock (it is the clock source: run it WITHOUT use_sim_time), joint_states, odom, /tf,
 /tf_static, stereo/{left,right}/{image_raw,camera_info}, fixed_camera/..., hand_camera/... (rendered only
-while subscribed, at per-camera sim-time rates), gripper/photoelectric (sensor_msgs/Range, REP 117
+while a node other than a `passive_subscribers` one (the recorder) subscribes, at per-camera sim-time
+rates; the hand camera also only while enabled through hand_camera/enable), gripper/photoelectric (sensor_msgs/Range, REP 117
 fixed-distance: range -inf = beam blocked, +inf = clear), sim/fruits and sim/events (ground truth, for
 evaluation only) and diagnostics (achieved real-time factor).
 Subscribes cmd_vel (TwistStamped, watchdog cmd_vel_timeout_s), arm_controller/commands (5 joint velocities,
 watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels),
 gripper/command (0 open .. 1 closed). Services sim/reset (Trigger; sim time restarts at 0) and
-sim/pause (SetBool). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected
+sim/pause (SetBool), hand_camera/enable (SetBool). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected
 with a throttled warning and a `command_rejected` event; out-of-range values are clamped with a warning.
 """
 
@@ -118,6 +119,20 @@ class SimBridgeParams:
     arm_command_timeout_s: float = field(
         default=0.2, metadata=param("arm velocity watchdog (s, sim)", range=(0.02, 10.0))
     )
+    hand_camera_on_demand: bool = field(
+        default=True,
+        metadata=param(
+            "render the hand camera only while enabled through hand_camera/enable (SetBool; arm_servo "
+            "enables it for a pick) and subscribed; false: whenever subscribed"
+        ),
+    )
+    passive_subscribers: tuple[str, ...] = field(
+        default=("recorder",),
+        metadata=param(
+            "node names whose image subscriptions alone do not make a camera render (a recording keeps "
+            "the frames the graph asked for; empty = every subscriber counts)"
+        ),
+    )
     publish_map_odom: bool = field(default=True, metadata=param("publish map -> odom (identity) on /tf"))
     start_paused: bool = field(default=False, metadata=param("start with the physics paused"))
 
@@ -174,6 +189,8 @@ class SimBridge(Node):
         self.diag_gate = RateGate(c.diagnostics_rate_hz)
         self.clock_gate = RateGate(c.clock_rate_hz)
         self.render_ms: dict[str, deque[float]] = {cam: deque(maxlen=30) for cam, _ in CAMERA_GROUPS}
+        self._active_cache: dict[str, tuple[float, int]] = {}
+        self.hand_camera_enabled = False
         self.steps_window: deque[tuple[float, int]] = deque(maxlen=400)
 
         self.clock_pub = self.create_publisher(Clock, "/clock", qos.CLOCK)
@@ -205,6 +222,7 @@ class SimBridge(Node):
         self.create_subscription(Float64, "gripper/command", self.on_gripper, qos.COMMAND)
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.create_service(SetBool, "sim/pause", self.on_pause)
+        self.create_service(SetBool, "hand_camera/enable", self.on_hand_camera_enable)
 
         self.publish_static_tf()
         period = 0.001 if c.rtf == 0.0 else 1.0 / c.clock_rate_hz
@@ -311,6 +329,14 @@ class SimBridge(Node):
         if was and not self.paused:
             self.pacer.anchor(time.monotonic(), self.world.time_s)
         response.success, response.message = True, "paused" if self.paused else "running"
+        return response
+
+    def on_hand_camera_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.hand_camera_enabled = bool(request.data)
+        state = "enabled" if self.hand_camera_enabled else "disabled"
+        if not self.cfg.hand_camera_on_demand:
+            state += " (hand_camera_on_demand is false: it renders whenever subscribed)"
+        response.success, response.message = True, f"hand camera {state}"
         return response
 
     # ---- the loop ----------------------------------------------------------------------------------
@@ -436,8 +462,26 @@ class SimBridge(Node):
             msg.fruits.append(fr)
         self.fruits_pub.publish(msg)
 
+    def _active_subscribers(self, pub: Any) -> int:
+        """Subscribers of an image topic that make it render (cached 0.5 s wall: a graph query)."""
+        now = time.monotonic()
+        hit = self._active_cache.get(pub.topic_name)
+        if hit is not None and now - hit[0] < 0.5:
+            return hit[1]
+        if pub.get_subscription_count() == 0:
+            n = 0
+        elif not self.cfg.passive_subscribers:
+            n = pub.get_subscription_count()
+        else:
+            passive = set(self.cfg.passive_subscribers)
+            n = sum(1 for e in self.get_subscriptions_info_by_topic(pub.topic_name) if e.node_name not in passive)
+        self._active_cache[pub.topic_name] = (now, n)
+        return n
+
     def publish_cameras(self, key: str, members: list[tuple[str, Any, Any]], stamp: TimeMsg) -> None:
-        wanted = any(img.get_subscription_count() > 0 for _, img, _ in members)
+        wanted = any(self._active_subscribers(img) > 0 for _, img, _ in members)
+        if key == "hand_camera" and self.cfg.hand_camera_on_demand and not self.hand_camera_enabled:
+            wanted = False  # camera_info keeps flowing
         for name, img_pub, info_pub in members:
             if not wanted and info_pub.get_subscription_count() == 0:
                 continue

@@ -8,7 +8,8 @@ a subscriber) while the chassis drives along the aisle and the arm moves. Report
   render_ms    {camera: median ms per frame}
   physics_hz   physics steps per wall second spent stepping (capacity without cameras)
 
-plus rtf_no_cameras, the renderer, per-camera frame counts, and PNGs in results/sim/ (one frame per
+plus rtf_no_cameras, the renderer, the same loop with PyBullet's default shadow-mapped EGL render as an
+in-process baseline (render_speedup_vs_shadow_pass, rtf_ratio_vs_shadow_pass), per-camera frame counts, and PNGs in results/sim/ (one frame per
 camera and the render-time distribution). `--node` also runs the real sim_bridge process free-running
 (rtf 0, no subscribers) and reads its achieved RTF from `diagnostics`.
 """
@@ -52,12 +53,19 @@ def default_rates(config: Path) -> dict[str, float]:
 
 
 def measure(
-    scenario: str, seed: int, duration_s: float, rates: dict[str, float], renderer: str, out: Path
+    scenario: str,
+    seed: int,
+    duration_s: float,
+    rates: dict[str, float],
+    renderer: str,
+    out: Path | None,
+    single_pass: bool = True,
 ) -> dict[str, Any]:
     from picker_world.bridge import RateGate
     from picker_world.world import World
 
     world = World(scenario, seed, renderer=renderer)
+    world.egl_single_pass = single_pass
     try:
         gates = {cam: RateGate(r) for cam, r in rates.items()}
         render_ms: dict[str, list[float]] = {cam: [] for cam in rates}
@@ -82,7 +90,7 @@ def measure(
                         frame = world.render(member)
                     render_ms[cam].append((time.perf_counter() - t0) * 1e3)
                     render_cpu_ms[cam].append((time.process_time() - c0) * 1e3)
-                    if len(render_ms[cam]) == 2:
+                    if out is not None and len(render_ms[cam]) == 2:
                         save_frame(out / f"frame_{cam}.png", frame.rgb)
         wall = time.perf_counter() - t_start
         cpu = time.process_time() - cpu_start
@@ -204,6 +212,18 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
         raise BenchError(f"--duration must be > 0 s, got {args.duration}")
     res = measure(args.scenario, args.seed, args.duration, rates, args.renderer, args.out)
     samples = res.pop("_render_samples")
+    if args.baseline_duration > 0 and res["renderer"] == "egl":
+        # Same process, same scenario: PyBullet's default two-pass (shadow-mapped) EGL render.
+        base = measure(args.scenario, args.seed, args.baseline_duration, rates, args.renderer, None, False)
+        res["baseline_shadow_pass"] = {
+            "rtf": base["rtf"],
+            "render_ms": base["render_ms"],
+            "sim_s": base["sim_s"],
+        }
+        res["render_speedup_vs_shadow_pass"] = {
+            cam: base["render_ms"][cam] / v for cam, v in res["render_ms"].items() if v and v > 0
+        }
+        res["rtf_ratio_vs_shadow_pass"] = res["rtf"] / base["rtf"]
     plot(args.out, samples, f"{args.scenario}, {res['renderer']}: rtf {res['rtf']:.2f}")
     res["scenario"] = args.scenario
     if args.node:
@@ -221,6 +241,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--scenario", default="greenhouse_tomato")
     p.add_argument("--duration", type=float, default=20.0, help="sim seconds to run (default 20)")
     p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"))
+    p.add_argument("--baseline-duration", type=float, default=5.0,
+                   help="sim seconds of the shadow-pass EGL baseline run in the same process (0 = skip)")
     p.add_argument("--node", action="store_true", help="also measure the sim_bridge process (free-run)")
     return run("sim", body, p, argv)
 

@@ -2,7 +2,8 @@
 interface show, bag info/record/play, run. Syntax and output follow the genuine Jazzy verbs.
 
 Differences, all stated in `ros2 --help`: no daemon (each call discovers the graph itself, waiting up to
-`--spin-time` seconds, returning as soon as the graph is stable), and only the verbs listed.
+`--spin-time` seconds: listings take the whole wait, lookups of one name return once it is found), and only
+the verbs listed.
 """
 
 from __future__ import annotations
@@ -44,8 +45,6 @@ SUPPORTED = (
 S = TypeVar("S")
 # The graph counts as discovered once it has not changed for this long, and not before the minimum:
 # DDS discovery on one machine takes 0.4-0.5 s typically but 1.2-3 s in ~30 % of runs.
-_STABLE_S = 1.0
-_MIN_DISCOVERY_S = 2.0
 
 
 class CliError(RuntimeError):
@@ -98,30 +97,17 @@ class _Graph:
         self.close()
 
     def settle(self, snapshot: Callable[[], S], ready: Callable[[S], bool] | None = None) -> S:
-        """Poll `snapshot()` until `ready(snapshot)` holds, or (without `ready`) until it has not changed
-        for 1 s; at most `spin_time` seconds (there is no daemon that already knows the graph)."""
-        t0 = time.monotonic()
-        deadline = t0 + self.spin_time
+        """Poll `snapshot()` until `ready(snapshot)` holds, at most `spin_time` seconds. Without `ready` (a
+        listing) it spins the whole `spin_time`, as the genuine CLI does without a daemon: a graph that has
+        looked stable for a second can still be missing a participant on a loaded machine."""
+        deadline = time.monotonic() + self.spin_time
         last = snapshot()
-        changed = t0
         while time.monotonic() < deadline:
             if ready is not None and ready(last):
                 return last
-            now = time.monotonic()
-            # "Stable" only counts once another participant is known: on a loaded machine the first
-            # seconds can show nothing but this process, which is stable too.
-            if (ready is None and now - changed >= _STABLE_S and now - t0 >= _MIN_DISCOVERY_S
-                    and self._others_known()):
-                return last
             time.sleep(0.1)
-            cur = snapshot()
-            if cur != last:
-                last, changed = cur, time.monotonic()
+            last = snapshot()
         return last
-
-    def _others_known(self) -> bool:
-        me = (self.node.get_name(), self.node.get_namespace())
-        return any((n, ns) != me for n, ns in self.node.get_node_names_and_namespaces())
 
     def topics(self) -> list[tuple[str, list[str]]]:
         return sorted((n, list(t)) for n, t in self.node.get_topic_names_and_types())
