@@ -46,8 +46,9 @@ made when both fingers reach the fruit's surface, where they then stall).
 Renderers (measured on this 2-core machine): EGL (Mesa llvmpipe) is the default when it loads. It renders
 in one projective-texture pass: PyBullet's default EGL path first draws a 4096 x 4096 shadow map, a fixed
 ~35 ms per image even at 8 x 8 px; without it images keep their colours and lighting, not cast shadows
-(as TinyRenderer with shadow=0). Its quirks are handled here: it caches a mesh by file name ignoring meshScale (one OBJ per fruit size), and
-it resamples images wider than ~1100 px (wide images are rendered in strips). TinyRenderer (fallback) is
+(as TinyRenderer with shadow=0). Its quirks are handled here: it caches a mesh by file name ignoring
+meshScale (one OBJ per fruit size), and it resamples images wider than ~1100 px (wide images are rendered
+in strips). TinyRenderer (fallback) is
 sampled half a pixel off (compensated) and, with geometry whose vertices come within millimetres of the
 camera plane (the hand camera inside foliage or next to the fixed camera's mast), one image can take
 seconds or practically forever: prefer EGL for the hand camera.

@@ -104,7 +104,6 @@ def test_cameras_render_on_demand_with_matching_camera_info(bridge, node) -> Non
     from picker_common import qos
     from picker_common.images import camera_from_info, image_to_rgb
     from sensor_msgs.msg import CameraInfo, Image
-
     from std_srvs.srv import SetBool
 
     hand = Inbox(node, Image, "hand_camera/image_raw", qos.SENSOR)

@@ -1,16 +1,18 @@
 """sim_bridge: the PyBullet world (picker_world.World) as a ROS 2 node; a thin adapter.
 
 Publishes /clock (it is the clock source: run it WITHOUT use_sim_time), joint_states, odom, /tf,
-/tf_static, stereo/{left,right}/{image_raw,camera_info}, fixed_camera/..., hand_camera/... (rendered only
-while a node other than a `passive_subscribers` one (the recorder) subscribes, at per-camera sim-time
-rates; the hand camera also only while enabled through hand_camera/enable), gripper/photoelectric (sensor_msgs/Range, REP 117
-fixed-distance: range -inf = beam blocked, +inf = clear), sim/fruits and sim/events (ground truth, for
-evaluation only) and diagnostics (achieved real-time factor).
+/tf_static, stereo/{left,right}/{image_raw,camera_info}, fixed_camera/..., hand_camera/... (images are
+rendered only while a node other than a `passive_subscribers` one (the recorder) subscribes, at
+per-camera sim-time rates; the hand camera also only while enabled through hand_camera/enable),
+gripper/photoelectric (sensor_msgs/Range, REP 117 fixed-distance: range -inf = beam blocked, +inf =
+clear), sim/fruits and sim/events (ground truth, for evaluation only) and diagnostics (achieved
+real-time factor).
 Subscribes cmd_vel (TwistStamped, watchdog cmd_vel_timeout_s), arm_controller/commands (5 joint velocities,
 watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels),
-gripper/command (0 open .. 1 closed). Services sim/reset (Trigger; sim time restarts at 0) and
-sim/pause (SetBool), hand_camera/enable (SetBool). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected
-with a throttled warning and a `command_rejected` event; out-of-range values are clamped with a warning.
+gripper/command (0 open .. 1 closed). Services sim/reset (Trigger; sim time restarts at 0), sim/pause
+(SetBool) and hand_camera/enable (SetBool). Bad input (NaN/inf, wrong size, unknown joints,
+non-increasing times) is rejected with a throttled warning and a `command_rejected` event; out-of-range
+values are clamped with a warning.
 """
 
 from __future__ import annotations

@@ -9,9 +9,9 @@ a subscriber) while the chassis drives along the aisle and the arm moves. Report
   physics_hz   physics steps per wall second spent stepping (capacity without cameras)
 
 plus rtf_no_cameras, the renderer, the same loop with PyBullet's default shadow-mapped EGL render as an
-in-process baseline (render_speedup_vs_shadow_pass, rtf_ratio_vs_shadow_pass), per-camera frame counts, and PNGs in results/sim/ (one frame per
-camera and the render-time distribution). `--node` also runs the real sim_bridge process free-running
-(rtf 0, no subscribers) and reads its achieved RTF from `diagnostics`.
+in-process baseline (render_speedup_vs_shadow_pass, rtf_ratio_vs_shadow_pass), per-camera frame counts,
+and PNGs in results/sim/ (one frame per camera and the render-time distribution). `--node` also runs the
+real sim_bridge process free-running (rtf 0, no subscribers) and reads its achieved RTF from `diagnostics`.
 """
 
 from __future__ import annotations
