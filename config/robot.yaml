@@ -19,9 +19,9 @@ arm:
   a2: 0.32
   a3: 0.29
   a4: 0.13
-  # Joint ranges (rad). Waist: deliberate deviation from Table 1's [-80, 80] deg, which cannot reach
-  # both sides of the aisle; zero points forward (+x), +90 deg points left.
-  waist_range: [-2.356, 2.356]
+  # Joint ranges (rad). Waist: deliberate deviation from Table 1's [-80, 80] deg, which can neither reach
+  # both sides of the aisle nor the bin behind the arm: +-172 deg; zero points forward (+x), +90 deg left.
+  waist_range: [-3.0, 3.0]
   shoulder_range: [0.8727, 2.2689]   # [50, 130] deg
   elbow_range: [-2.2689, -1.0472]    # [-130, -60] deg
   wrist_range: [-1.3963, 1.3963]     # [-80, 80] deg

@@ -143,11 +143,12 @@ def robot_urdf(cfg: RobotConfig) -> str:
                 "wheel",
                 rpy=(math.pi / 2, 0, 0),
             )
-    # Lift mast (behind the carriage) and the fixed-camera mast: visuals only.
+    # Lift mast (in front of the carriage: the arm swings over the bin behind it) and the fixed-camera mast:
+    # visuals only.
     mast_h = lift.origin_xyz[2] + lift.range[1] + 0.25 - top
     base += _box(
         (0.05, 0.08, mast_h),
-        (lift.origin_xyz[0] - 0.06, lift.origin_xyz[1], top + mast_h / 2),
+        (lift.origin_xyz[0] + 0.06, lift.origin_xyz[1], top + mast_h / 2),
         "mast",
         collision=False,
     )

@@ -43,6 +43,14 @@ def _processes_with_env(entry: str) -> list[int]:
     return found
 
 
+def _log_tails(run: str, lines: int = 15) -> str:
+    """The last lines of every node log of the run: what a failed assertion should show."""
+    out = []
+    for f in sorted((ROOT / "log" / run).glob("*.log")):
+        out.append(f"--- {f.name}\n" + "\n".join(f.read_text(errors="replace").splitlines()[-lines:]))
+    return "\n".join(out)
+
+
 def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     run = f"e2e_{os.getpid()}"
     env = ros_env(claim_domain(221, 232))
@@ -61,10 +69,11 @@ def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     h = metrics.get("harvest", metrics)
     assert h["unripe_picked"] == 0
     # The pipeline ran a real pick cycle (quality figures are the harvest benchmark's job).
-    assert h["attempted"] >= 1, h
-    assert h["fruits_ripe_reachable"] >= 1, h
+    why = f"{h}\n{proc.stdout[-1500:]}\n{_log_tails(run)}"
+    assert h["attempted"] >= 1, why
+    assert h["fruits_ripe_reachable"] >= 1, why
     assert 0.0 <= h["success_rate"] <= 1.0
-    assert h["picked"] == round(h["success_rate"] * h["fruits_ripe_reachable"]), h
+    assert h["picked"] == round(h["success_rate"] * h["fruits_ripe_reachable"]), why
     assert "harvest summary:" in proc.stdout
     # Every process the run started is gone, and the pid files with them.
     assert _pids_alive(ROOT / "log" / run) == []

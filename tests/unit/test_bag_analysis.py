@@ -110,3 +110,24 @@ def test_evaluate_writes_report_and_keeps_it_on_bad_input(
     assert err.startswith("evaluate: ") and "\n" not in err and "broken" in err
     assert (broken / "report" / "metrics.json").read_bytes() == before
     assert evaluate.main([str(tmp_path / "missing")]) == 2
+
+
+def test_attempts_named_by_the_planner_own_the_fruit_they_grasped() -> None:
+    """The planner names attempts by its track ids, the simulator its fruit by truth ids: an attempt owns
+    the fruit first grasped inside its servo window, and one fruit never counts for two attempts."""
+    from picker_core.bag_analysis import _attempt_owners
+
+    phases = {
+        "fruit_0001": [["servo", 10.0, 12.0], ["store", 12.0, 15.0]],
+        "fruit_0002": [["servo", 20.0, 25.0]],  # grasps nothing of its own
+        "fruit_0003": [["servo", 30.0, 34.0]],
+    }
+    events = [
+        (11.5, "fruit_grasped", "hanger_1", ""),
+        (14.0, "fruit_in_bin", "hanger_1", ""),
+        (21.0, "fruit_grasped", "hanger_1", ""),  # already owned: a duplicate track of the same fruit
+        (33.0, "fruit_grasped", "hanger_4", ""),
+        (50.0, "fruit_grasped", "hanger_2", ""),  # outside every window
+    ]
+    owners = _attempt_owners(phases, events, {"hanger_1", "hanger_2", "hanger_4"})
+    assert owners == {"fruit_0001": "hanger_1", "fruit_0003": "hanger_4"}

@@ -46,7 +46,7 @@ def test_geometry_from_robot_yaml_matches_the_config() -> None:
     assert (
         GEOM.a2 == pytest.approx(0.32) and GEOM.a3 == pytest.approx(0.29) and GEOM.a4 == pytest.approx(0.13)
     )
-    assert GEOM.lower[1] == pytest.approx(-2.356) and GEOM.upper[2] == pytest.approx(2.2689)
+    assert GEOM.lower[1] == pytest.approx(-3.0) and GEOM.upper[2] == pytest.approx(2.2689)
     assert GEOM.arm_base_z(0.0) == pytest.approx(0.15)
     assert JOINT_NAMES[0] == "lift_joint" and JOINT_NAMES[-1] == "wrist_joint"
 

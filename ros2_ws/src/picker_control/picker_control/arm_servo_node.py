@@ -37,7 +37,7 @@ from picker_core.kinematics import JOINT_NAMES, ArmGeometry, KinematicsError, Un
 from picker_core.servo.features import HandFeatureParams, hand_features
 from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller
 from picker_core.servo.loop import LoopParams
-from picker_core.servo.pick import PickParams
+from picker_core.servo.pick import PickParams, side_of
 from picker_core.servo.pick_fsm import (
     CANCELED,
     UNREACHABLE,
@@ -163,6 +163,7 @@ class ArmServoNode(Node):
         self._anchor: tuple[float, float] | None = None
         self._diameter = math.nan
         self._out: PickOutputs | None = None
+        self._stored = {1.0: 0, -1.0: 0}  # fruit stored per side: the next bin release slot
 
         sensors = ReentrantCallbackGroup()
         control = MutuallyExclusiveCallbackGroup()
@@ -310,7 +311,11 @@ class ArmServoNode(Node):
         try:
             target = self._target_in_base(goal)
             law = make_controller(self.cfg.controller, camera, self.gains)
-            seq = PickSequencer(self.geom, camera, law, target, float(goal.target.diameter), self.seq_params)
+            side = side_of(self.geom, target)
+            seq = PickSequencer(
+                self.geom, camera, law, target, float(goal.target.diameter), self.seq_params,
+                store_slot=self._stored[side],
+            )
         except UnreachableError as exc:
             goal_handle.abort()
             result.success, result.code, result.message = False, UNREACHABLE, str(exc)
@@ -351,6 +356,7 @@ class ArmServoNode(Node):
                     code, message = out.result
                     result.code, result.message, result.success = code, message, code == 0
                     if code == 0:
+                        self._stored[seq.side] += 1
                         goal_handle.succeed()
                     else:
                         goal_handle.abort()

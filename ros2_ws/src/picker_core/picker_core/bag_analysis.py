@@ -441,8 +441,34 @@ def reachable(data: RunData, fruit: FruitTruth) -> bool | None:
     )
 
 
+def _attempt_owners(
+    phases: dict[str, list[list[Any]]], events: list[tuple[float, str, str, str]], truth_ids: set[str]
+) -> dict[str, str]:
+    """Attempt id -> truth id. Attempts are named by the planner (its track ids), events by the simulator
+    (truth ids): an attempt owns the fruit it grasped first inside its servo window (a truth id used as the
+    attempt id owns itself). A fruit belongs to one attempt at most."""
+    owned: dict[str, str] = {}
+    taken: set[str] = set()
+    for fid in sorted(phases, key=lambda f: phases[f][0][1]):
+        if fid in truth_ids:
+            owned[fid] = fid
+            taken.add(fid)
+            continue
+        a, b = phases[fid][0][1], phases[fid][-1][2]
+        grasps = sorted(
+            (t, tid) for t, kind, tid, _d in events
+            if kind == "fruit_grasped" and tid and tid not in taken and a - 0.5 <= t <= b + 0.5
+        )  # fmt: skip
+        if grasps:
+            owned[fid] = grasps[0][1]
+            taken.add(grasps[0][1])
+    return owned
+
+
 def fruit_timelines(data: RunData) -> dict[str, dict[str, Any]]:
-    """Per attempted fruit: phase intervals (servo), gripper states, sim events, outcome and reason."""
+    """Per pick attempt (planner track id; `attempted` true) and per other fruit the simulator reports
+    events for (truth id, e.g. knocked off; `attempted` false): phase intervals (servo), gripper states,
+    sim events of the fruit, outcome and reason."""
     phases: dict[str, list[list[Any]]] = defaultdict(list)
     for t, fid, phase, *_rest in data.servo:
         if not fid:
@@ -460,11 +486,15 @@ def fruit_timelines(data: RunData) -> dict[str, dict[str, Any]]:
     for t, state, fid, detail in data.gripper:
         if fid:
             grip[fid].append((t, state, detail))
+    owner = _attempt_owners(phases, data.events, set(data.truth_first) | set(data.truth_last))
+    owned = set(owner.values())
+    keys = sorted(phases) + sorted(k for k in events if k not in owned and k not in phases)
     out: dict[str, dict[str, Any]] = {}
-    for fid in sorted(set(phases) | set(events)):
-        evs = events.get(fid, [])
+    for key in keys:
+        tid = owner.get(key) if key in phases else key
+        evs = events.get(tid, []) if tid else []
         kinds = [k for _, k, _ in evs]
-        truth = data.truth_last.get(fid)
+        truth = data.truth_last.get(tid) if tid else None
         final_state = truth.state if truth is not None else None
         if "fruit_in_bin" in kinds or final_state == STATE_IN_BIN:
             outcome, reason = "picked", ""
@@ -472,18 +502,21 @@ def fruit_timelines(data: RunData) -> dict[str, dict[str, Any]]:
             outcome, reason = "failed", "dropped"
         else:
             outcome = "failed"
-            last_phase = phases[fid][-1][0] if phases.get(fid) else "never servoed"
+            last_phase = phases[key][-1][0] if phases.get(key) else "never servoed"
             reason = _failure_reason(last_phase, kinds)
-        start = min([r[1] for r in phases.get(fid, [])] + [t for t, _, _ in evs] or [math.nan])
-        end = max([r[2] for r in phases.get(fid, [])] + [t for t, _, _ in evs] or [math.nan])
-        out[fid] = {
+        rows = phases.get(key, [])
+        start = min([r[1] for r in rows] + [t for t, _, _ in evs] or [math.nan])
+        end = max([r[2] for r in rows] + [t for t, _, _ in evs] or [math.nan])
+        out[key] = {
+            "attempted": key in phases,
+            "truth_id": tid,
             "outcome": outcome,
             "reason": reason,
             "start_s": start,
             "end_s": end,
-            "phases": [{"phase": p, "start_s": a, "end_s": b} for p, a, b in phases.get(fid, [])],
+            "phases": [{"phase": p, "start_s": a, "end_s": b} for p, a, b in rows],
             "events": [{"t_s": t, "kind": k, "detail": d} for t, k, d in evs],
-            "gripper": [{"t_s": t, "state": s, "detail": d} for t, s, d in grip.get(fid, [])],
+            "gripper": [{"t_s": t, "state": s, "detail": d} for t, s, d in grip.get(key, [])],
             "truth_stage": None
             if truth is None
             else STAGE_NAMES[truth.stage]
@@ -557,9 +590,10 @@ def harvest_summary(
         if f.stage != STAGE_RIPE and truth.get(f.id) is not None and truth[f.id].state != STATE_ATTACHED
     ]
     failed: dict[str, int] = defaultdict(int)
+    collateral: dict[str, int] = defaultdict(int)
     for tl in timelines.values():
         if tl["outcome"] == "failed":
-            failed[tl["reason"]] += 1
+            (failed if tl["attempted"] else collateral)[tl["reason"]] += 1
     last_status = data.statuses[-1][1] if data.statuses else {}
     in_bin_all = sum(1 for f in truth.values() if f.state == STATE_IN_BIN)
     return {
@@ -574,10 +608,12 @@ def harvest_summary(
         "success_rate": (len(in_bin_ripe) / len(ripe_reachable)) if ripe_reachable else None,
         "unripe_picked": len(unripe_picked),
         "unripe_picked_ids": unripe_picked,
-        "attempted": len(timelines),
+        "attempted": sum(1 for tl in timelines.values() if tl["attempted"]),
         # The planner's reasons come from the Pick results (authoritative); ours from events and phases.
         "failed_by_reason": dict(last_status.get("failed_by_reason", {}) or {}) or dict(failed),
         "failed_by_reason_observed": dict(failed),
+        # Fruit never sent but moved by the robot (knocked off, dropped from a neighbour's pick).
+        "collateral": dict(collateral),
         "mean_cycle_s": cycles.get("mean_s"),
         "driving_share": last_status.get("driving_share"),
         "sim_duration_s": max([t for t, *_ in data.odom] + [t for t, *_ in data.events] or [0.0]),

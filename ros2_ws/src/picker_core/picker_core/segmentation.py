@@ -138,20 +138,22 @@ class SegmentationParams:
     merge_centre_frac: float = 0.35
     merge_radius_frac: float = 0.3
     # Cluster splitting: a blob whose single-ellipse fit is implausible for one fruit (axis ratio above
-    # split_min_axis_ratio, fit RMS / radius above split_min_fit_rms, or solidity below split_max_solidity)
+    # split_min_axis_ratio, fit RMS / radius above split_min_fit_rms, solidity below split_max_solidity, ...)
     # is tested for overlapping fruit by RANSAC circle fits on its outline (split_circles() below).
     split_clusters: bool = True
     split_min_axis_ratio: float = 1.25
     split_min_fit_rms: float = 0.05
     split_max_solidity: float = 0.9
+    split_min_kept_frac: float = 0.94  # ... or the ellipse trimming kept less than this of the hull outline
     split_max_fruit: int = 4
     split_samples: int = 128  # RANSAC triples per circle (seeded: results are reproducible)
     split_seed: int = 0
     split_inlier_px: float = 1.5  # outline points this close to a circle are its inliers
     split_hypothesis_frac: float = 0.08  # ... and hypotheses score points within this x radius (perspective)
     split_refine: int = 4  # distinct best hypotheses refined and tested per fruit
-    split_ellipse_arc_deg: float = 200.0  # fruit outlines are refined to ellipses on this much arc ...
-    split_max_axis_ratio: float = 1.3  # ... and stay near-circular
+    split_ellipse_arc_deg: float = 250.0  # fruit outlines are refined to ellipses on this much arc ...
+    split_max_axis_ratio: float = 1.3  # ... and stay near-circular, ...
+    split_ellipse_gain: float = 1.0  # ... and have this factor more inliers than the circle
     split_min_arc_deg: float = 100.0  # least outline arc (10 degree bins with inliers) of each fruit
     split_min_density: float = 0.6  # inliers / crack points expected along the covered arc
     split_min_inside_first: float = 0.85  # least fraction of the first fruit's disc inside the blob, ...
@@ -160,6 +162,9 @@ class SegmentationParams:
     split_min_cover: float = 0.85  # the fruit found must cover this fraction of the blob's pixels
     split_min_radius_px: float = 6.0
     split_max_radius_ratio: float = 1.8  # radius of every further fruit within this factor of the first's
+    # Where fruit outlines overlap the pixels go to the first found (the least occluded), unless a later one
+    # is larger by this area factor (then it is taken to be nearer: fruit of one size).
+    split_front_area_ratio: float = 1.1
 
     def __post_init__(self) -> None:
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
@@ -291,15 +296,15 @@ def crack_points(mask: NDArray[np.bool_], offset_xy: tuple[int, int] = (0, 0)) -
     return np.stack([u, v], axis=1)
 
 
-def select_fruit_edges(
+def _hull_edge_tests(
     points: NDArray[np.float64], radius_px: float, params: SegmentationParams
-) -> NDArray[np.float64]:
-    """Keep the edge points that lie on the convex hull and not along a chord or a bridge over a dent."""
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]] | None:
+    """Per edge point: (on the convex hull, its hull edge is longer than a fruit arc allows); None if no hull."""
     if len(points) < 3:
-        return points
+        return None
     hull = cv2.convexHull(points.astype(np.float32)).reshape(-1, 2).astype(float)
     if len(hull) < 3:
-        return points
+        return None
     # Each point belongs to the hull edge that the ray from the hull centroid through it crosses (points
     # near the hull are nearest that edge; points deep inside a dent face a long bridge edge anyway).
     centre = hull.mean(axis=0)
@@ -315,8 +320,30 @@ def select_fruit_edges(
     nearest = (np.searchsorted(ang, phi, side="right") - 1) % len(hull)
     dmin = np.abs(np.einsum("nk,nk->n", points - a[nearest], normal[nearest]))
     chord_len = max(params.chord_min_px, float(np.sqrt(8.0 * radius_px * params.chord_sagitta_px)))
-    keep = (dmin <= params.hull_tol_px) & (length[nearest] <= chord_len)
-    return points[keep]
+    return dmin <= params.hull_tol_px, length[nearest] > chord_len
+
+
+def select_fruit_edges(
+    points: NDArray[np.float64], radius_px: float, params: SegmentationParams
+) -> NDArray[np.float64]:
+    """Keep the edge points that lie on the convex hull and not along a chord or a bridge over a dent."""
+    tests = _hull_edge_tests(points, radius_px, params)
+    if tests is None:
+        return points
+    on_hull, long_edge = tests
+    return points[on_hull & ~long_edge]
+
+
+def drop_chord_edges(
+    points: NDArray[np.float64], radius_px: float, params: SegmentationParams
+) -> NDArray[np.float64]:
+    """Drop only the edge points along a long straight hull edge (an occluder's chord); unlike
+    select_fruit_edges keep those inside the hull (the notches between the fruit of a cluster)."""
+    tests = _hull_edge_tests(points, radius_px, params)
+    if tests is None:
+        return points
+    on_hull, long_edge = tests
+    return points[~(on_hull & long_edge)]
 
 
 def edge_contrast(rgb: NDArray[np.uint8], edge_uv: NDArray[np.float64]) -> float:
@@ -516,7 +543,10 @@ def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams) -> Segment
             group_contours[gi][k], (height, width), sub, masks, hsv, img, lut, params
         ):
             if len(blobs) < params.max_blobs and not any(_same_region(blob, b) for b in blobs):
-                blobs.append(replace(blob, label=len(blobs)))
+                blobs.append(blob)
+    # Stable: only the fruit of split clusters move (they are smaller than the region they came from).
+    blobs.sort(key=lambda b: -b.area_px)
+    blobs = [replace(b, label=i) for i, b in enumerate(blobs)]
     blobs = _merge_split_blobs(blobs, img, params)
     return Segmentation(blobs=tuple(blobs), fruit_mask=fruit, n_candidates=n_contours)
 
@@ -634,12 +664,13 @@ def _describe_part(
     all_edges = crack_points(inside, (x0, y0))
     radius_px = float(np.sqrt(max(hull_area, area) / np.pi))
     edges = select_fruit_edges(all_edges, radius_px, params)
+    n_selected = len(edges)
     edges, ell = _fit_trimmed(edges, params)
     if ell is None:  # too little clean arc: fall back to every edge point
         edges = all_edges
         ell = _fit_ellipse(edges, params.min_fit_points)
-    if params.split_clusters and _suspicious_fit(ell, edges, solidity, params) and _thick(filled, params):
-        circles = split_circles(all_edges, inside, (x0, y0), params)
+    if params.split_clusters and _suspicious_fit(ell, edges, n_selected, solidity, params) and _thick(filled, params):
+        circles = split_circles(drop_chord_edges(all_edges, radius_px, params), inside, (x0, y0), params)
         if len(circles) > 1:
             return _cluster_blobs(
                 circles, all_edges, inside, origin, bands, roi_hsv, roi_masks, raw_rgb, lut, params, shape_hw
@@ -703,10 +734,13 @@ _ARC_BINS = 36
 
 
 def _suspicious_fit(
-    ell: Ellipse | None, edges: NDArray[np.float64], solidity: float, params: SegmentationParams
+    ell: Ellipse | None, edges: NDArray[np.float64], n_selected: int, solidity: float, params: SegmentationParams
 ) -> bool:
-    """True when one ellipse is an implausible model of the blob (elongated, rough fit or not solid)."""
+    """True when one ellipse is an implausible model of the blob: elongated, a rough fit, the trimming
+    dropped much of the hull outline (`edges` kept of `n_selected`), or not solid."""
     if ell is None or solidity < params.split_max_solidity:
+        return True
+    if len(edges) < params.split_min_kept_frac * n_selected:
         return True
     if ell.semi_major > params.split_min_axis_ratio * ell.semi_minor:
         return True
@@ -794,31 +828,60 @@ def _on_mask(points: NDArray[np.float64], inside: NDArray[np.bool_], origin: tup
     return hit
 
 
+def _fit_shaped(points: NDArray[np.float64], shape: Ellipse) -> Ellipse | None:
+    """Least-squares ellipse with the axis ratio and angle of `shape` (a circle fit in its normalised frame)."""
+    ca, sa = np.cos(shape.angle_rad), np.sin(shape.angle_rad)
+    ratio = shape.semi_major / shape.semi_minor
+    x = (ca * points[:, 0] + sa * points[:, 1]) / ratio
+    y = -sa * points[:, 0] + ca * points[:, 1]
+    fit = fit_circle(np.stack([x, y], axis=1))
+    if fit is None:
+        return None
+    xc, yc, r = fit[0] * ratio, fit[1], fit[2]
+    return Ellipse(ca * xc - sa * yc, sa * xc + ca * yc, r * ratio, r, shape.angle_rad)
+
+
 def _refine_fruit(
-    points: NDArray[np.float64], cx: float, cy: float, r: float, params: SegmentationParams
+    points: NDArray[np.float64],
+    cx: float,
+    cy: float,
+    r: float,
+    shape: Ellipse | None,
+    params: SegmentationParams,
 ) -> tuple[Ellipse, NDArray[np.bool_]]:
-    """Circle hypothesis -> least-squares circle on its inliers; on a long enough arc then an ellipse (a
-    sphere off the optical axis projects to a slightly elongated ellipse) while it stays near-circular.
+    """Circle hypothesis -> least-squares circle on its inliers, then an ellipse: free on a long enough arc
+    (a spheroid, or a sphere off the optical axis, projects to a slightly elongated ellipse) while it stays
+    near-circular, else with the axis ratio and angle of `shape` (the cluster's best-seen fruit) if given.
     Returns (model, inlier mask over points)."""
 
     def tol(radius: float) -> float:  # circle inliers: slack for that elongation, at most twice the ellipse's
         return float(np.clip(params.split_hypothesis_frac * radius, params.split_inlier_px, 2 * params.split_inlier_px))
 
     inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= tol(r)
-    for _ in range(2):
+    for strict in (False, True):  # the second pass drops what is left of a neighbour's outline
         fit = fit_circle(points[inl])
         if fit is None:
             break
         cx, cy, r = fit
-        inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= tol(r)
+        inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= (
+            params.split_inlier_px if strict else tol(r)
+        )
     ell = Ellipse(cx, cy, r, r, 0.0)
-    if _arc_fraction(points[inl], cx, cy) * 360.0 >= params.split_ellipse_arc_deg:
-        for _ in range(2):
+    free = _arc_fraction(points[inl], cx, cy) * 360.0 >= params.split_ellipse_arc_deg
+    if not free and shape is None:
+        return ell, inl
+    n_best, gain = int(inl.sum()), params.split_ellipse_gain  # an ellipse must explain more than the circle
+    for _ in range(2):
+        if free or shape is None:
             e = _fit_ellipse(points[inl], params.min_fit_points)
-            if e is None or e.semi_major > params.split_max_axis_ratio * e.semi_minor:
-                break
-            ell = e
-            inl = np.abs(ellipse_inset_px(ell, points)) <= params.split_inlier_px
+        else:
+            e = _fit_shaped(points[inl], shape)
+        if e is None or e.semi_major > params.split_max_axis_ratio * e.semi_minor:
+            break
+        inl_e = np.abs(ellipse_inset_px(e, points)) <= params.split_inlier_px
+        if inl_e.sum() < gain * n_best:
+            break
+        ell, inl, n_best, gain = e, inl_e, int(inl_e.sum()), 1.0
     return ell, inl
 
 
@@ -856,7 +919,7 @@ def _ransac_fruit(
         if any(np.hypot(c[0] - t[0], c[1] - t[1]) < 0.2 * t[2] and abs(c[2] - t[2]) < 0.2 * t[2] for t in tried):
             continue
         tried.append(c)
-        ell, inl = _refine_fruit(points, float(c[0]), float(c[1]), float(c[2]), params)
+        ell, inl = _refine_fruit(points, float(c[0]), float(c[1]), float(c[2]), taken[0] if taken else None, params)
         r = float(np.sqrt(ell.semi_major * ell.semi_minor))
         n_in = int(inl.sum())
         if not (r_lo <= r <= r_hi) or n_in < params.min_fit_points:
@@ -931,14 +994,19 @@ def _cluster_blobs(
     params: SegmentationParams,
     shape_hw: tuple[int, int],
 ) -> list[Blob]:
-    """One Blob per fruit outline (in the given order): the blob pixels inside it, where outlines overlap
-    given to the larger fruit (the nearer one if the fruit are of one size)."""
+    """One Blob per fruit outline (in the given order): the blob pixels inside it (overlaps: see
+    split_front_area_ratio)."""
     height, width = shape_hw
     x0, y0 = origin
     vv, uu = np.nonzero(inside)
     pix = np.stack([uu + x0, vv + y0], axis=1).astype(float)
+    order: list[int] = []
+    for k in range(len(fruit)):  # in detection order, but behind any fruit clearly smaller than itself
+        r = fruit[k][0].area
+        pos = next((i for i, j in enumerate(order) if r > params.split_front_area_ratio * fruit[j][0].area), len(order))
+        order.insert(pos, k)
     owner = np.full(len(pix), -1)
-    for k in sorted(range(len(fruit)), key=lambda i: -fruit[i][0].area):
+    for k in order:
         owner[(owner < 0) & (ellipse_inset_px(fruit[k][0], pix) >= -0.5)] = k
     out: list[Blob] = []
     for k, (ell, edges) in enumerate(fruit):

@@ -6,7 +6,7 @@
   reachable at the same lift, otherwise the goal is UNREACHABLE before anything moves.
 - Detach: pull the palm straight back along the approach axis (the stem breaks under the pull) and bend
   the wrist; the arm cannot roll about the approach axis, so "twist" is a wrist pitch.
-- Store: palm pointing down over the bin on the chassis (waist at +-135 deg on the fruit's side).
+- Store: palm pointing down over one of the bin's release slots, on the fruit's side.
 - Home: a tucked pose on the fruit's side.
 """
 
@@ -42,7 +42,10 @@ class PickParams:
     detach_pull_m: float = 0.07
     detach_wrist_bend_rad: float = 0.35
     bin_xy: tuple[float, float] = (-0.21, 0.0)  # bin centre in base_link (sim/picker_world/urdf.py)
-    store_radial_m: float = 0.22
+    # Release points over the bin (base_link x, |y|), used in turn so that fruit do not pile up under one
+    # drop point; y takes the picked fruit's side (less waist travel). Slots the waist range cannot face
+    # are clipped to its limit.
+    bin_slots_xy: tuple[tuple[float, float], ...] = ((-0.16, 0.10), (-0.27, 0.10), (-0.21, 0.035))
     store_min_palm_z_m: float = 0.60  # palm height over the bin (walls end at 0.45 m)
     home_shoulder_rad: float = math.radians(120.0)
     home_elbow_rad: float = math.radians(-120.0)
@@ -84,10 +87,21 @@ def detach_configuration(geom: ArmGeometry, q_contact: ArrayLike, params: PickPa
     return np.clip(out, geom.lower_array, geom.upper_array)
 
 
-def store_configuration(geom: ArmGeometry, side: float, params: PickParams, lift_now: float) -> FloatArray:
-    """Palm pointing down over the bin, waist at side * 135 deg (inside the waist range), the lift as close
-    to `lift_now` as the height constraint allows."""
-    waist = float(np.clip(side * math.radians(135.0), geom.lower[1] + 1e-3, geom.upper[1] - 1e-3))
+def store_slot_xy(side: float, params: PickParams, slot: int) -> tuple[float, float]:
+    """Release point (base_link x, y) of bin slot `slot` (cycled) on `side` (+1 left, -1 right)."""
+    x, y = params.bin_slots_xy[slot % len(params.bin_slots_xy)]
+    return x, math.copysign(abs(y), side)
+
+
+def store_configuration(
+    geom: ArmGeometry, side: float, params: PickParams, lift_now: float, slot: int = 0
+) -> FloatArray:
+    """Palm pointing down over bin slot `slot` (on the fruit's side), the lift as close to `lift_now` as the
+    height constraint allows."""
+    x, y = store_slot_xy(side, params, slot)
+    rel = np.array([x, y]) - geom.waist_axis_xy
+    waist = float(np.clip(math.atan2(rel[1], rel[0]), geom.lower[1] + 1e-3, geom.upper[1] - 1e-3))
+    radial = float(np.hypot(rel[0], rel[1]))
     best: tuple[float, FloatArray] | None = None
     for lift in np.linspace(geom.lower[0], geom.upper[0], 49):
         for z_palm in (
@@ -95,7 +109,7 @@ def store_configuration(geom: ArmGeometry, side: float, params: PickParams, lift
             params.store_min_palm_z_m + 0.05,
             params.store_min_palm_z_m + 0.1,
         ):
-            sol = planar_ik(geom, params.store_radial_m, z_palm - geom.arm_base_z(float(lift)), -math.pi / 2)
+            sol = planar_ik(geom, radial, z_palm - geom.arm_base_z(float(lift)), -math.pi / 2)
             if sol is None:
                 continue
             q = np.array([lift, waist, *sol])
@@ -105,7 +119,7 @@ def store_configuration(geom: ArmGeometry, side: float, params: PickParams, lift
             if best is None or cost < best[0]:
                 best = (cost, q)
     if best is None:
-        raise UnreachableError((*params.bin_xy, params.store_min_palm_z_m), "no store pose over the bin")
+        raise UnreachableError((x, y, params.store_min_palm_z_m), "no store pose over the bin")
     return best[1]
 
 

@@ -107,8 +107,10 @@ class PickSequencer:
         target_base: ArrayLike,
         diameter_m: float,
         params: SequencerParams | None = None,
+        store_slot: int = 0,
     ) -> None:
         self.geom = geom
+        self.store_slot = store_slot  # bin release slot (PickParams.bin_slots_xy, cycled)
         self.params = params or SequencerParams()
         self.target = np.asarray(target_base, dtype=float).reshape(3)
         self.diameter = diameter_m
@@ -229,7 +231,7 @@ class PickSequencer:
             return self._move(
                 t,
                 q,
-                lambda: store_configuration(self.geom, self.side, self.params.pick, float(q[0])),
+                lambda: store_configuration(self.geom, self.side, self.params.pick, float(q[0]), self.store_slot),
                 PickPhase.RELEASE,
             )
         if ph == PickPhase.RELEASE:

@@ -1,0 +1,43 @@
+"""Store poses: every bin release slot is reachable on both sides, palm down, over the bin's inner floor
+with room for a 7 cm fruit, and consecutive picks use different slots."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from picker_core.kinematics import ArmGeometry, forward
+from picker_core.servo.pick import PickParams, store_configuration, store_slot_xy
+from picker_world.urdf import bin_interior_bounds
+
+ROOT = Path(__file__).resolve().parents[2]
+GEOM = ArmGeometry.from_yaml(ROOT / "config" / "robot.yaml")
+FRUIT_R = 0.035
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_every_slot_is_reachable_over_the_bin(side: float) -> None:
+    params = PickParams()
+    lo, hi = (np.array(b) for b in bin_interior_bounds(0.30))
+    palms = []
+    for slot in range(len(params.bin_slots_xy)):
+        q = store_configuration(GEOM, side, params, 0.5, slot)
+        assert np.all(q >= GEOM.lower_array) and np.all(q <= GEOM.upper_array)
+        t = forward(GEOM, q)
+        palm, approach = t[:3, 3], t[:3, 2]
+        assert approach == pytest.approx([0.0, 0.0, -1.0], abs=1e-6)  # palm down
+        assert palm[:2] == pytest.approx(store_slot_xy(side, params, slot), abs=1e-6)
+        assert np.all(palm[:2] >= lo[:2] + FRUIT_R) and np.all(palm[:2] <= hi[:2] - FRUIT_R)
+        assert palm[2] > hi[2] + FRUIT_R  # released above the walls
+        assert np.sign(palm[1]) == side  # the fruit's side: no waist swing across the front
+        palms.append(palm[:2])
+    gaps = [np.linalg.norm(a - b) for i, a in enumerate(palms) for b in palms[i + 1:]]
+    assert min(gaps) >= 2 * FRUIT_R  # fruit released in different slots do not land on each other
+
+
+def test_slots_cycle() -> None:
+    params = PickParams()
+    n = len(params.bin_slots_xy)
+    assert store_slot_xy(-1.0, params, 0) == store_slot_xy(-1.0, params, n)
+    assert store_slot_xy(-1.0, params, 0) != store_slot_xy(-1.0, params, 1)
