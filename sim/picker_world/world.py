@@ -156,6 +156,15 @@ ARM_ACCEL_TIME_S = 0.15  # s from rest to the speed limit (setpoint acceleration
 BIN_HOLD_FORCE_N = 50.0  # a fruit at rest in the bin rides along with the chassis
 OCCLUDER_HALF_EXTENTS = (0.15, 0.15, 0.001)  # m: the depth_sweep leaf
 PARK_XYZ = (0.0, 0.0, -100.0)  # the unused occluder waits here, out of every view
+# Leaves in front of fruit (scenario prop groups "occluders*") are visual only, but a real gripper sweeps
+# them aside: a leaf whose centre comes inside the finger envelope (ahead of the palm up to the finger tips
+# plus a margin, within LEAF_PUSH_HALF_WIDTH_M of the approach axis) is moved LEAF_PUSH_SHIFT_M sideways,
+# away from the axis, and stays there. Checked every LEAF_PUSH_PERIOD_STEPS physics steps.
+LEAF_PUSH_GROUP_PREFIX = "occluders"
+LEAF_PUSH_REACH_M = FINGER_LENGTH + 0.03
+LEAF_PUSH_HALF_WIDTH_M = 0.10
+LEAF_PUSH_SHIFT_M = 0.12
+LEAF_PUSH_PERIOD_STEPS = 12
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 
@@ -247,6 +256,17 @@ class _Token:
     events: tuple[WorldEvent, ...]
     joints: tuple[tuple[float, float], ...]
     occluder: tuple[Any, Any] | None
+    leaves: tuple[tuple[bool, tuple[float, ...]], ...] = ()  # (pushed, position) per pushable leaf
+
+
+@dataclass
+class _Leaf:
+    """A pushable leaf: its own visual-only body at `home` until the gripper sweeps it aside."""
+
+    body: int
+    home_xyz: tuple[float, float, float]
+    home_quat: tuple[float, float, float, float]
+    pushed: bool = False
 
 
 @contextlib.contextmanager
@@ -343,6 +363,8 @@ class World:
         for spec in self.scenario.fruits:
             self._add_fruit(spec)
         stems = [st for st in (_stem_prop(f) for f in self.scenario.fruits) if st is not None]
+        self._leaves: list[_Leaf] = []
+        self.leaves_pushed_total = 0
         self._build_props(list(self.scenario.props) + stems)
         self._occluder: int | None = None
         self._cameras = self._make_cameras()
@@ -430,6 +452,11 @@ class World:
         p = self._p
         buckets: dict[tuple[float, ...], list[Triangles]] = {}
         for pr in props:
+            if not pr.collision and pr.group.startswith(LEAF_PUSH_GROUP_PREFIX):
+                quat = p.getQuaternionFromEuler(pr.rpy)
+                body = p.createMultiBody(0, -1, self._visual(pr), basePosition=pr.position, baseOrientation=quat)
+                self._leaves.append(_Leaf(body, tuple(pr.position), tuple(quat)))  # type: ignore[arg-type]
+                continue
             if pr.collision:
                 p.createMultiBody(
                     0,
@@ -529,6 +556,29 @@ class World:
             self._p.stepSimulation()
             self._steps += 1
             self._step_fruits()
+            if self._leaves and self._steps % LEAF_PUSH_PERIOD_STEPS == 0:
+                self._push_leaves()
+
+    def _push_leaves(self) -> None:
+        """Sweep aside the leaves inside the finger envelope (see LEAF_PUSH_*)."""
+        world_T_tool = self.link_transform("tool_link")
+        tool_T_world = invert(world_T_tool)
+        axis, origin = world_T_tool[:3, 0], world_T_tool[:3, 3]  # approach = tool +x
+        for leaf in self._leaves:
+            if leaf.pushed:
+                continue
+            c = np.asarray(leaf.home_xyz)
+            rel = tool_T_world[:3, :3] @ c + tool_T_world[:3, 3]
+            if not (-0.02 <= rel[0] <= LEAF_PUSH_REACH_M and math.hypot(rel[1], rel[2]) <= LEAF_PUSH_HALF_WIDTH_M):
+                continue
+            off = c - origin - float((c - origin) @ axis) * axis
+            n = float(np.linalg.norm(off))
+            side = off / n if n > 1e-6 else world_T_tool[:3, 2]
+            self._p.resetBasePositionAndOrientation(
+                leaf.body, (c + LEAF_PUSH_SHIFT_M * side).tolist(), list(leaf.home_quat)
+            )
+            leaf.pushed = True
+            self.leaves_pushed_total += 1
 
     def close(self) -> None:
         if self._p is not None:
@@ -1225,7 +1275,13 @@ class World:
         joints = [p.getJointState(self._robot, j)[:2] for j in range(p.getNumJoints(self._robot))]
         occ = p.getBasePositionAndOrientation(self._occluder) if self._occluder is not None else None
         return _Token(
-            self.time_s, copy.deepcopy(self._state), fruits, tuple(self._events), tuple(joints), occ
+            self.time_s,
+            copy.deepcopy(self._state),
+            fruits,
+            tuple(self._events),
+            tuple(joints),
+            occ,
+            tuple((leaf.pushed, tuple(p.getBasePositionAndOrientation(leaf.body)[0])) for leaf in self._leaves),
         )
 
     def restore_state(self, token: _Token) -> None:
@@ -1261,6 +1317,9 @@ class World:
         self._events = list(token.events)
         if self._occluder is not None:
             p.resetBasePositionAndOrientation(self._occluder, *(token.occluder or (PARK_XYZ, (0, 0, 0, 1))))
+        for leaf, (pushed, xyz) in zip(self._leaves, token.leaves):
+            leaf.pushed = pushed
+            p.resetBasePositionAndOrientation(leaf.body, list(xyz), list(leaf.home_quat))
         s = self._state
         p.resetBasePositionAndOrientation(
             self._robot, [s.x, s.y, 0.0], p.getQuaternionFromEuler([0, 0, s.yaw])

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from picker_core.kinematics import ArmGeometry, planar_ik
+from picker_world.urdf import bin_interior_bounds
 from picker_world.world import ATTACHED, DETACHED, DROPPED, GRASPED, IN_BIN, World
 
 ARM_RIGHT = np.array([0.4, -math.pi / 2, 1.2, -1.5, 0.3])  # palm to the robot's right, tool horizontal
@@ -129,12 +130,17 @@ def test_release_over_the_bin_lands_in_it_and_rides_along(world: World) -> None:
     events = run(world, 2.0)
     assert [e.kind for e in events] == ["fruit_released", "fruit_in_bin"]
     assert state(world).state == IN_BIN
+    x0, y0, _ = world.base_pose()
+    rel0 = np.asarray(state(world).position) - [x0, y0, 0.0]
+    lo, hi = bin_interior_bounds(0.30)
+    assert lo[0] <= rel0[0] <= hi[0] and lo[1] <= rel0[1] <= hi[1], "it rests inside the bin"
     world.set_base_twist(0.5, 0.0)
     run(world, 1.0)
     x, y, _ = world.base_pose()
     s = state(world)
-    assert s.state == IN_BIN
-    assert s.position[0] - x == pytest.approx(-0.154, abs=0.06), "the fruit moves with the chassis"
+    assert s.state == IN_BIN and x - x0 > 0.3
+    rel = np.asarray(s.position) - [x, y, 0.0]
+    assert rel == pytest.approx(rel0, abs=0.01), "the fruit moves with the chassis"
 
 
 def test_release_elsewhere_drops_the_fruit(world: World) -> None:

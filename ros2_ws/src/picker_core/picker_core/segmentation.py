@@ -160,6 +160,7 @@ class SegmentationParams:
     split_min_inside: float = 0.45  # ... of further fruit's (another group's fruit or a leaf may hide them) ...
     split_min_own: float = 0.1  # ... and not inside an earlier fruit (not a second fit of the same one)
     split_min_cover: float = 0.85  # the fruit found must cover this fraction of the blob's pixels
+    split_min_separation: float = 0.7  # least centre distance of two fruit / the larger radius
     split_min_radius_px: float = 6.0
     split_max_radius_ratio: float = 1.8  # radius of every further fruit within this factor of the first's
     # Where fruit outlines overlap the pixels go to the first found (the least occluded), unless a later one
@@ -749,6 +750,10 @@ def _suspicious_fit(
     return rms > params.split_min_fit_rms * r
 
 
+def _mean_radius(ell: Ellipse) -> float:
+    return float(np.sqrt(ell.semi_major * ell.semi_minor))
+
+
 def _thick(filled: NDArray[np.uint8], params: SegmentationParams) -> bool:
     """Whether the blob holds a disc of radius split_min_radius_px (thin shapes such as stems never split)."""
     dist = cv2.distanceTransform(np.pad(filled, 1), cv2.DIST_L2, 3)
@@ -769,14 +774,21 @@ def _circles_through(
     return np.stack([ux + a[:, 0], uy + a[:, 1], np.hypot(ux, uy)], axis=1)
 
 
-def fit_circle(points: NDArray[np.float64]) -> tuple[float, float, float] | None:
-    """Algebraic least-squares circle (Kasa) through (N, 2) points: (cx, cy, r), None if degenerate."""
+def fit_circle(
+    points: NDArray[np.float64], weights: NDArray[np.float64] | None = None
+) -> tuple[float, float, float] | None:
+    """Algebraic (optionally weighted) least-squares circle (Kasa) through (N, 2) points: (cx, cy, r), None
+    if degenerate."""
     if len(points) < 3:
         return None
     m = points.mean(axis=0)
     p = points - m
     a = np.column_stack([p, np.ones(len(p))])
-    sol, *_ = np.linalg.lstsq(a, (p**2).sum(axis=1), rcond=None)
+    b = (p**2).sum(axis=1)
+    if weights is not None:
+        sw = np.sqrt(weights)
+        a, b = a * sw[:, None], b * sw
+    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
     cx, cy = 0.5 * sol[0], 0.5 * sol[1]
     r2 = sol[2] + cx * cx + cy * cy
     if not np.isfinite(r2) or r2 <= 0:
@@ -857,15 +869,16 @@ def _refine_fruit(
     def tol(radius: float) -> float:  # circle inliers: slack for that elongation, at most twice the ellipse's
         return float(np.clip(params.split_hypothesis_frac * radius, params.split_inlier_px, 2 * params.split_inlier_px))
 
-    inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= tol(r)
-    for strict in (False, True):  # the second pass drops what is left of a neighbour's outline
-        fit = fit_circle(points[inl])
+    res = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r)
+    inl = res <= tol(r)
+    for strict in (False, True, True):  # then down-weight what is left of a neighbour's outline (Cauchy)
+        w = 1.0 / (1.0 + (res[inl] / params.split_inlier_px) ** 2) if strict else None
+        fit = fit_circle(points[inl], w)
         if fit is None:
             break
         cx, cy, r = fit
-        inl = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r) <= (
-            params.split_inlier_px if strict else tol(r)
-        )
+        res = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r)
+        inl = res <= (params.split_inlier_px if strict else tol(r))
     ell = Ellipse(cx, cy, r, r, 0.0)
     free = _arc_fraction(points[inl], cx, cy) * 360.0 >= params.split_ellipse_arc_deg
     if not free and shape is None:
@@ -928,6 +941,11 @@ def _ransac_fruit(
         expected = 8.0 * r * arc  # crack points per px of outline: 4 / pi on average
         if arc * 360.0 < params.split_min_arc_deg or n_in < params.split_min_density * expected:
             continue
+        if any(
+            np.hypot(ell.cx - t.cx, ell.cy - t.cy) < params.split_min_separation * max(r, _mean_radius(t))
+            for t in taken
+        ):
+            continue  # (nearly) concentric with a fruit already found: the same fruit fitted again
         samples = _disc_samples(ell)
         free = np.ones(len(samples), dtype=bool)
         for t in taken:

@@ -51,6 +51,9 @@ class StereoMatchParams:
     # of the fitted outline) are ranged from a partial outline: dropped (another stop sees them whole).
     drop_border_fruit: bool = True
     border_min_visibility: float = 0.9
+    # A fruit split from a cluster blob (segmentation cluster splitting) is not matched with an unsplit blob
+    # whose fitted ellipse is this elongated: that is the same cluster left whole in the other view.
+    cluster_max_axis_ratio: float = 1.3
 
     def __post_init__(self) -> None:
         if not 0 < self.min_disparity_px < self.max_disparity_px:
@@ -141,15 +144,28 @@ def _hue_diff(a: float, b: float) -> float:
     return min(d, 180.0 - d)
 
 
+def _whole_cluster(b: Blob, params: StereoMatchParams) -> bool:
+    """An unsplit blob elongated like several fruit side by side."""
+    e = b.ellipse
+    return b.cluster_size == 1 and e is not None and e.semi_major > params.cluster_max_axis_ratio * e.semi_minor
+
+
 def match_blobs(
     left: Sequence[Blob], right: Sequence[Blob], params: StereoMatchParams
 ) -> list[tuple[int, int, float]]:
-    """One-to-one (left index, right index, cost) pairs, greedy on increasing cost (ties by index)."""
+    """One-to-one (left index, right index, cost) pairs, greedy on increasing cost (ties by index).
+
+    Every blob is matched on its own, split cluster fruit too (each has its own centre, radius and hue);
+    only a split fruit and a cluster left whole in the other view are never paired."""
     cands: list[tuple[float, int, int]] = []
     for i, bl in enumerate(left):
         ul, vl = bl.center_uv
         rl = bl.radius_px
         for j, br in enumerate(right):
+            if (bl.cluster_size > 1 and _whole_cluster(br, params)) or (
+                br.cluster_size > 1 and _whole_cluster(bl, params)
+            ):
+                continue
             ur, vr = br.center_uv
             rr = br.radius_px
             tol = max(params.epipolar_tol_px, params.epipolar_tol_frac * max(rl, rr))
