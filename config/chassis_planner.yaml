@@ -34,7 +34,7 @@
     stereo_sigma_1m: 0.01
     fixed_sigma_1m: 0.02
     min_confidence: 0.05
-    min_observations: 2            # a single (possibly mismatched) stereo detection never becomes a pick
+    min_observations: 1            # one capture per survey view: 2 would need a fruit seen from two stops
     reach_check: true
     control_rate_hz: 20.0
     status_rate_hz: 2.0
