@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from picker_core.robot_config import RobotConfigError
+
 
 class WorldError(RuntimeError):
     """Base class of the world's errors."""
 
 
-class WorldConfigError(WorldError, ValueError):
+class WorldConfigError(WorldError, RobotConfigError):
     """A robot or scenario configuration is missing, malformed, or names an unknown key or scenario.
 
     `key` is the dotted path of the offending key (e.g. "greenhouse_tomato.params.aisle_lenght") or the
@@ -15,8 +17,7 @@ class WorldConfigError(WorldError, ValueError):
     """
 
     def __init__(self, key: str, message: str) -> None:
-        super().__init__(f"{key}: {message}")
-        self.key = key
+        RobotConfigError.__init__(self, key, message)  # RuntimeError precedes it in the MRO
 
 
 class WorldCommandError(WorldError, ValueError):

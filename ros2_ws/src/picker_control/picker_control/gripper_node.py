@@ -79,7 +79,7 @@ class GripperParams:
 
 def _robot_gripper_geometry(config_dir: str) -> tuple[float, float]:
     """(finger_travel, beam_trigger_distance) from robot.yaml (the single source of geometry)."""
-    from picker_world.robot_config import load_robot_config  # pure YAML reader, no simulator
+    from picker_core.robot_config import load_robot_config
 
     cfg = load_robot_config(config_dir or None)
     return cfg.gripper.finger_travel, cfg.gripper.beam_trigger_distance

@@ -127,7 +127,7 @@ def _yaw(q) -> float:  # noqa: ANN001 - geometry_msgs/Quaternion
 
 
 def _robot_yaml(config_dir: str) -> Path:
-    from picker_world.robot_config import default_config_dir  # pure path helper, no simulator
+    from picker_core.robot_config import default_config_dir
 
     return (Path(config_dir) if config_dir else default_config_dir()) / "robot.yaml"
 
@@ -205,7 +205,7 @@ class ChassisPlannerNode(Node):
         )
 
     def _check_robot_limits(self, p: PlannerParams) -> None:
-        from picker_world.robot_config import load_robot_config  # pure YAML reader
+        from picker_core.robot_config import load_robot_config
 
         chassis = load_robot_config(_robot_yaml(p.robot_config_dir).parent).chassis
         for name, mine, robot in (("max_speed", p.max_speed, chassis.max_linear_speed),

@@ -35,6 +35,7 @@ from picker_common.images import camera_info_from, numpy_to_image
 from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
 from picker_common.tf import TfPublisher, stamped
+from picker_core.robot_config import FINGER_JOINT_NAMES, JOINT_NAMES, RobotConfigError
 from picker_core.transforms import matrix_to_quaternion
 from picker_interfaces.msg import Event, Fruit, FruitArray
 from picker_world.bridge import (
@@ -48,8 +49,7 @@ from picker_world.bridge import (
     finite_vector,
 )
 from picker_world.bridge import plan_trajectory as make_plan
-from picker_world.errors import WorldCommandError, WorldConfigError
-from picker_world.robot_config import FINGER_JOINT_NAMES, JOINT_NAMES
+from picker_world.errors import WorldCommandError
 from picker_world.world import OPTICAL_FRAMES, World
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -164,7 +164,7 @@ class SimBridge(Node):
                 time_step=1.0 / c.physics_rate_hz,
                 overrides=overrides,
             )
-        except WorldConfigError as exc:
+        except RobotConfigError as exc:  # WorldConfigError (scenario) derives from it
             raise ParameterError(f"parameter 'scenario' ({c.scenario}): {exc}") from exc
         w = self.world
         self.get_logger().info(
