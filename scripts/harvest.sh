@@ -67,7 +67,7 @@ for kv in "${SET[@]+"${SET[@]}"}"; do OVR="${OVR:+$OVR, }$kv"; done
 # The planner gets the greenhouse layout (rows, not fruit) of the scenario.
 MAP=$(python -m picker_tools.scenario_map --scenario "$SCENARIO" --overrides "$OVR") || exit 2
 read -r -a MAP_ARGS <<< "$MAP"
-SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF")
+SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF" -p "global_cameras_on_demand:=true")
 [ -n "$OVR" ] && SIM_ARGS+=(-p "scenario_overrides:='$OVR'")
 echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLLER, global $GLOBAL, rtf $RTF, domain $ROS_DOMAIN_ID)"
 ./scripts/start_node.sh sim_bridge "${SIM_ARGS[@]}" > /dev/null

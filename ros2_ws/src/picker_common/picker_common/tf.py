@@ -1,7 +1,8 @@
 """/tf and /tf_static over the genuine tf2_msgs/TFMessage type (official or the identical compat build).
 
 `TfPublisher` sends moving links on /tf and accumulates static mounts in one latched /tf_static message
-(as tf2_ros' static broadcaster does). `TfListener` fills a pure `picker_core.transforms.TransformTree`.
+(as tf2_ros' static broadcaster does). `TfListener` fills a pure `picker_core.transforms.TransformBuffer`
+(history per moving edge, lookups at a stamp, like tf2's buffer).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from geometry_msgs.msg import Transform, TransformStamped
 from picker_core.transforms import (
     Matrix4,
     StampedTransform,
+    TransformBuffer,
     TransformTree,
     matrix_to_quaternion,
     quaternion_to_matrix,
@@ -65,10 +67,10 @@ class TfPublisher:
 
 
 class TfListener:
-    """Keeps the latest transform of every edge seen on /tf and /tf_static."""
+    """Buffers every edge seen on /tf (with history) and /tf_static."""
 
-    def __init__(self, node: Node, tree: TransformTree | None = None) -> None:
-        self.tree = tree if tree is not None else TransformTree()
+    def __init__(self, node: Node, buffer: TransformBuffer | None = None) -> None:
+        self.buffer = buffer if buffer is not None else TransformBuffer()
         self._log = node.get_logger()
         node.create_subscription(TFMessage, "/tf", lambda m: self._on(m, False), qos.TF)
         node.create_subscription(TFMessage, "/tf_static", lambda m: self._on(m, True), qos.LATCHED)
@@ -76,12 +78,18 @@ class TfListener:
     def _on(self, msg: TFMessage, static: bool) -> None:
         for t in msg.transforms:
             try:
-                self.tree.set(StampedTransform(t.header.frame_id, t.child_frame_id,
-                                               transform_to_matrix(t.transform),
-                                               Time.from_msg(t.header.stamp).nanoseconds * 1e-9, static))
+                self.buffer.set(StampedTransform(t.header.frame_id, t.child_frame_id,
+                                                 transform_to_matrix(t.transform),
+                                                 Time.from_msg(t.header.stamp).nanoseconds * 1e-9, static))
             except (ValueError, LookupError) as exc:
                 self._log.warning(f"dropping transform {t.header.frame_id}->{t.child_frame_id}: {exc}",
                                   throttle_duration_sec=5.0)
 
-    def lookup(self, target: str, source: str) -> Matrix4:
-        return self.tree.lookup(target, source)
+    @property
+    def tree(self) -> TransformTree:
+        """The latest transform of every edge."""
+        return self.buffer.latest
+
+    def lookup(self, target: str, source: str, stamp_s: float | None = None) -> Matrix4:
+        """target_T_source at `stamp_s` (s, e.g. an image's header stamp); None = latest."""
+        return self.buffer.lookup(target, source, stamp_s)

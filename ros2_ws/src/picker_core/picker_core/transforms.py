@@ -6,7 +6,9 @@ like geometry_msgs. Units: metres, radians.
 
 from __future__ import annotations
 
+import bisect
 import builtins
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -168,3 +170,84 @@ class TransformTree:
     def stamp_of(self, child: str) -> float | None:
         e = self._edges.get(child)
         return None if e is None else e.stamp_s
+
+
+def interpolate_transform(a: Matrix4, b: Matrix4, f: float) -> Matrix4:
+    """(1 - f) a + f b for rigid transforms: translation lerp, rotation slerp; f in [0, 1]."""
+    qa = np.asarray(matrix_to_quaternion(a[:3, :3]), dtype=float)
+    qb = np.asarray(matrix_to_quaternion(b[:3, :3]), dtype=float)
+    dot = float(qa @ qb)
+    if dot < 0.0:  # the shorter way round
+        qb, dot = -qb, -dot
+    if dot > 0.9995:
+        q = qa + f * (qb - qa)
+    else:
+        theta = math.acos(min(1.0, dot))
+        q = (math.sin((1.0 - f) * theta) * qa + math.sin(f * theta) * qb) / math.sin(theta)
+    q /= np.linalg.norm(q)
+    out = np.eye(4)
+    out[:3, :3] = quaternion_to_matrix(q)
+    out[:3, 3] = (1.0 - f) * a[:3, 3] + f * b[:3, 3]
+    return out
+
+
+class TransformBuffer:
+    """Transforms with history (like tf2's buffer): each moving edge keeps its last `history` samples and is
+    interpolated at the requested time; static edges hold one value. A time newer than an edge's newest
+    sample by at most `max_extrapolation_s` uses that sample (no extrapolation); older than its oldest or
+    newer beyond the tolerance raises TransformError."""
+
+    def __init__(self, history: int = 400, max_extrapolation_s: float = 0.05) -> None:
+        if history < 2:
+            raise ValueError(f"history must be >= 2 samples, got {history}")
+        self.history = history
+        self.max_extrapolation_s = max_extrapolation_s
+        self._static: dict[str, StampedTransform] = {}
+        self._moving: dict[str, list[StampedTransform]] = {}
+        self.latest = TransformTree()
+
+    def set(self, tf: StampedTransform) -> None:
+        self.latest.set(tf)  # validates
+        if tf.static:
+            self._static[tf.child] = tf
+            self._moving.pop(tf.child, None)
+            return
+        samples = self._moving.setdefault(tf.child, [])
+        if samples and tf.stamp_s < samples[-1].stamp_s:
+            samples.clear()  # time went backwards (sim reset, bag loop): start over
+        if samples and tf.stamp_s == samples[-1].stamp_s:
+            samples[-1] = tf
+        else:
+            samples.append(tf)
+        if len(samples) > self.history:
+            del samples[: len(samples) - self.history]
+
+    def _edge_at(self, child: str, t_s: float) -> StampedTransform:
+        samples = self._moving[child]
+        if t_s >= samples[-1].stamp_s:
+            if t_s - samples[-1].stamp_s > self.max_extrapolation_s:
+                raise TransformError(
+                    f"{samples[-1].parent!r} -> {child!r} at {t_s:.3f} s: newest sample {samples[-1].stamp_s:.3f} s"
+                )
+            return samples[-1]
+        if t_s < samples[0].stamp_s:
+            raise TransformError(
+                f"{samples[0].parent!r} -> {child!r} at {t_s:.3f} s: older than the buffer ({samples[0].stamp_s:.3f} s)"
+            )
+        times = [s.stamp_s for s in samples]
+        i = bisect.bisect_right(times, t_s)  # samples[i-1].stamp <= t < samples[i].stamp
+        a, b = samples[i - 1], samples[i]
+        f = (t_s - a.stamp_s) / (b.stamp_s - a.stamp_s)
+        return StampedTransform(a.parent, child, interpolate_transform(a.parent_T_child, b.parent_T_child, f),
+                                t_s, False)
+
+    def lookup(self, target: str, source: str, t_s: float | None = None) -> Matrix4:
+        """target_T_source at time t_s (s); None = the latest of every edge."""
+        if t_s is None:
+            return self.latest.lookup(target, source)
+        # Only the edges on the two chains are evaluated (others may be stale without harm).
+        needed = set(self.latest._chain(target)[:-1]) | set(self.latest._chain(source)[:-1])
+        tree = TransformTree()
+        for child in needed:
+            tree.set(self._static[child] if child in self._static else self._edge_at(child, t_s))
+        return tree.lookup(target, source)

@@ -135,7 +135,8 @@ class FixedDepthNode(Node):
             )
             return
         try:
-            base_T_cam = self.tf.lookup(self.cfg.base_frame, msg.header.frame_id)
+            stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            base_T_cam = self.tf.lookup(self.cfg.base_frame, msg.header.frame_id, stamp_s)
         except (TransformError, LookupError) as exc:
             log.warning(f"no transform for the fixed camera: {exc}", throttle_duration_sec=THROTTLE_S)
             return

@@ -230,7 +230,7 @@ class StereoRipenessNode(Node):
             log.warning(f"bad stereo image: {exc}", throttle_duration_sec=THROTTLE_S)
             return
         try:
-            base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id)
+            base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id, _stamp_ns(left_msg) * 1e-9)
         except (TransformError, LookupError) as exc:
             log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
             return

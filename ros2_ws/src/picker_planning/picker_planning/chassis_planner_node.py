@@ -10,6 +10,7 @@ Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_contro
             only, during surveys), planner/path (nav_msgs/Path, latched), planner/stop_point (PoseStamped,
             latched), planner/status (std_msgs/String with one JSON object, see HarvestManager.status()).
 Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
+Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 ACTIVE = (Phase.DRIVE, Phase.SURVEY, Phase.PICK)
 SOURCE_TOPICS = {"stereo": "global/stereo/fruits", "fixed": "global/fixed/fruits"}
+CAPTURE_SERVICES = {"stereo": "stereo/capture", "fixed": "fixed_camera/capture"}
 CODE_NAMES = {int(getattr(Pick.Goal, name)): name for name in PICK_CODES}
 
 
@@ -192,6 +194,9 @@ class ChassisPlannerNode(Node):
         for src in sources:
             self.create_subscription(FruitArray, SOURCE_TOPICS[src], self._fruit_callback(src), qos.STATE)
         self.pick_client = ActionClient(self, Pick, "arm/pick")
+        # Optional: a camera that renders on request (the simulator) gets a capture call per survey view; a
+        # streaming camera has no such service and the survey simply waits for its next frame.
+        self.capture_clients = {src: self.create_client(Trigger, CAPTURE_SERVICES[src]) for src in sources}
         self.create_service(Trigger, "planner/start", self._on_start)
         self.create_service(Trigger, "planner/stop", self._on_stop)
         self.create_timer(1.0 / p.control_rate_hz, self._on_control)
@@ -295,6 +300,10 @@ class ChassisPlannerNode(Node):
             self._cancel_goal()
         if cmd.pick is not None:
             self._send_goal(cmd.pick)
+        for src in cmd.capture:
+            client = self.capture_clients.get(src)
+            if client is not None and client.service_is_ready():
+                client.call_async(Trigger.Request())
         if cmd.stop_point != self._last_stop and cmd.stop_point is not None:
             self._publish_stop(cmd.stop_point)
         self._last_stop = cmd.stop_point

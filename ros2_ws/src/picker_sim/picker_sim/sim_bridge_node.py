@@ -10,9 +10,9 @@ real-time factor).
 Subscribes cmd_vel (TwistStamped, watchdog cmd_vel_timeout_s), arm_controller/commands (5 joint velocities,
 watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels),
 gripper/command (0 open .. 1 closed). Services sim/reset (Trigger; sim time restarts at 0), sim/pause
-(SetBool) and hand_camera/enable (SetBool). Bad input (NaN/inf, wrong size, unknown joints,
-non-increasing times) is rejected with a throttled warning and a `command_rejected` event; out-of-range
-values are clamped with a warning.
+(SetBool), hand_camera/enable (SetBool), stereo/capture and fixed_camera/capture (Trigger: one frame
+now). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected with a throttled
+warning and a `command_rejected` event; out-of-range values are clamped with a warning.
 """
 
 from __future__ import annotations
@@ -121,6 +121,14 @@ class SimBridgeParams:
     arm_command_timeout_s: float = field(
         default=0.2, metadata=param("arm velocity watchdog (s, sim)", range=(0.02, 10.0))
     )
+    global_cameras_on_demand: bool = field(
+        default=False,
+        metadata=param(
+            "stereo and fixed camera render only on a capture request (stereo/capture, fixed_camera/capture: "
+            "Trigger; one frame at the next tick), not at their periodic rates; false: periodic, and a request "
+            "adds a frame at once"
+        ),
+    )
     hand_camera_on_demand: bool = field(
         default=True,
         metadata=param(
@@ -225,6 +233,9 @@ class SimBridge(Node):
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.create_service(SetBool, "sim/pause", self.on_pause)
         self.create_service(SetBool, "hand_camera/enable", self.on_hand_camera_enable)
+        self.capture_requested: dict[str, bool] = {"stereo": False, "fixed_camera": False}
+        for key in self.capture_requested:
+            self.create_service(Trigger, f"{key}/capture", lambda req, res, k=key: self.on_capture(k, req, res))
 
         self.publish_static_tf()
         period = 0.001 if c.rtf == 0.0 else 1.0 / c.clock_rate_hz
@@ -333,6 +344,11 @@ class SimBridge(Node):
         response.success, response.message = True, "paused" if self.paused else "running"
         return response
 
+    def on_capture(self, key: str, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.capture_requested[key] = True
+        response.success, response.message = True, f"{key}: a frame at the next tick"
+        return response
+
     def on_hand_camera_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.hand_camera_enabled = bool(request.data)
         state = "enabled" if self.hand_camera_enabled else "disabled"
@@ -363,8 +379,10 @@ class SimBridge(Node):
             self.clock_pub.publish(Clock(clock=stamp))  # time stands still, but late joiners get it
         if self.gates["joint_states"].due(now):
             self.publish_joint_states(stamp)
-        if self.gates["tf"].due(now):
-            self.publish_tf_and_odom(stamp)
+        cam_due = {key: self.gates[key].due(now) for key in self.cam_pubs}
+        rendering = any(cam_due.values()) or any(self.capture_requested.values())
+        if self.gates["tf"].due(now) or rendering:
+            self.publish_tf_and_odom(stamp)  # also at every image tick: lookups at image stamps are exact
         if self.gates["photoelectric"].due(now):
             self.publish_beam(stamp)
         if self.gates["fruits"].due(now):
@@ -372,7 +390,14 @@ class SimBridge(Node):
         for ev in w.events():
             self.publish_event(ev.kind, ev.fruit_id, ev.detail, ev.time_s)
         for key, members in self.cam_pubs.items():
-            if self.gates[key].due(now):
+            due = cam_due[key]
+            on_demand = self.cfg.global_cameras_on_demand and key in self.capture_requested
+            if self.capture_requested.get(key, False):
+                self.capture_requested[key] = False
+                self.publish_cameras(key, members, stamp)
+            elif due and on_demand:
+                self.publish_camera_infos(members, stamp)  # models keep flowing between captures
+            elif due:
                 self.publish_cameras(key, members, stamp)
         if self.diag_gate.due(wall):
             self.publish_diagnostics(stamp)
@@ -494,6 +519,11 @@ class SimBridge(Node):
                 self.render_ms[key].append((time.perf_counter() - t0) * 1e3)
                 img_pub.publish(numpy_to_image(rgb, "rgb8", stamp, frame))
             info_pub.publish(camera_info_from(self.world.camera(name), frame, stamp))
+
+    def publish_camera_infos(self, members: list[tuple[str, Any, Any]], stamp: TimeMsg) -> None:
+        for name, _img_pub, info_pub in members:
+            if info_pub.get_subscription_count() > 0:
+                info_pub.publish(camera_info_from(self.world.camera(name), OPTICAL_FRAMES[name], stamp))
 
     def publish_diagnostics(self, stamp: TimeMsg) -> None:
         rtf = self.pacer.achieved_rtf()

@@ -145,6 +145,7 @@ class Command:
     pick: PickRequest | None = None  # send this goal now (emitted once)
     cancel_pick: bool = False  # cancel the outstanding goal now (emitted once)
     stop_point: Pose2D | None = None  # current drive target (map)
+    capture: tuple[str, ...] = ()  # global sources to trigger a frame from now (emitted once per view)
 
 
 @dataclass
@@ -195,6 +196,7 @@ class HarvestManager:
         self._pending: _Pending | None = None
         self._pick_blocked_until = 0.0
         self._emit_pick: PickRequest | None = None
+        self._emit_capture: tuple[str, ...] = ()
         self._survey: _Survey | None = None
         self._lift_command: float | None = None
         self._t_drive_start = 0.0
@@ -371,8 +373,9 @@ class HarvestManager:
                 continue
             break
         pick, self._emit_pick = self._emit_pick, None
+        capture, self._emit_capture = self._emit_capture, ()
         lift = self._lift_command if self.phase == Phase.SURVEY else None
-        return Command(self.phase, v, w, lift, pick, cancel, self._stop_pose())
+        return Command(self.phase, v, w, lift, pick, cancel, self._stop_pose(), capture)
 
     # ------------------------------------------------------------------ phases
     def _begin(self, t_s: float) -> None:
@@ -571,6 +574,7 @@ class HarvestManager:
         if sv.stage == "settle":
             if t_s - sv.t_stage >= (c.lift_settle_s if h is not None else 0.0):
                 sv.stage, sv.t_stage, sv.fresh_after = "capture", t_s, t_s
+                self._emit_capture = tuple(c.sources)
                 sv.got = set()
             return False
         # capture

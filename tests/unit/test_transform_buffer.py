@@ -1,0 +1,63 @@
+"""TransformBuffer: lookups at a stamp interpolate moving edges (translation lerp, rotation slerp), static
+edges are timeless, and times outside the buffered window are refused rather than guessed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from picker_core.transforms import StampedTransform, TransformBuffer, TransformError, make_transform, rpy_to_matrix
+
+
+def _lift(z: float, t: float) -> StampedTransform:
+    return StampedTransform("base_link", "lift_link", make_transform((0.0, 0.0, z), np.eye(3)), t, False)
+
+
+def _yaw(a: float, t: float) -> StampedTransform:
+    return StampedTransform("lift_link", "waist_link", make_transform((0.1, 0, 0), rpy_to_matrix(0, 0, a)), t, False)
+
+
+@pytest.fixture
+def buf() -> TransformBuffer:
+    b = TransformBuffer(history=10, max_extrapolation_s=0.05)
+    b.set(StampedTransform("lift_link", "cam", make_transform((0.2, 0.0, 0.0), np.eye(3)), 0.0, True))
+    for k in range(5):  # the lift rises 0.1 m per 0.1 s; the waist turns 0.2 rad per 0.1 s
+        b.set(_lift(0.1 * k, 0.1 * k))
+        b.set(_yaw(0.2 * k, 0.1 * k))
+    return b
+
+
+def test_interpolates_between_samples(buf: TransformBuffer) -> None:
+    t = buf.lookup("base_link", "cam", 0.25)
+    assert t[:3, 3] == pytest.approx([0.2, 0.0, 0.25])
+    w = buf.lookup("lift_link", "waist_link", 0.25)
+    assert math.atan2(w[1, 0], w[0, 0]) == pytest.approx(0.5)
+    assert w[:3, :3] @ w[:3, :3].T == pytest.approx(np.eye(3))
+
+
+def test_latest_and_short_extrapolation(buf: TransformBuffer) -> None:
+    assert buf.lookup("base_link", "cam")[2, 3] == pytest.approx(0.4)
+    assert buf.lookup("base_link", "cam", 0.43)[2, 3] == pytest.approx(0.4)  # newest sample, not extrapolated
+    with pytest.raises(TransformError, match="newest sample"):
+        buf.lookup("base_link", "cam", 0.5)
+    with pytest.raises(TransformError, match="older than the buffer"):
+        buf.lookup("base_link", "cam", -0.1)
+
+
+def test_history_is_bounded_and_time_going_back_restarts(buf: TransformBuffer) -> None:
+    for k in range(5, 20):
+        buf.set(_lift(0.1 * k, 0.1 * k))
+    with pytest.raises(TransformError):
+        buf.lookup("base_link", "cam", 0.3)  # dropped from the 10-sample history
+    buf.set(_lift(0.0, 0.0))  # sim reset
+    assert buf.lookup("base_link", "cam", 0.0)[2, 3] == pytest.approx(0.0)
+
+
+def test_only_the_edges_on_the_chain_matter(buf: TransformBuffer) -> None:
+    # The waist edge is stale at t = 1.0 but not needed between base_link and the camera.
+    for k in range(5, 11):
+        buf.set(_lift(0.1 * k, 0.1 * k))
+    assert buf.lookup("base_link", "cam", 1.0)[2, 3] == pytest.approx(1.0)
+    with pytest.raises(TransformError):
+        buf.lookup("base_link", "waist_link", 1.0)
