@@ -61,3 +61,12 @@ def test_only_the_edges_on_the_chain_matter(buf: TransformBuffer) -> None:
     assert buf.lookup("base_link", "cam", 1.0)[2, 3] == pytest.approx(1.0)
     with pytest.raises(TransformError):
         buf.lookup("base_link", "waist_link", 1.0)
+
+
+def test_edges_above_the_common_ancestor_are_not_needed(buf: TransformBuffer) -> None:
+    buf.set(StampedTransform("odom", "base_link", np.eye(4), 0.0, False))  # stale parent of base_link
+    for k in range(5, 11):
+        buf.set(_lift(0.1 * k, 0.1 * k))
+    assert buf.lookup("base_link", "cam", 1.0)[2, 3] == pytest.approx(1.0)
+    with pytest.raises(TransformError):
+        buf.lookup("odom", "cam", 1.0)

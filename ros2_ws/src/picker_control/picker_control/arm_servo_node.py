@@ -91,8 +91,13 @@ class ArmServoParams:
         default=0.10,
         metadata=param("fruit distance ahead of the palm after pre-positioning (m)", range=(0.06, 0.3)),
     )
+    pre_standoff_preferred_m: float = field(
+        default=0.13,
+        metadata=param("pre-positioning distance tried first (wider hand view; pre_standoff_m if out of reach)",
+                       range=(0.06, 0.3)),
+    )
     trajectory_speed_fraction: float = field(
-        default=0.5, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
+        default=0.8, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
     )
     grasp_timeout_s: float = field(
         default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0))
@@ -136,7 +141,11 @@ class ArmServoNode(Node):
             raise ParameterError(str(exc)) from exc
         self.period = 1.0 / self.cfg.control_rate_hz
         self.seq_params = SequencerParams(
-            pick=PickParams(pre_standoff_m=self.cfg.pre_standoff_m, bin_xy=(self.cfg.bin_x, self.cfg.bin_y)),
+            pick=PickParams(
+                pre_standoff_m=self.cfg.pre_standoff_m,
+                pre_standoff_preferred_m=self.cfg.pre_standoff_preferred_m,
+                bin_xy=(self.cfg.bin_x, self.cfg.bin_y),
+            ),
             loop=LoopParams(
                 camera_timeout_s=self.cfg.camera_timeout_s,
                 lost_timeout_s=self.cfg.lost_timeout_s,

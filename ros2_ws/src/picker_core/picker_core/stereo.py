@@ -54,6 +54,16 @@ class StereoMatchParams:
     # A fruit split from a cluster blob (segmentation cluster splitting) is not matched with an unsplit blob
     # whose fitted ellipse is this elongated: that is the same cluster left whole in the other view.
     cluster_max_axis_ratio: float = 1.3
+    # Occlusion-robust disparity: each view's cone is placed on the other view's kept edge points by a 1-D
+    # disparity search (trimmed-mean cost); fruit whose two alignments disagree by more than align_tol_px
+    # are dropped (view-dependent occlusion biased one of the fits). align_tol_px <= 0 disables this.
+    align_tol_px: float = 1.5
+    align_search_px: float = 8.0  # half-width of the search around the independent-fit disparity
+    align_step_px: float = 0.25
+    align_keep_frac: float = 0.6  # fraction of edge points (smallest residuals) in the search cost
+    align_inlier_px: float = 1.0  # least inlier band (px) of the sub-pixel least-squares refinement
+    align_iterations: int = 4
+    min_edge_points: int = 12  # fewer kept outline points in either view: not ranged
 
     def __post_init__(self) -> None:
         if not 0 < self.min_disparity_px < self.max_disparity_px:
@@ -201,6 +211,86 @@ def _cone_or_none(blob: Blob, cam_fit: StereoCamera, left: bool, min_cov: float)
     return cone if cone.arc_coverage >= min_cov else None
 
 
+@dataclass(frozen=True)
+class _Alignment:
+    disparity_px: float
+    centre_left: NDArray[np.float64]  # sphere centre in the left optical frame (m)
+    rms_px: float  # of the inlier residuals
+
+
+def align_cone(
+    cone: ViewCone,
+    source_left: bool,
+    target_edge_uv: NDArray[np.float64],
+    stereo: StereoCamera,
+    d0: float,
+    params: StereoMatchParams,
+) -> _Alignment | None:
+    """Disparity placing one view's fitted sphere on the other view's edge points (robust 1-D search).
+
+    The cone (axis, half-angle) fixes the sphere up to its range; each disparity d gives z = fx*B/d and so
+    the sphere, whose silhouette in the other camera is compared with the target edge rays (angular
+    residual * fx, px). Grid search on a trimmed-mean cost, then least squares on the inliers."""
+    cam = stereo.right if source_left else stereo.left
+    rays = cam.ray(np.asarray(target_edge_uv, dtype=float).reshape(-1, 2))
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    n = len(rays)
+    if n == 0 or cone.axis[2] <= 0:
+        return None
+    fb = stereo.left.fx * stereo.baseline_m
+    shift = np.array([-stereo.baseline_m if source_left else stereo.baseline_m, 0.0, 0.0])
+    sin_a = float(np.sin(cone.half_angle_rad))
+    fx = stereo.left.fx
+
+    def centres(d: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        rho = fb / d / cone.axis[2]
+        return rho[:, None] * cone.axis[None, :], rho * sin_a
+
+    def resid(d: NDArray[np.float64]) -> NDArray[np.float64]:
+        c_src, radius = centres(d)
+        c = c_src + shift
+        dist = np.linalg.norm(c, axis=1)
+        ang = np.arccos(np.clip((c @ rays.T) / dist[:, None], -1.0, 1.0))
+        alpha = np.arcsin(np.clip(radius / dist, 0.0, 1.0))
+        return (ang - alpha[:, None]) * fx
+
+    w = params.align_search_px
+    grid = d0 + np.arange(-w, w + 0.5 * params.align_step_px, params.align_step_px)
+    grid = grid[grid >= params.min_disparity_px]
+    if len(grid) == 0:
+        return None
+    k = max(1, int(np.ceil(params.align_keep_frac * n)))
+    a = np.sort(np.abs(resid(grid)), axis=1)[:, :k]
+    cost = a.mean(axis=1)
+    best = int(np.argmin(cost))
+    d = float(grid[best])
+    band = max(params.align_inlier_px, 2.0 * float(np.sqrt(np.mean(a[best] ** 2))))
+    h = 0.01
+    r0 = resid(np.array([d]))[0]
+    for _ in range(params.align_iterations):
+        rr = resid(np.array([d - h, d, d + h]))
+        r0 = rr[1]
+        inl = np.abs(r0) <= band
+        if not np.any(inl):
+            return None
+        jac = (rr[2] - rr[0])[inl] / (2.0 * h)
+        jj = float(jac @ jac)
+        if jj <= 1e-12:
+            break
+        step = float(np.clip(-(jac @ r0[inl]) / jj, -1.0, 1.0))
+        d += step
+        if abs(step) < 1e-4:
+            break
+    if not np.isfinite(d) or d < params.min_disparity_px:
+        return None
+    r0 = resid(np.array([d]))[0]
+    inl = np.abs(r0) <= band
+    rms = float(np.sqrt(np.mean(r0[inl] ** 2))) if np.any(inl) else float("inf")
+    c_src = centres(np.array([d]))[0][0]
+    c_left = c_src if source_left else c_src - shift
+    return _Alignment(d, c_left, rms)
+
+
 def range_pair(
     bl: Blob,
     br: Blob,
@@ -209,6 +299,8 @@ def range_pair(
     correction: RangeCorrection,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, tuple[float, float], bool] | None:
     """(corrected point, raw point, diameter m, disparity px, uv_left, used_cone) or None if not rangeable."""
+    if min(len(bl.edge_uv), len(br.edge_uv)) < params.min_edge_points:
+        return None
     cl = _cone_or_none(bl, stereo, True, params.min_arc_coverage)
     cr = _cone_or_none(br, stereo, False, params.min_arc_coverage)
     used_cone = cl is not None and cr is not None
@@ -222,6 +314,15 @@ def range_pair(
         return None
     v = 0.5 * (vl + vr)
     raw = stereo.triangulate(np.array([[ul, v]]), np.array([d]))[0]
+    if cl is not None and cr is not None and params.align_tol_px > 0:
+        # View-dependent occlusion: cross-check the disparity by placing each view's sphere on the other.
+        a_lr = align_cone(cl, True, br.edge_uv, stereo, float(d), params)
+        a_rl = align_cone(cr, False, bl.edge_uv, stereo, float(d), params)
+        if a_lr is None or a_rl is None or abs(a_lr.disparity_px - a_rl.disparity_px) > params.align_tol_px:
+            return None
+        raw = 0.5 * (a_lr.centre_left + a_rl.centre_left)
+        d = stereo.left.fx * stereo.baseline_m / float(raw[2])
+        ul, vl = (float(x) for x in stereo.left.project(raw.reshape(1, 3))[0])
     corrected = correction.apply(raw)[0]
     if not np.all(np.isfinite(corrected)) or corrected[2] <= 0:
         return None

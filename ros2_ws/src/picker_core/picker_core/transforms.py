@@ -245,8 +245,13 @@ class TransformBuffer:
         """target_T_source at time t_s (s); None = the latest of every edge."""
         if t_s is None:
             return self.latest.lookup(target, source)
-        # Only the edges on the two chains are evaluated (others may be stale without harm).
-        needed = set(self.latest._chain(target)[:-1]) | set(self.latest._chain(source)[:-1])
+        # Only the edges between the two frames and their common ancestor are evaluated (others, e.g. a
+        # slow map -> odom, may be stale without harm).
+        ct, cs = self.latest._chain(target), self.latest._chain(source)
+        common = next((f for f in cs if f in set(ct)), None)
+        if common is None:
+            return self.latest.lookup(target, source)  # raises with the known frames
+        needed = set(ct[: ct.index(common)]) | set(cs[: cs.index(common)])
         tree = TransformTree()
         for child in needed:
             tree.set(self._static[child] if child in self._static else self._edge_at(child, t_s))

@@ -28,7 +28,9 @@ from picker_core.silhouette import SilhouetteFitError, fit_view_cone
 class HandFeatureParams:
     segmentation: SegmentationParams = field(default_factory=SegmentationParams)
     stages: tuple[int, ...] = (RIPE, TURNING)  # blobs of these stages can be the target
-    gate_px: float = 90.0  # a blob farther than this from the tracked/predicted position is not the target
+    # A blob farther than this from the tracked/predicted position is not the target (130 px: a 5 cm global
+    # error seen from the preferred pre-position).
+    gate_px: float = 130.0
     min_arc_coverage: float = 0.2  # fraction of the outline needed for the cone fit
 
 

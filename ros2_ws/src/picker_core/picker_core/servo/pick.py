@@ -37,6 +37,9 @@ class PickParams:
     """Distances in m, angles in rad."""
 
     pre_standoff_m: float = 0.10
+    # Tried first: from farther back the hand camera still sees a fruit whose global estimate is 5 cm off
+    # (measured: 100 % vs 10 % found at the pre-position); pre_standoff_m where it is out of reach.
+    pre_standoff_preferred_m: float = 0.13
     beam_distance_m: float = 0.01  # photoelectric trigger distance (Shi l = 1 cm)
     default_diameter_m: float = 0.07  # when the goal carries no diameter
     detach_pull_m: float = 0.07
@@ -59,8 +62,15 @@ def contact_standoff(diameter_m: float, params: PickParams) -> float:
 def plan_for_target(
     geom: ArmGeometry, target_base: ArrayLike, diameter_m: float, params: PickParams
 ) -> PickPlan:
-    """Pre-position and contact both reachable at one lift; raises UnreachableError with the reason."""
-    return plan_pick(geom, target_base, [params.pre_standoff_m, contact_standoff(diameter_m, params)])
+    """Pre-position and contact both reachable at one lift (the preferred, farther pre-position first);
+    raises UnreachableError with the reason."""
+    contact = contact_standoff(diameter_m, params)
+    if params.pre_standoff_preferred_m > params.pre_standoff_m:
+        try:
+            return plan_pick(geom, target_base, [params.pre_standoff_preferred_m, contact])
+        except UnreachableError:
+            pass
+    return plan_pick(geom, target_base, [params.pre_standoff_m, contact])
 
 
 def side_of(geom: ArmGeometry, target_base: ArrayLike) -> float:
