@@ -18,7 +18,7 @@
     window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
     lateral_slack_m: 0.03
     lift_tolerance_m: 0.01
-    lift_settle_s: 0.3
+    lift_settle_s: 0.1            # the lift stops without oscillation (kinematic in the simulator)
     lift_timeout_s: 6.0
     survey_timeout_s: 4.0
     odom_timeout_s: 0.5

@@ -287,7 +287,7 @@ def align_cone(
     inl = np.abs(r0) <= band
     rms = float(np.sqrt(np.mean(r0[inl] ** 2))) if np.any(inl) else float("inf")
     c_src = centres(np.array([d]))[0][0]
-    c_left = c_src if source_left else c_src - shift
+    c_left = c_src if source_left else c_src + shift
     return _Alignment(d, c_left, rms)
 
 
