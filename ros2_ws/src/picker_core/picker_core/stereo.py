@@ -15,7 +15,7 @@ Only pixels enter: nothing here knows the simulator. Units: metres, pixels. No r
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from picker_core.camera import StereoCamera
 from picker_core.segmentation import Blob, Segmentation, SegmentationParams, segment
-from picker_core.silhouette import SilhouetteFitError, ViewCone, fit_view_cone
+from picker_core.silhouette import Ellipse, SilhouetteFitError, ViewCone, fit_view_cone, sphere_image_ellipse
 from picker_core.transforms import Matrix4, apply
 
 
@@ -57,12 +57,14 @@ class StereoMatchParams:
     # Occlusion-robust disparity: each view's cone is placed on the other view's kept edge points by a 1-D
     # disparity search (trimmed-mean cost); fruit whose two alignments disagree by more than align_tol_px
     # are dropped (view-dependent occlusion biased one of the fits). align_tol_px <= 0 disables this.
-    align_tol_px: float = 1.5
+    align_tol_px: float = 1.0
     align_search_px: float = 8.0  # half-width of the search around the independent-fit disparity
     align_step_px: float = 0.25
     align_keep_frac: float = 0.6  # fraction of edge points (smallest residuals) in the search cost
     align_inlier_px: float = 1.0  # least inlier band (px) of the sub-pixel least-squares refinement
     align_iterations: int = 4
+    align_band_mads: float = 3.0  # refinement inliers: |residual| within this many robust sigmas
+    min_shared_flank: float = 0.3  # least coverage of one outline flank (left or right) seen in both views
     min_edge_points: int = 12  # fewer kept outline points in either view: not ranged
 
     def __post_init__(self) -> None:
@@ -211,84 +213,104 @@ def _cone_or_none(blob: Blob, cam_fit: StereoCamera, left: bool, min_cov: float)
     return cone if cone.arc_coverage >= min_cov else None
 
 
-@dataclass(frozen=True)
-class _Alignment:
-    disparity_px: float
-    centre_left: NDArray[np.float64]  # sphere centre in the left optical frame (m)
-    rms_px: float  # of the inlier residuals
+def _search_shift(
+    resid: Callable[[NDArray[np.float64]], NDArray[np.float64]], d0: float, params: StereoMatchParams
+) -> tuple[float, float] | None:
+    """(disparity, inlier rms px) minimising the residuals resid(d) -> (G, N) px of a 1-D shift model.
 
-
-def align_cone(
-    cone: ViewCone,
-    source_left: bool,
-    target_edge_uv: NDArray[np.float64],
-    stereo: StereoCamera,
-    d0: float,
-    params: StereoMatchParams,
-) -> _Alignment | None:
-    """Disparity placing one view's fitted sphere on the other view's edge points (robust 1-D search).
-
-    The cone (axis, half-angle) fixes the sphere up to its range; each disparity d gives z = fx*B/d and so
-    the sphere, whose silhouette in the other camera is compared with the target edge rays (angular
-    residual * fx, px). Grid search on a trimmed-mean cost, then least squares on the inliers."""
-    cam = stereo.right if source_left else stereo.left
-    rays = cam.ray(np.asarray(target_edge_uv, dtype=float).reshape(-1, 2))
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    n = len(rays)
-    if n == 0 or cone.axis[2] <= 0:
-        return None
-    fb = stereo.left.fx * stereo.baseline_m
-    shift = np.array([-stereo.baseline_m if source_left else stereo.baseline_m, 0.0, 0.0])
-    sin_a = float(np.sin(cone.half_angle_rad))
-    fx = stereo.left.fx
-
-    def centres(d: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        rho = fb / d / cone.axis[2]
-        return rho[:, None] * cone.axis[None, :], rho * sin_a
-
-    def resid(d: NDArray[np.float64]) -> NDArray[np.float64]:
-        c_src, radius = centres(d)
-        c = c_src + shift
-        dist = np.linalg.norm(c, axis=1)
-        ang = np.arccos(np.clip((c @ rays.T) / dist[:, None], -1.0, 1.0))
-        alpha = np.arcsin(np.clip(radius / dist, 0.0, 1.0))
-        return (ang - alpha[:, None]) * fx
-
+    Grid search on a trimmed mean of |residual| around d0, then Gauss-Newton on the inliers (band of
+    align_band_mads robust sigmas, at least align_inlier_px), at most align_iterations steps."""
     w = params.align_search_px
     grid = d0 + np.arange(-w, w + 0.5 * params.align_step_px, params.align_step_px)
     grid = grid[grid >= params.min_disparity_px]
     if len(grid) == 0:
         return None
-    k = max(1, int(np.ceil(params.align_keep_frac * n)))
-    a = np.sort(np.abs(resid(grid)), axis=1)[:, :k]
-    cost = a.mean(axis=1)
-    best = int(np.argmin(cost))
-    d = float(grid[best])
-    band = max(params.align_inlier_px, 2.0 * float(np.sqrt(np.mean(a[best] ** 2))))
+    a = np.sort(np.abs(resid(grid)), axis=1)
+    k = max(1, int(np.ceil(params.align_keep_frac * a.shape[1])))
+    d = float(grid[int(np.argmin(a[:, :k].mean(axis=1)))])
     h = 0.01
-    r0 = resid(np.array([d]))[0]
+    band = params.align_inlier_px
     for _ in range(params.align_iterations):
         rr = resid(np.array([d - h, d, d + h]))
-        r0 = rr[1]
-        inl = np.abs(r0) <= band
-        if not np.any(inl):
-            return None
+        band = max(params.align_inlier_px, params.align_band_mads * 1.4826 * float(np.median(np.abs(rr[1]))))
+        inl = np.abs(rr[1]) <= band
         jac = (rr[2] - rr[0])[inl] / (2.0 * h)
         jj = float(jac @ jac)
         if jj <= 1e-12:
             break
-        step = float(np.clip(-(jac @ r0[inl]) / jj, -1.0, 1.0))
+        step = float(np.clip(-(jac @ rr[1][inl]) / jj, -1.0, 1.0))
         d += step
         if abs(step) < 1e-4:
             break
     if not np.isfinite(d) or d < params.min_disparity_px:
         return None
-    r0 = resid(np.array([d]))[0]
-    inl = np.abs(r0) <= band
-    rms = float(np.sqrt(np.mean(r0[inl] ** 2))) if np.any(inl) else float("inf")
-    c_src = centres(np.array([d]))[0][0]
-    c_left = c_src if source_left else c_src + shift
-    return _Alignment(d, c_left, rms)
+    r = resid(np.array([d]))[0]
+    r = r[np.abs(r) <= band]
+    return d, (float(np.sqrt(np.mean(r * r))) if len(r) else float("inf"))
+
+
+def ellipse_shift_residuals(
+    ellipse: Ellipse, edge_uv: NDArray[np.float64], shifts_u: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Sampson distances (G, N) px of the edge points moved by each u shift to the ellipse (> 0 outside)."""
+    ca, sa = np.cos(ellipse.angle_rad), np.sin(ellipse.angle_rad)
+    x = edge_uv[None, :, 0] + shifts_u[:, None] - ellipse.cx
+    y = np.broadcast_to(edge_uv[None, :, 1] - ellipse.cy, x.shape)
+    xr, yr = ca * x + sa * y, ca * y - sa * x
+    a2, b2 = ellipse.semi_major**2, max(ellipse.semi_minor, 1e-6) ** 2
+    f = xr * xr / a2 + yr * yr / b2 - 1.0
+    g = 2.0 * np.sqrt((xr / a2) ** 2 + (yr / b2) ** 2)
+    return np.asarray(f / np.maximum(g, 1e-9), dtype=float)
+
+
+def align_ellipses(
+    bl: Blob, br: Blob, d0: float, params: StereoMatchParams
+) -> tuple[float, float, float, float] | None:
+    """Occlusion-robust ellipse-centre disparity: (d left->right, rms, d right->left, rms) or None.
+
+    Each view's fitted ellipse (its occlusion-filtered outline model) is placed on the other view's kept
+    edge points by a 1-D search over the horizontal shift: occluders that differ between the views then
+    bias at most one of the two estimates, which the caller cross-checks."""
+    el, er = bl.ellipse, br.ellipse
+    if el is None or er is None or el.semi_minor <= 0 or er.semi_minor <= 0:
+        return None
+    pl = np.asarray(bl.edge_uv, dtype=float).reshape(-1, 2)
+    pr = np.asarray(br.edge_uv, dtype=float).reshape(-1, 2)
+    lr = _search_shift(lambda d: ellipse_shift_residuals(el, pr, d), d0, params)
+    rl = _search_shift(lambda d: ellipse_shift_residuals(er, pl, -d), d0, params)
+    if lr is None or rl is None:
+        return None
+    return lr[0], lr[1], rl[0], rl[1]
+
+
+def _flank_coverage(blob: Blob, bins: int = 9) -> tuple[float, float]:
+    """Fractions of the left and right flanks (within 45 deg of -u and +u around the ellipse centre) that
+    hold kept edge points: only flanks fix the horizontal position of an outline."""
+    e = blob.ellipse
+    if e is None or len(blob.edge_uv) == 0:
+        return 0.0, 0.0
+    phi = np.degrees(np.arctan2(blob.edge_uv[:, 1] - e.cy, blob.edge_uv[:, 0] - e.cx))
+    right = phi[np.abs(phi) < 45.0]
+    left = np.mod(phi[np.abs(phi) > 135.0], 360.0) - 180.0
+    return (
+        len(np.unique(np.floor((left + 45.0) / 90.0 * bins))) / bins,
+        len(np.unique(np.floor((right + 45.0) / 90.0 * bins))) / bins,
+    )
+
+
+def _perspective_offsets(
+    centre_left: NDArray[np.float64], radius_m: float, stereo: StereoCamera
+) -> tuple[float, float, float] | None:
+    """(du left, du right, dv left) px: sphere image-ellipse centre minus projected sphere centre."""
+    c_r = centre_left - np.array([stereo.baseline_m, 0.0, 0.0])
+    try:
+        el = sphere_image_ellipse(centre_left, radius_m, stereo.left)
+        er = sphere_image_ellipse(c_r, radius_m, stereo.right)
+    except SilhouetteFitError:
+        return None
+    ul, vl = stereo.left.project(centre_left.reshape(1, 3))[0]
+    ur = stereo.right.project(c_r.reshape(1, 3))[0][0]
+    return float(el.cx - ul), float(er.cx - ur), float(el.cy - vl)
 
 
 def range_pair(
@@ -314,15 +336,35 @@ def range_pair(
         return None
     v = 0.5 * (vl + vr)
     raw = stereo.triangulate(np.array([[ul, v]]), np.array([d]))[0]
-    if cl is not None and cr is not None and params.align_tol_px > 0:
-        # View-dependent occlusion: cross-check the disparity by placing each view's sphere on the other.
-        a_lr = align_cone(cl, True, br.edge_uv, stereo, float(d), params)
-        a_rl = align_cone(cr, False, bl.edge_uv, stereo, float(d), params)
-        if a_lr is None or a_rl is None or abs(a_lr.disparity_px - a_rl.disparity_px) > params.align_tol_px:
+    if params.min_shared_flank > 0:
+        # Disjoint visible flanks (e.g. a stem in front of different halves): the disparity would rest on
+        # the extrapolated outline width only.
+        fl, fr = _flank_coverage(bl), _flank_coverage(br)
+        if max(min(fl[0], fr[0]), min(fl[1], fr[1])) < params.min_shared_flank:
             return None
-        raw = 0.5 * (a_lr.centre_left + a_rl.centre_left)
-        d = stereo.left.fx * stereo.baseline_m / float(raw[2])
-        ul, vl = (float(x) for x in stereo.left.project(raw.reshape(1, 3))[0])
+    if params.align_tol_px > 0:
+        # View-dependent occlusion: each view's ellipse placed on the other view's outline, cross-checked.
+        al = align_ellipses(bl, br, float(d), params)
+        if al is None or abs(al[0] - al[2]) > params.align_tol_px:
+            return None
+        w_lr, w_rl = 1.0 / max(al[1], 0.05) ** 2, 1.0 / max(al[3], 0.05) ** 2
+        d_ell = (w_lr * al[0] + w_rl * al[2]) / (w_lr + w_rl)
+        el, er = bl.ellipse, br.ellipse
+        assert el is not None and er is not None
+        u_ell = (w_lr * el.cx + w_rl * (er.cx + al[2])) / (w_lr + w_rl)
+        v_ell = 0.5 * (el.cy + er.cy)
+        r_px = 0.5 * (bl.radius_px + br.radius_px)
+        # Ellipse centres are not the projected sphere centre (perspective): undo it, twice from the estimate.
+        ul, vl, d = u_ell, v_ell, d_ell
+        for _ in range(2):
+            raw = stereo.triangulate(np.array([[ul, vl]]), np.array([d]))[0]
+            off = _perspective_offsets(raw, float(np.linalg.norm(raw)) * r_px / np.hypot(stereo.left.fx, r_px), stereo)
+            if off is None:
+                return None
+            ul, vl, d = u_ell - off[0], v_ell - off[2], d_ell - (off[0] - off[1])
+        if d < params.min_disparity_px or d > params.max_disparity_px:
+            return None
+        raw = stereo.triangulate(np.array([[ul, vl]]), np.array([d]))[0]
     corrected = correction.apply(raw)[0]
     if not np.all(np.isfinite(corrected)) or corrected[2] <= 0:
         return None

@@ -48,7 +48,10 @@ class PickParams:
     # Release points over the bin (base_link x, |y|), used in turn so that fruit do not pile up under one
     # drop point; y takes the picked fruit's side (less waist travel). Slots the waist range cannot face
     # are clipped to its limit.
-    bin_slots_xy: tuple[tuple[float, float], ...] = ((-0.16, 0.10), (-0.27, 0.10), (-0.21, 0.035))
+    # Six per side, >= 7 cm apart, the first three far apart: two layers in the 15 cm bin hold 12 per side.
+    bin_slots_xy: tuple[tuple[float, float], ...] = (
+        (-0.155, 0.155), (-0.29, 0.155), (-0.22, 0.035), (-0.225, 0.12), (-0.155, 0.08), (-0.29, 0.06),
+    )
     store_min_palm_z_m: float = 0.60  # palm height over the bin (walls end at 0.45 m)
     home_shoulder_rad: float = math.radians(120.0)
     home_elbow_rad: float = math.radians(-120.0)
