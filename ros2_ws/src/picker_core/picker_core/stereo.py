@@ -7,7 +7,11 @@ z = fx*B/d, x = B*(u_l - cx)/d, y = B*(v - cy)/d (picker_core.camera.StereoCamer
 The pixel pair (u_l, u_r) is the projection of the sphere centre in each camera, found from the viewing
 cone of the visible silhouette (picker_core.silhouette): blob centroids or ellipse centres are biased by
 perspective (the silhouette is not centred on the projected centre) and by occlusion; the cone axis is
-neither. A residual range error model error(z) = a * z^b (Shi eq. 11) is fitted on the depth_sweep
+neither. Occluders hide different arcs in the two views (parallax), and a tomato is not a sphere, so
+independent fits can disagree by pixels: each view's fitted ellipse is therefore also placed on the other
+view's kept outline by a 1-D disparity search (align_ellipses); pairs whose two alignments disagree, or that
+share no visible flank, are dropped, and the aligned disparity replaces the cone one when they differ.
+A residual range error model error(z) = a * z^b (Shi eq. 11) is fitted on the depth_sweep
 scenario (picker_tools.calibrate_stereo_range) and subtracted.
 
 Only pixels enter: nothing here knows the simulator. Units: metres, pixels. No rclpy import.
@@ -59,11 +63,13 @@ class StereoMatchParams:
     # are dropped (view-dependent occlusion biased one of the fits). align_tol_px <= 0 disables this.
     align_tol_px: float = 1.0
     align_search_px: float = 8.0  # half-width of the search around the independent-fit disparity
-    align_step_px: float = 0.25
+    align_step_px: float = 0.5
     align_keep_frac: float = 0.6  # fraction of edge points (smallest residuals) in the search cost
     align_inlier_px: float = 1.0  # least inlier band (px) of the sub-pixel least-squares refinement
     align_iterations: int = 4
     align_band_mads: float = 3.0  # refinement inliers: |residual| within this many robust sigmas
+    align_keep_cone_px: float = 0.3  # the exact cone (sphere) disparity is kept when within this of the aligned one
+    align_perspective_px2: float = 2.5e-4  # both limits above are at least this times the radius^2 (px)
     min_shared_flank: float = 0.3  # least coverage of one outline flank (left or right) seen in both views
     min_edge_points: int = 12  # fewer kept outline points in either view: not ranged
 
@@ -225,8 +231,10 @@ def _search_shift(
     grid = grid[grid >= params.min_disparity_px]
     if len(grid) == 0:
         return None
-    a = np.sort(np.abs(resid(grid)), axis=1)
+    a = np.abs(resid(grid))
     k = max(1, int(np.ceil(params.align_keep_frac * a.shape[1])))
+    if k < a.shape[1]:
+        a = np.partition(a, k - 1, axis=1)
     d = float(grid[int(np.argmin(a[:, :k].mean(axis=1)))])
     h = 0.01
     band = params.align_inlier_px
@@ -254,9 +262,9 @@ def ellipse_shift_residuals(
 ) -> NDArray[np.float64]:
     """Sampson distances (G, N) px of the edge points moved by each u shift to the ellipse (> 0 outside)."""
     ca, sa = np.cos(ellipse.angle_rad), np.sin(ellipse.angle_rad)
-    x = edge_uv[None, :, 0] + shifts_u[:, None] - ellipse.cx
-    y = np.broadcast_to(edge_uv[None, :, 1] - ellipse.cy, x.shape)
-    xr, yr = ca * x + sa * y, ca * y - sa * x
+    x, y = edge_uv[:, 0] - ellipse.cx, edge_uv[:, 1] - ellipse.cy
+    xr = (ca * x + sa * y)[None, :] + ca * shifts_u[:, None]
+    yr = (ca * y - sa * x)[None, :] - sa * shifts_u[:, None]
     a2, b2 = ellipse.semi_major**2, max(ellipse.semi_minor, 1e-6) ** 2
     f = xr * xr / a2 + yr * yr / b2 - 1.0
     g = 2.0 * np.sqrt((xr / a2) ** 2 + (yr / b2) ** 2)
@@ -342,29 +350,33 @@ def range_pair(
         fl, fr = _flank_coverage(bl), _flank_coverage(br)
         if max(min(fl[0], fr[0]), min(fl[1], fr[1])) < params.min_shared_flank:
             return None
-    if params.align_tol_px > 0:
-        # View-dependent occlusion: each view's ellipse placed on the other view's outline, cross-checked.
+    if params.align_tol_px > 0 and not (bl.touches_border or br.touches_border):
+        # View-dependent occlusion: each view's ellipse placed on the other view's outline, cross-checked
+        # (border-cut outlines are left to drop_border_fruit). Views of near fruit differ in shape by
+        # perspective (~ radius^2): both limits grow with it.
+        r_px = 0.5 * (bl.radius_px + br.radius_px)
+        persp = params.align_perspective_px2 * r_px * r_px
         al = align_ellipses(bl, br, float(d), params)
-        if al is None or abs(al[0] - al[2]) > params.align_tol_px:
+        if al is None or abs(al[0] - al[2]) > max(params.align_tol_px, persp):
             return None
         w_lr, w_rl = 1.0 / max(al[1], 0.05) ** 2, 1.0 / max(al[3], 0.05) ** 2
         d_ell = (w_lr * al[0] + w_rl * al[2]) / (w_lr + w_rl)
         el, er = bl.ellipse, br.ellipse
-        assert el is not None and er is not None
+        if el is None or er is None:
+            return None
         u_ell = (w_lr * el.cx + w_rl * (er.cx + al[2])) / (w_lr + w_rl)
         v_ell = 0.5 * (el.cy + er.cy)
-        r_px = 0.5 * (bl.radius_px + br.radius_px)
-        # Ellipse centres are not the projected sphere centre (perspective): undo it, twice from the estimate.
-        ul, vl, d = u_ell, v_ell, d_ell
-        for _ in range(2):
-            raw = stereo.triangulate(np.array([[ul, vl]]), np.array([d]))[0]
-            off = _perspective_offsets(raw, float(np.linalg.norm(raw)) * r_px / np.hypot(stereo.left.fx, r_px), stereo)
-            if off is None:
-                return None
-            ul, vl, d = u_ell - off[0], v_ell - off[2], d_ell - (off[0] - off[1])
-        if d < params.min_disparity_px or d > params.max_disparity_px:
+        # Ellipse centres are not the projected sphere centre (perspective): undo it (second-order small).
+        p0 = stereo.triangulate(np.array([[u_ell, v_ell]]), np.array([d_ell]))[0]
+        off = _perspective_offsets(p0, float(np.linalg.norm(p0)) * r_px / np.hypot(stereo.left.fx, r_px), stereo)
+        if off is None:
             return None
-        raw = stereo.triangulate(np.array([[ul, vl]]), np.array([d]))[0]
+        d_al = d_ell - (off[0] - off[1])
+        if abs(d_al - d) > max(params.align_keep_cone_px, persp) or not used_cone:
+            ul, vl, d = u_ell - off[0], v_ell - off[2], d_al
+            if d < params.min_disparity_px or d > params.max_disparity_px:
+                return None
+            raw = stereo.triangulate(np.array([[ul, vl]]), np.array([d]))[0]
     corrected = correction.apply(raw)[0]
     if not np.all(np.isfinite(corrected)) or corrected[2] <= 0:
         return None

@@ -48,8 +48,9 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
     if args.aisle_length is not None:
         extra += ["--aisle-length", str(args.aisle_length)]
     res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller, "rtf_target": args.rtf}
-    res.update(_harvest(args.scenario, args.seed, args, extra))
-    if args.lab_hanger:
+    if not args.lab_hanger_only:
+        res.update(_harvest(args.scenario, args.seed, args, extra))
+    if args.lab_hanger or args.lab_hanger_only:
         per = []
         for k in range(5):
             r = _harvest("lab_hanger", args.seed + k, args, ["--set", f"arrangement={k}"])
@@ -68,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--aisle-length", type=float, default=None)
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
+    p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")
     return run("harvest", _body, p, argv)
 
 
