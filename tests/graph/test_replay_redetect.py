@@ -40,7 +40,19 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
             for _t, _ty, _n, d in iter_messages(BAG, ["/global/stereo/fruits"])
         )
     }
-    assert recorded, "the sample bag holds no live detections"
+    # The replayed node looks /tf up at each image's stamp: pairs older than the first recorded lift transform
+    # (the recorder discovered /tf a moment after the images) cannot be re-ranged and are left out.
+    from tf2_msgs.msg import TFMessage
+
+    lift_stamps = [
+        _stamp(t)
+        for _t, _ty, _n, d in iter_messages(BAG, ["/tf"])
+        for t in deserialize_message(d, TFMessage).transforms
+        if t.child_frame_id == "lift_link"
+    ]
+    assert lift_stamps, "the sample bag holds no lift transform"
+    recorded = {s: m for s, m in recorded.items() if s >= min(lift_stamps)}
+    assert len(recorded) >= 3, "fewer than 3 recorded pairs with /tf at their stamp"
     assert any(m.fruits for m in recorded.values()), "the sample bag's detections are all empty"
 
     got: dict[int, FruitArray] = {}
@@ -53,7 +65,10 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
                     "-p", f"topics:={','.join(INPUTS)}")  # fmt: skip
     wait_for(lambda: set(recorded) <= set(got) or not player.alive(), info.duration_ns / 1e9 + 90.0, node,
              "re-detections of every recorded stereo pair")  # fmt: skip
-    wait_for(lambda: set(recorded) <= set(got), 10.0, node, "the last re-detection")
+    try:
+        wait_for(lambda: set(recorded) <= set(got), 10.0, node, "the last re-detection")
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}: missing stamps {sorted(set(recorded) - set(got))}, got {sorted(got)}") from None
     for stamp, live in recorded.items():
         again = got[stamp]
         assert again.header.frame_id == live.header.frame_id

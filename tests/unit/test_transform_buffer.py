@@ -54,6 +54,12 @@ def test_history_is_bounded_and_time_going_back_restarts(buf: TransformBuffer) -
     assert buf.lookup("base_link", "cam", 0.0)[2, 3] == pytest.approx(0.0)
 
 
+def test_a_late_sample_is_inserted_in_order(buf: TransformBuffer) -> None:
+    buf.set(_lift(0.6, 0.6))
+    buf.set(_lift(0.5, 0.5))  # delivered after the newer one
+    assert buf.lookup("base_link", "cam", 0.55)[2, 3] == pytest.approx(0.55)
+
+
 def test_only_the_edges_on_the_chain_matter(buf: TransformBuffer) -> None:
     # The waist edge is stale at t = 1.0 but not needed between base_link and the camera.
     for k in range(5, 11):

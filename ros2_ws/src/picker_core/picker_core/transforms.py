@@ -197,6 +197,8 @@ class TransformBuffer:
     sample by at most `max_extrapolation_s` uses that sample (no extrapolation); older than its oldest or
     newer beyond the tolerance raises TransformError."""
 
+    RESET_JUMP_S = 1.0  # a sample this much older than the newest means time restarted
+
     def __init__(self, history: int = 400, max_extrapolation_s: float = 0.05) -> None:
         if history < 2:
             raise ValueError(f"history must be >= 2 samples, got {history}")
@@ -213,12 +215,14 @@ class TransformBuffer:
             self._moving.pop(tf.child, None)
             return
         samples = self._moving.setdefault(tf.child, [])
-        if samples and tf.stamp_s < samples[-1].stamp_s:
-            samples.clear()  # time went backwards (sim reset, bag loop): start over
-        if samples and tf.stamp_s == samples[-1].stamp_s:
-            samples[-1] = tf
+        if samples and tf.stamp_s < samples[-1].stamp_s - self.RESET_JUMP_S:
+            samples.clear()  # time went far back (sim reset, bag loop): start over
+        times = [x.stamp_s for x in samples]
+        i = bisect.bisect_left(times, tf.stamp_s)  # a late sample (out-of-order delivery) goes in its place
+        if i < len(samples) and samples[i].stamp_s == tf.stamp_s:
+            samples[i] = tf
         else:
-            samples.append(tf)
+            samples.insert(i, tf)
         if len(samples) > self.history:
             del samples[: len(samples) - self.history]
 

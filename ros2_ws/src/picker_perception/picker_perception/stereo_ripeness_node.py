@@ -35,6 +35,7 @@ from picker_core.stereo import (
 )
 from picker_core.transforms import TransformError
 from picker_interfaces.msg import FruitArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
@@ -56,6 +57,11 @@ class StereoRipenessParams(SegmentationNodeParams):
         default=0.002, metadata=param("left/right stamps closer than this form a pair (s)", range=(0.0, 0.1))
     )
     max_pending: int = field(default=4, metadata=param("unpaired images kept per side", range=(1, 30)))
+    tf_wait_s: float = field(
+        default=0.5,
+        metadata=param("how long a pair may wait for /tf at its stamp (wall s; tf2 message-filter style)",
+                       range=(0.0, 5.0)),
+    )
     max_rate_hz: float = field(
         default=10.0, metadata=param("process at most this many pairs per second (Hz)", range=(0.1, 100.0))
     )
@@ -138,6 +144,8 @@ class StereoRipenessNode(Node):
         self._ranger_key: tuple | None = None
         self._pending: dict[str, dict[int, Image]] = {"left": {}, "right": {}}
         self._last_processed = -np.inf
+        self._tf_wait: tuple[Image, Image, float] | None = None  # the newest pair waiting for its /tf
+        self.create_timer(0.02, self._retry_tf_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._latency_ms: deque[float] = deque(maxlen=100)
         self._last_report = time.monotonic()
         self.pub = self.create_publisher(FruitArray, "global/stereo/fruits", qos.STATE)
@@ -211,7 +219,13 @@ class StereoRipenessNode(Node):
 
     # ---- processing --------------------------------------------------------------------------------
 
-    def _process(self, left_msg: Image, right_msg: Image) -> None:
+    def _retry_tf_wait(self) -> None:
+        if self._tf_wait is not None:
+            left, right, first = self._tf_wait
+            self._tf_wait = None
+            self._process(left, right, first)
+
+    def _process(self, left_msg: Image, right_msg: Image, first_try_s: float | None = None) -> None:
         log = self.get_logger()
         ranger = self._stereo_ranger()
         if ranger is None:
@@ -224,15 +238,19 @@ class StereoRipenessNode(Node):
             )
             return
         try:
+            base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id, _stamp_ns(left_msg) * 1e-9)
+        except (TransformError, LookupError) as exc:
+            first = time.monotonic() if first_try_s is None else first_try_s
+            if time.monotonic() - first < self.cfg.tf_wait_s:
+                self._tf_wait = (left_msg, right_msg, first)  # /tf of this stamp may still be on its way
+                return
+            log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
+            return
+        try:
             left = image_to_rgb(left_msg)
             right = image_to_rgb(right_msg)
         except ImageEncodingError as exc:
             log.warning(f"bad stereo image: {exc}", throttle_duration_sec=THROTTLE_S)
-            return
-        try:
-            base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id, _stamp_ns(left_msg) * 1e-9)
-        except (TransformError, LookupError) as exc:
-            log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
             return
         t0 = time.perf_counter()
         try:
