@@ -425,3 +425,42 @@ def test_robot_inside_the_first_aisle_backs_up_to_its_start_without_turning() ->
     run(mgr, world, 400.0)
     assert mgr.phase == Phase.DONE and fruits[0].picked
     assert mgr.surveys >= 1 and max(abs(w) for w in w_seen) < 0.1  # no turn on the spot
+
+
+class OccludingStandIn(StandIn):
+    """Like StandIn, but a fruit is not detected while an unpicked fruit nearer to the camera lies on
+    (almost) the same line of sight — the forward-looking pair's view of a row of fruit."""
+
+    def detections(self) -> tuple[np.ndarray, list[int], list[float], list[float], list[float]]:
+        pts, stages, rp, cf, dm = super().detections()
+        cam = np.array([0.20, 0.0, 0.15 + self.lift])
+        rays = []
+        for f in self.fruits:
+            if not f.picked:
+                rel = self.base_T(f.p) - cam
+                rays.append((float(np.linalg.norm(rel)), rel / np.linalg.norm(rel)))
+        keep = []
+        for i, p in enumerate(pts):
+            rel = p - cam
+            d, u = float(np.linalg.norm(rel)), rel / np.linalg.norm(rel)
+            hidden = any(dn < d - 0.05 and math.acos(min(1.0, float(u @ un))) < 0.035 / dn for dn, un in rays)
+            if not hidden:
+                keep.append(i)
+        return pts[keep].reshape(-1, 3), [stages[i] for i in keep], [rp[i] for i in keep], \
+            [cf[i] for i in keep], [dm[i] for i in keep]
+
+
+def test_looking_back_after_picks_finds_the_fruit_the_picked_one_hid() -> None:
+    # Two ripe fruit nearly on one line of sight: the far one is hidden from the level survey view until the
+    # near one is picked; the robot drives back once after each pick stop and surveys again.
+    fruits = [TrueFruit("near", np.array([1.60, -0.40, 0.90]), True),
+              TrueFruit("far", np.array([1.75, -0.40, 0.90]), True)]
+    mgr, _ = single_aisle(look_back_m=0.75)
+    world = OccludingStandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=1)
+    out = run(mgr, world, 900.0)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    assert all(f.picked for f in fruits)
+    targets = [g for _s, g in out["arrivals"]]
+    backs = [b for a, b in zip(targets, targets[1:]) if b < a - 0.5]
+    assert backs, f"no look-back drive in {targets}"
+    assert len(backs) <= 2  # at most one per pick stop (max_look_backs = 1)

@@ -73,6 +73,9 @@ class PlannerParams:
         choices=("shi", "optimised")))
     survey_lifts: tuple[float, ...] = field(default=(0.35, 0.80, 1.20), metadata=param(
         "lift heights of a survey (m); the stereo camera is at 0.15 m + lift"))
+    look_back_m: float = field(default=0.0, metadata=param(
+        "after picks at a stop, drive back this far and survey again (hidden fruit); 0 = never", range=(0.0, 5.0)))
+    max_look_backs: int = field(default=1, metadata=param("look-backs per stop", range=(0, 10)))
     survey_spacing_m: float = field(default=0.75, metadata=param(
         "maximum travel between two surveys (m)", range=(0.05, 5.0)))
     max_observation_range_m: float = field(default=2.2, metadata=param(
@@ -158,6 +161,7 @@ class ChassisPlannerNode(Node):
                 box=PickBox(), lift_range=(geom.lower[0], geom.upper[0]), arm_base_in_base_link=arm_base,
                 survey_lifts=p.survey_lifts, sources=sources, lift_sources=("stereo",),
                 survey_spacing_m=p.survey_spacing_m, max_observation_range_m=p.max_observation_range_m,
+                look_back_m=p.look_back_m, max_look_backs=p.max_look_backs,
                 lateral_slack_m=p.lateral_slack_m, window_margin_m=p.window_margin_m,
                 lift_tolerance_m=p.lift_tolerance_m, lift_settle_s=p.lift_settle_s,
                 lift_timeout_s=p.lift_timeout_s, survey_timeout_s=p.survey_timeout_s,

@@ -65,6 +65,10 @@ class HarvestConfig:
     sources: tuple[str, ...] = ("stereo",)  # global sources to wait for (global_source)
     lift_sources: tuple[str, ...] = ("stereo",)  # sources whose camera rides on the lift platform
     survey_spacing_m: float = 0.75  # max travel between two surveys
+    # After fruit were picked at a stop, drive back this far and survey again: the forward-looking camera
+    # could not see fruit hidden behind the picked ones (0 = never). At most max_look_backs per stop.
+    look_back_m: float = 0.0
+    max_look_backs: int = 1
     max_observation_range_m: float = 2.2  # ignore detections farther ahead of the arm base (m)
     lateral_slack_m: float = 0.03  # accept fruit this far outside the box's |y| range (estimate error)
     # Plan windows on the pick box shrunk by this much in x at both ends, so that a fruit that Shi's rule
@@ -115,6 +119,9 @@ class HarvestConfig:
                 f"window_margin_m {self.window_margin_m} must be >= 0 and leave a window")
         if not self.survey_spacing_m > self.stop_tolerance_m:
             raise PlanningConfigError("survey_spacing_m must exceed stop_tolerance_m")
+        if not (math.isfinite(self.look_back_m) and 0.0 <= self.look_back_m <= 5.0) or self.max_look_backs < 0:
+            raise PlanningConfigError(
+                f"look_back_m must be in [0, 5] and max_look_backs >= 0, got {self.look_back_m}, {self.max_look_backs}")
         for name in ("max_observation_range_m", "lift_tolerance_m", "lift_timeout_s", "survey_timeout_s",
                      "odom_timeout_s", "pick_timeout_s", "server_retry_s", "drive_timeout_margin_s"):
             v = getattr(self, name)
@@ -197,6 +204,8 @@ class HarvestManager:
         self._pick_blocked_until = 0.0
         self._emit_pick: PickRequest | None = None
         self._emit_capture: tuple[str, ...] = ()
+        self._picked_since_survey = False
+        self._look_backs: dict[tuple[int, int], int] = {}  # (leg, stop s in cm) -> look-backs done
         self._survey: _Survey | None = None
         self._lift_command: float | None = None
         self._t_drive_start = 0.0
@@ -327,6 +336,7 @@ class HarvestManager:
         if code not in PICK_CODES:
             raise PlanningError(f"unknown pick result code {code!r}")
         self.attempts_log.append((t_s, fruit_id, code, message))
+        self._picked_since_survey = self._picked_since_survey or code == "OK"
         status = self.fruit_map.record_attempt(fruit_id, code == "OK", f"{code}: {message}",
                                                retryable=code in self.config.retry_codes)
         if status == TrackStatus.PENDING:
@@ -461,6 +471,16 @@ class HarvestManager:
         c = self.config
         s = leg.line.project(self._pose.x, self._pose.y).s
         end = leg.line.length
+        if c.look_back_m > 0 and self._picked_since_survey:
+            key = (self._leg, int(round(s * 100)))
+            back = max(0.0, s - c.look_back_m)
+            if self._look_backs.get(key, 0) < c.max_look_backs and back < s - c.stop_tolerance_m:
+                self._look_backs[key] = self._look_backs.get(key, 0) + 1
+                self._picked_since_survey = False
+                self._last_survey_s = None  # survey on arrival
+                self._start_drive(t_s, back, [])
+                self.message = f"looking back {s - back:.2f} m for fruit the picked ones hid"
+                return
         if self._last_survey_s is None or s >= self._last_survey_s + c.survey_spacing_m - c.stop_tolerance_m:
             self._start_survey(t_s)
             return
@@ -554,6 +574,7 @@ class HarvestManager:
         self._survey = _Survey(hs, t_stage=t_s)
         self._lift_command = hs[0]
         self.phase = Phase.SURVEY
+        self._picked_since_survey = False
         self.surveys += 1
         self.message = f"survey {self.surveys}: {len(hs)} view(s)"
 
