@@ -29,10 +29,12 @@ ROWS: list[tuple[str, str, str, str, str]] = [
     ("servo", "controllers.mehta_tsmc.within_bound_rate", "finite-time bound respected", "-", "1.0"),
     ("grasp", "success_rate", "pick-box vertices success", "0.915 (Shi Table 4)", ">= 0.98"),
     ("grasp", "false_closes", "false closes", "-", "0"),
+    ("grasp", "trials", "grasp trials behind the success figure", "400 (Shi, 8 x 50)", "400"),
     ("harvest", "success_rate", "greenhouse harvest success", "0.9245 (Shi)", ">= 0.97"),
     ("harvest", "mean_cycle_s", "mean cycle per fruit (s)", "20.06 (Shi)", "<= 8"),
     ("harvest", "unripe_picked", "unripe picked", "0 (Shi)", "0"),
-    ("sim", "rtf", "simulator real-time factor", "-", ">= 1.0"),
+    ("sim", "rtf", "simulator real-time factor, every camera rendering", "-", ">= 1.0"),
+    ("harvest", "rtf", "whole-graph achieved real-time factor (free-run)", "-", "-"),
     ("record", "lost_messages", "recorder lost messages", "-", "0"),
 ]
 BENCHES = ["sim", "stereo", "depth", "servo", "grasp", "harvest", "record"]
