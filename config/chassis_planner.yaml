@@ -14,8 +14,11 @@
     # three heights cover fruit at 0.30-1.60 m from 1.05 m to 1.8 m ahead of the arm base.
     survey_lifts: [0.35, 0.80, 1.20]
     survey_spacing_m: 0.75        # <= the depth of that reliably covered band
-    look_back_m: 0.75             # after picks at a stop, survey again from 0.75 m back: fruit hidden behind
-    max_look_backs: 1             # the picked ones become visible to the forward-looking pair
+    # After picks at a stop, survey again from look_back_m back (fruit hidden behind the picked ones). Off:
+    # on Shi's hanger 0.75 m raised the harvest from 15/20 to 19/20 red fruit, on the greenhouse (seed 0) it
+    # doubled the time per fruit (38.9 s vs 22.3 s) without a better success rate in that run.
+    look_back_m: 0.0
+    max_look_backs: 1
     max_observation_range_m: 2.2
     window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
     lateral_slack_m: 0.03

@@ -24,10 +24,8 @@ class DriveConfig:
     max_accel: float = 0.5  # m/s^2
     max_yaw_rate: float = 0.8  # rad/s
     max_yaw_accel: float = 2.0  # rad/s^2
-    # Braking is planned at half of max_accel and the final approach gain is modest: on 2 loaded cores the
-    # command stream can stall for 0.3 s (measured in the graph), and a late stop overshoots and reverses.
-    brake_fraction: float = 0.5  # plan braking at this fraction of max_accel (margin for latency)
-    k_stop: float = 2.0  # 1/s, final approach gain
+    brake_fraction: float = 0.8  # plan braking at this fraction of max_accel (margin for latency)
+    k_stop: float = 3.0  # 1/s, final approach gain
     min_speed: float = 0.03  # m/s, floor so the robot creeps the last millimetres
     k_lateral: float = 2.0  # rad/m: heading correction per metre of cross-track error
     k_heading: float = 2.0  # 1/s
