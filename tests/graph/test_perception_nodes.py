@@ -187,8 +187,9 @@ def test_stereo_node_skips_bad_input(node, launch, rendered: dict) -> None:
     bad: set[int] = set()
 
     def publish_bad() -> None:
-        # No camera_info yet (only the first pair: later ones find the camera model of the pairs before),
-        # then unsupported encodings and mismatched sizes in turn: none may give output.
+        # No camera_info (only the first pair, which the node may not even see before discovery: later ones
+        # would find the camera model of the pairs before), then unsupported encodings and mismatched sizes
+        # in turn: none may give output.
         k = 0 if not bad else 1 + len(bad) % 2
         if k == 0:
             bad.add(feeder.publish(info=False))
@@ -202,7 +203,6 @@ def test_stereo_node_skips_bad_input(node, launch, rendered: dict) -> None:
         publish_bad,
         lambda: (
             len(bad) >= 9 and "unsupported encodings" in proc.output() and "camera_info says" in proc.output()
-            and "waiting for stereo camera_info" in proc.output()
         ),
         40.0,
         "the node's warnings about bad input",
