@@ -59,7 +59,8 @@ class StereoRipenessParams(SegmentationNodeParams):
     max_pending: int = field(default=4, metadata=param("unpaired images kept per side", range=(1, 30)))
     tf_wait_s: float = field(
         default=0.5,
-        metadata=param("how long a pair may wait for /tf at its stamp (wall s; tf2 message-filter style)",
+        metadata=param("how long a pair may wait for /tf at its stamp (wall s; tf2 message-filter style), "
+                       "then the latest transform is used",
                        range=(0.0, 5.0)),
     )
     max_rate_hz: float = field(
@@ -244,8 +245,13 @@ class StereoRipenessNode(Node):
             if time.monotonic() - first < self.cfg.tf_wait_s:
                 self._tf_wait = (left_msg, right_msg, first)  # /tf of this stamp may still be on its way
                 return
-            log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
-            return
+            try:  # exact while the robot stands still (survey captures); better than losing the pair
+                base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id)
+            except (TransformError, LookupError):
+                log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
+                return
+            log.warning(f"no /tf at the pair's stamp ({exc}): using the latest transform",
+                        throttle_duration_sec=THROTTLE_S)
         try:
             left = image_to_rgb(left_msg)
             right = image_to_rgb(right_msg)
