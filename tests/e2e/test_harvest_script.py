@@ -55,8 +55,10 @@ def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     run = f"e2e_{os.getpid()}"
     env = ros_env(claim_domain(221, 232))
     env["PICKER_KEEP_DOMAIN"] = "1"
+    # Arrangement 1 (zig-zag): the straight row (0) is seen end-on by the forward-looking pair and is the
+    # benchmark's hard case (some runs detect none of it), not a pipeline check.
     cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", "lab_hanger", "--seed", "3", "--rtf", "0",
-           "--run", run, "--timeout", "420"]
+           "--set", "arrangement=1", "--run", run, "--timeout", "420"]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-4000:]
