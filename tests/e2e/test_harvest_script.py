@@ -56,8 +56,9 @@ def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     env = ros_env(claim_domain(221, 232))
     env["PICKER_KEEP_DOMAIN"] = "1"
     # Arrangement 1 (zig-zag): the straight row (0) is seen end-on by the forward-looking pair and is the
-    # benchmark's hard case (some runs detect none of it), not a pipeline check.
-    cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", "lab_hanger", "--seed", "3", "--rtf", "0",
+    # benchmark's hard case (some runs detect none of it), not a pipeline check. Real time (--rtf 1): free-run
+    # on a fast machine lets the simulator outrun the controllers (seen here once: RTF 3.3, a drive timeout).
+    cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", "lab_hanger", "--seed", "3", "--rtf", "1",
            "--set", "arrangement=1", "--run", run, "--timeout", "420"]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     out = proc.stdout + proc.stderr
