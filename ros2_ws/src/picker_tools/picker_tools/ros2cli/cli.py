@@ -472,7 +472,7 @@ def _param_client(g: _Graph, node_name: str) -> Any:
     name, ns = _split_node(node_name)
     full = (ns.rstrip("/") + "/" + name) if ns != "/" else "/" + name
     client = AsyncParameterClient(g.node, full)
-    if not client.wait_for_services(timeout_sec=max(g.spin_time, 1.0)):
+    if not client.wait_for_services(timeout_sec=max(g.spin_time, 10.0)):
         raise CliError("Node not found")
     return client
 
