@@ -217,12 +217,15 @@ class TransformBuffer:
         samples = self._moving.setdefault(tf.child, [])
         if samples and tf.stamp_s < samples[-1].stamp_s - self.RESET_JUMP_S:
             samples.clear()  # time went far back (sim reset, bag loop): start over
-        times = [x.stamp_s for x in samples]
-        i = bisect.bisect_left(times, tf.stamp_s)  # a late sample (out-of-order delivery) goes in its place
-        if i < len(samples) and samples[i].stamp_s == tf.stamp_s:
-            samples[i] = tf
+        if not samples or tf.stamp_s > samples[-1].stamp_s:
+            samples.append(tf)  # the usual case, O(1) on the /tf callback
         else:
-            samples.insert(i, tf)
+            times = [x.stamp_s for x in samples]
+            i = bisect.bisect_left(times, tf.stamp_s)  # a late sample (out-of-order delivery) goes in its place
+            if i < len(samples) and samples[i].stamp_s == tf.stamp_s:
+                samples[i] = tf
+            else:
+                samples.insert(i, tf)
         if len(samples) > self.history:
             del samples[: len(samples) - self.history]
 
