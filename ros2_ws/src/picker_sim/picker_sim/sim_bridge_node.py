@@ -380,7 +380,10 @@ class SimBridge(Node):
         if self.gates["joint_states"].due(now):
             self.publish_joint_states(stamp)
         cam_due = {key: self.gates[key].due(now) for key in self.cam_pubs}
-        rendering = any(cam_due.values()) or any(self.capture_requested.values())
+        idle = {"hand_camera"} if self.cfg.hand_camera_on_demand and not self.hand_camera_enabled else set()
+        if self.cfg.global_cameras_on_demand:
+            idle |= set(self.capture_requested)  # these render on requests only
+        rendering = any(d for k, d in cam_due.items() if k not in idle) or any(self.capture_requested.values())
         if self.gates["tf"].due(now) or rendering:
             self.publish_tf_and_odom(stamp)  # also at every image tick: lookups at image stamps are exact
         if self.gates["photoelectric"].due(now):
