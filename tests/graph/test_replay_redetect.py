@@ -1,6 +1,10 @@
 """Issue 9: replaying the recorded stereo images into a fresh stereo_ripeness node reproduces the detections
 it published live, exactly (same stamps in, same fruit out). Bag: bags/samples/stereo_small, made by
-scripts/make_stereo_sample_bag.sh (sim_bridge + stereo_ripeness + recorder)."""
+scripts/make_stereo_sample_bag.sh (sim_bridge + stereo_ripeness + recorder).
+
+"Exactly": the same stamps, the same fruit (ids, stages, sources) and the same numbers to 1 nm / 1 ppm. On the
+machine that recorded the bag the numbers are bit-identical; on another CPU numpy and OpenCV dispatch other
+SIMD kernels (AVX-512 vs AVX2 transcendental functions), which differ in the last bit (seen: 5e-17 m)."""
 
 from __future__ import annotations
 
@@ -61,7 +65,7 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
     )
     params = str(ROOT / "config" / "stereo_ripeness.yaml")
     launch("picker_perception", "stereo_ripeness", "--params-file", params, "-p", "use_sim_time:=true")
-    player = launch("picker_tools", "player", "-p", f"bag:={BAG}", "-p", "delay_s:=4.0",
+    player = launch("picker_tools", "player", "-p", f"bag:={BAG}", "-p", f"wait_for:={','.join(INPUTS)}",
                     "-p", f"topics:={','.join(INPUTS)}")  # fmt: skip
     wait_for(lambda: set(recorded) <= set(got) or not player.alive(), info.duration_ns / 1e9 + 90.0, node,
              "re-detections of every recorded stereo pair")  # fmt: skip
@@ -72,6 +76,14 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
     for stamp, live in recorded.items():
         again = got[stamp]
         assert again.header.frame_id == live.header.frame_id
-        assert again.fruits == live.fruits, (
-            f"pair at {stamp} ns: {len(again.fruits)} vs {len(live.fruits)} fruit"
-        )
+        n_again, n_live = len(again.fruits), len(live.fruits)
+        assert n_again == n_live, f"pair at {stamp} ns: {n_again} vs {n_live} fruit"
+        for a, b in zip(again.fruits, live.fruits):
+            where = f"pair at {stamp} ns, fruit {b.id}"
+            assert (a.id, a.stage, a.source, a.state) == (b.id, b.stage, b.source, b.state), where
+            assert [a.position.x, a.position.y, a.position.z] == pytest.approx(
+                [b.position.x, b.position.y, b.position.z], rel=0.0, abs=1e-9
+            ), where
+            assert [a.diameter, a.ripeness, a.confidence] == pytest.approx(
+                [b.diameter, b.ripeness, b.confidence], rel=1e-6, abs=1e-9
+            ), where

@@ -2,12 +2,15 @@
 
 Usage (what `scripts/replay.sh` runs; `ros2 run picker_tools player` takes the same options):
     player BAG [--rate R] [--loop] [--topics T ...] [--start S] [--delay D] [--step] [--no-clock]
+           [--wait-for T ...] [--wait-timeout S]
 or with ROS parameters: -p bag:=bags/NAME -p rate:=0.5 -p topics:=/a,/b ...
 
 - Each topic is published with the recorded publishers' reliability and durability (so `/tf_static`
   is transient local again, with a queue deep enough for all its recorded messages).
 - /clock: the bag's own /clock is replayed when it has one (a simulator's: header stamps and /clock
   stay in the same time base); otherwise /clock is synthesised from the log time at `clock_rate_hz`.
+- `--wait-for T ...` holds playback until each listed topic has a matched subscriber (bounded by
+  `--wait-timeout`): a fixed `--delay` either wastes time or, on a slow machine, loses the first messages.
 - `--start S` skips S seconds, but first publishes the latched messages recorded before that point.
 - Stepping: `--step` starts paused; Enter publishes the next message (`c` + Enter continues, `p` + Enter
   pauses). Services `~/pause` (std_srvs/SetBool: true pauses, false resumes) and `~/step` (Trigger).
@@ -71,6 +74,15 @@ class PlayerParams:
     delay_s: float = field(
         default=0.0, metadata=param("wait before the first message, for discovery (s)", range=(0.0, 3600.0))
     )
+    wait_for: str = field(
+        default="",
+        metadata=param("comma-separated replayed topics that must have a matched subscriber before playing"),
+    )
+    wait_timeout_s: float = field(
+        default=30.0,
+        metadata=param("give up waiting for `wait_for` subscribers after this long, then play (s)",
+                       range=(0.0, 3600.0)),
+    )
     clock: bool = field(default=True, metadata=param("publish /clock (recorded or synthesised)"))
     clock_rate_hz: float = field(
         default=100.0, metadata=param("synthesised /clock rate (Hz)", range=(1.0, 1000.0))
@@ -133,10 +145,17 @@ class PlayerNode(Node):
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.published = 0
+        self._started = threading.Event()  # until set (after delay/wait_for), /clock holds at the start
         self._clock_pub: Publisher | None = None
         if self.options.publish_clock and not self.plan.recorded_clock:
             self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
             self.create_timer(1.0 / self.options.clock_rate_hz, self._publish_clock)
+        offered = dict(self.pubs, **({CLOCK_TOPIC: self._clock_pub} if self._clock_pub else {}))
+        wanted = tuple(t.strip() for t in self.cfg.wait_for.split(",") if t.strip())
+        unknown = [t for t in wanted if t not in offered]
+        if unknown:
+            raise PlaybackError(f"parameter wait_for: {', '.join(unknown)} not published when replaying {self.bag}")
+        self._wait_pubs = {t: offered[t] for t in wanted}
         self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/step", self._srv_step)
         clock_note = (
@@ -195,12 +214,26 @@ class PlayerNode(Node):
     def _publish_clock(self) -> None:
         if self._clock_pub is None:
             return
-        ns = self.clock.bag_now_ns()
+        ns = self.clock.bag_now_ns() if self._started.is_set() else self.plan.start_ns
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         self._clock_pub.publish(msg)
 
     # ---- playback thread ----------------------------------------------------------------------------
+    def _wait_for_subscribers(self) -> None:
+        """Hold playback until every `wait_for` publisher has matched a subscriber (bounded)."""
+        deadline = time.monotonic() + self.cfg.wait_timeout_s
+        while self._wait_pubs and not self._stop.is_set():
+            missing = [t for t, pub in self._wait_pubs.items() if pub.get_subscription_count() == 0]
+            if not missing:
+                return
+            if time.monotonic() > deadline:
+                self.get_logger().warning(
+                    f"no subscriber on {', '.join(missing)} after {self.cfg.wait_timeout_s:g} s: playing anyway"
+                )
+                return
+            self._stop.wait(0.02)
+
     def _wait_until_due(self, t_ns: int) -> bool:
         """Block until `t_ns` (bag time) is due or a step token is available; False on shutdown."""
         while not self._stop.is_set():
@@ -230,6 +263,7 @@ class PlayerNode(Node):
         try:
             if self.cfg.delay_s > 0.0:
                 self._stop.wait(self.cfg.delay_s)
+            self._wait_for_subscribers()
             latched = [t for t in self.plan.latched_topics if t in self.pubs]
             if latched and self.plan.start_ns > self.info.start_ns:
                 for topic, _typ, t_ns, data in iter_messages(self.bag, topics=latched):
@@ -242,6 +276,7 @@ class PlayerNode(Node):
                 first = next(items, None)  # opening the bag takes time: anchor only once data is there
                 with self._lock:
                     self.clock.anchor(self.plan.start_ns)  # each loop starts at the start point, now
+                self._started.set()
                 try:
                     for topic, _typ, t_ns, data in itertools.chain([first] if first else [], items):
                         if not self._wait_until_due(t_ns):
@@ -277,6 +312,8 @@ def _cli_overrides(argv: Sequence[str]) -> list[Parameter]:
     p.add_argument("--topics", nargs="+", help="only these topics")
     p.add_argument("--start", "--start-offset", dest="start", type=float, help="skip this many seconds")
     p.add_argument("-d", "--delay", type=float, help="wait this long before playing (s)")
+    p.add_argument("--wait-for", nargs="+", help="topics that must have a subscriber before playing")
+    p.add_argument("--wait-timeout", type=float, help="longest wait for those subscribers (s, default 30)")
     p.add_argument("--step", action="store_true", help="start paused; Enter steps one message")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     p.add_argument("--clock-rate", type=float, help="synthesised /clock rate (Hz)")
@@ -294,6 +331,10 @@ def _cli_overrides(argv: Sequence[str]) -> list[Parameter]:
         out.append(Parameter("start_s", value=float(a.start)))
     if a.delay is not None:
         out.append(Parameter("delay_s", value=float(a.delay)))
+    if a.wait_for:
+        out.append(Parameter("wait_for", value=",".join(a.wait_for)))
+    if a.wait_timeout is not None:
+        out.append(Parameter("wait_timeout_s", value=float(a.wait_timeout)))
     if a.step:
         out.append(Parameter("step", value=True))
     if a.no_clock:
