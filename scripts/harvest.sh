@@ -4,14 +4,15 @@
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
 #          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--timeout S] [--no-record] [--run NAME]
 #   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger.
-#   --rtf 0 (default) free-runs the simulator (all nodes follow /clock); --rtf 1 paces it to real time.
+#   --rtf 1 (default) paces the simulator to real time; --rtf 0 free-runs it (all nodes follow /clock, but
+#   a simulator faster than real time outruns the controllers: more sim seconds per fruit).
 #   --timeout S: wall seconds for the harvest (default 1800).
 # Exit code 0 only when the run completed (every planned stop visited); 2 on bad arguments.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 die() { echo "harvest.sh: $*" >&2; exit 2; }
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=0; RECORD=1; RUN=""; TIMEOUT=1800
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=1; RECORD=1; RUN=""; TIMEOUT=1800
 AISLES=""; AISLE_LEN=""; SET=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -96,7 +97,8 @@ cleanup
 trap - EXIT
 if [ "$RECORD" = 1 ] && [ -d "$BAG" ]; then
   ./scripts/evaluate.sh "$BAG" --quiet || echo "harvest.sh: report failed (bag kept at $BAG)" >&2
-  python -m picker_tools.harvest_run --print-summary "$BAG/report/metrics.json" --run "$RUN" || true
+  python -m picker_tools.harvest_run --print-summary "$BAG/report/metrics.json" --run "$RUN" \
+    --logdir "$LOGDIR" || true
   echo "harvest.sh: bag $BAG, report $BAG/report/report.html"
 fi
 echo "harvest.sh: logs in $LOGDIR"

@@ -78,6 +78,11 @@ def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     assert 0.0 <= h["success_rate"] <= 1.0
     assert h["picked"] == round(h["success_rate"] * h["fruits_ripe_reachable"]), why
     assert "harvest summary:" in proc.stdout
+    # Peak memory and CPU per node process, read from /proc before the graph was stopped.
+    procs = json.loads((ROOT / "log" / run / "summary.json").read_text())["processes"]
+    assert {"sim_bridge", "stereo_ripeness", "arm_servo", "chassis_planner", "gripper"} <= set(procs), procs
+    assert all(p["peak_rss_mib"] > 20.0 and p["cpu_s"] > 0.0 for p in procs.values()), procs
+    assert "peak memory (MiB)" in proc.stdout
     # Every process the run started is gone, and the pid files with them.
     assert _pids_alive(ROOT / "log" / run) == []
     assert _processes_with_env(f"PICKER_RUN={run}") == []

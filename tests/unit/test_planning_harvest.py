@@ -132,23 +132,33 @@ def make_fruits(seed: int, n: int, x_range: tuple[float, float], rows_y: tuple[f
 
 
 def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[float, float] | None = None,
-        stop_at: float | None = None, resume_at: float | None = None) -> dict:
+        stop_at: float | None = None, resume_at: float | None = None,
+        capture_latency_s: float | None = None) -> dict:
+    """Closed loop. Perception: an array every 0.2 s, or (capture_latency_s given) one per capture request,
+    seen at the request and delivered capture_latency_s later with the request's stamp (as the graph's
+    on-demand cameras and stereo node do)."""
     t = 0.0
     arrivals: list[tuple[float, float]] = []  # (reached s, target s)
     prev_phase = mgr.phase
     mgr.on_odom(t, world.pose())
     assert mgr.start(t)[0]
     next_frame = 0.0
+    in_flight: list[tuple[float, float, tuple]] = []  # (t_due, stamp, detections)
+    survey_times: list[float] = []
+    t_survey: float | None = None
     odom_silent_cmds: list[tuple[float, float]] = []
     while t < t_max and mgr.phase != Phase.DONE:
         silent = odom_gap is not None and odom_gap[0] <= t < odom_gap[1]
         if not silent:
             mgr.on_odom(t, world.pose())
         mgr.on_lift(t, world.lift)
-        if t >= next_frame:
+        if capture_latency_s is None and t >= next_frame:
             next_frame = t + 0.2
             pts, st, rp, cf, dm = world.detections()
             mgr.on_fruits(t, "stereo", t, False, pts, st, rp, cf, dm)
+        while in_flight and t >= in_flight[0][0]:
+            _, stamp, det = in_flight.pop(0)
+            mgr.on_fruits(t, "stereo", stamp, False, *det)
         if world.pending is not None and t >= world.pending[0]:
             mgr.on_pick_result(t, *world.result())
         if stop_at is not None and t >= stop_at:
@@ -166,13 +176,20 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
         if cmd.pick is not None:
             assert world.pending is None, "two goals at once"
             world.arm(t, cmd.pick)
+        if capture_latency_s is not None and "stereo" in cmd.capture:
+            in_flight.append((t + capture_latency_s, t, world.detections()))
+        if mgr.phase == Phase.SURVEY and t_survey is None:
+            t_survey = t
+        elif mgr.phase != Phase.SURVEY and t_survey is not None:
+            survey_times.append(t - t_survey)
+            t_survey = None
         if prev_phase == Phase.DRIVE and mgr.phase not in (Phase.DRIVE, Phase.DONE) and goal is not None \
                 and mgr.current_leg is not None and mgr.current_leg.aisle is not None:
             arrivals.append((mgr.current_leg.line.project(world.x, world.y).s, goal[1]))
         prev_phase = mgr.phase
         world.step(cmd)
         t += DT
-    return {"t": t, "arrivals": arrivals, "odom_silent_cmds": odom_silent_cmds}
+    return {"t": t, "arrivals": arrivals, "odom_silent_cmds": odom_silent_cmds, "survey_times": survey_times}
 
 
 def single_aisle(**cfg) -> tuple[HarvestManager, list]:  # noqa: ANN003
@@ -199,6 +216,28 @@ def test_harvests_every_ripe_fruit_of_a_short_aisle_and_never_sends_unripe() -> 
     assert world.max_a <= mgr.drive.config.max_accel + 1e-6
     st = mgr.status()
     assert st["picked"] == len(ripe) and st["failed"] == 0 and 0.0 < st["driving_share"] < 1.0
+
+
+def test_survey_views_do_not_wait_for_each_others_detections() -> None:
+    """Perception takes 1 s per capture (a loaded stereo node): the lift moves on after each capture and
+    the survey collects the three arrays at the end, so a survey costs the lift travel + one latency,
+    not three latencies; every fruit is still found and harvested."""
+    latency = 1.0
+    fruits = make_fruits(1, 16, (0.1, 3.2), (-0.40, 0.40))
+    mgr, _ = single_aisle()
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=2)
+    out = run(mgr, world, 900.0, capture_latency_s=latency)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    ripe = [f for f in fruits if f.ripe]
+    assert all(f.picked for f in ripe), [f.id for f in ripe if not f.picked]
+    assert not any(f.picked for f in fruits if not f.ripe)
+    views = len(mgr.config.survey_lifts)
+    lift_travel = (max(mgr.config.survey_lifts) - min(mgr.config.survey_lifts)) / 0.5  # stand-in: 0.5 m/s
+    per_view = mgr.config.lift_settle_s + mgr.config.capture_hold_s + 2 * DT  # + control-step rounding
+    # The first survey also lifts from the start height; the others sweep from the nearer end.
+    later = out["survey_times"][1:]
+    assert later and max(later) <= lift_travel + views * per_view + latency + 2 * DT, out["survey_times"]
+    assert max(later) < views * latency + lift_travel  # what waiting per view would at least cost
 
 
 def test_two_aisles_serpentine_with_shared_row() -> None:

@@ -131,6 +131,56 @@ def test_rotates_in_place_first_then_follows_and_corrects_lateral_offset() -> No
     assert abs(robot.y) < 0.01 and abs(robot.yaw) < 0.05
 
 
+@pytest.mark.parametrize("odom_period_s", [0.02, 0.1, 0.25])
+@pytest.mark.parametrize("distance", [0.3, 0.75, 2.0])
+def test_stops_without_overshoot_with_stale_odom(distance: float, odom_period_s: float) -> None:
+    """The graph's situation: odom arrives every 20 ms (100 ms on a loaded machine) and the controller
+    runs at 20 Hz on whatever pose came last; the prediction from the odom age stops the robot without
+    driving past the stop (past it = reversing = time lost; without the prediction, 0.25 s odom: 2-3 mm)."""
+    cfg = DriveConfig()
+    ctrl = DriveController(cfg)
+    robot = Unicycle(Pose2D(0.0, 0.0, 0.0))
+    ctrl.set_goal(Polyline([[0.0, 0.0], [10.0, 0.0]]), distance)
+    sim_dt, ctrl_dt = 0.005, 0.05
+    last_odom, t_odom = robot.pose(), 0.0
+    next_ctrl, cmd = 0.0, (0.0, 0.0)
+    max_x, t, arrived, cmds = 0.0, 0.0, False, []
+    while t < 20.0 and not arrived:
+        if t >= t_odom + odom_period_s - 1e-9:
+            last_odom, t_odom = robot.pose(), t
+        if t >= next_ctrl - 1e-9:
+            out = ctrl.step(t, last_odom, t - t_odom)
+            cmd, arrived, next_ctrl = (out.v, out.w), out.arrived, next_ctrl + ctrl_dt
+            cmds.append(out.v)
+        robot.step(sim_dt, cmd)  # applies the previous command for this step: one step of latency
+        max_x = max(max_x, robot.x)
+        t += sim_dt
+    assert arrived, f"not arrived after {t:.1f} s"
+    assert abs(robot.x - distance) <= 0.01
+    assert max_x <= distance + 0.001, f"overshoot {1000 * (max_x - distance):.1f} mm"
+    assert min(cmds) >= 0.0, "reversed"
+    acc = [abs(b - a) / ctrl_dt for a, b in zip(cmds, cmds[1:])]
+    assert max(acc) <= cfg.max_accel + 1e-9
+    assert t <= distance / cfg.max_speed + cfg.max_speed / cfg.max_accel + 2.0
+
+
+def test_braking_follows_the_profile_without_hitting_the_acceleration_limit() -> None:
+    """With an ideal robot and a fine control step, braking from cruise speed never needs more than
+    brake_fraction * max_accel: the limiter (max_accel) never binds, so the robot is always on the profile."""
+    cfg = DriveConfig()
+    ctrl = DriveController(cfg)
+    robot = Unicycle(Pose2D(0.0, 0.0, 0.0))
+    dt = 0.002
+    cmds, _ = run_drive(ctrl, robot, Polyline([[0.0, 0.0], [10.0, 0.0]]), 2.0, dt)
+    v = [c[0] for c in cmds]
+    peak = v.index(max(v))
+    braking = [x for x in v[peak:] if x > cfg.min_speed]  # not the last step from the creep floor to 0
+    decel = [(a - b) / dt for a, b in zip(braking, braking[1:])]
+    assert max(v) == pytest.approx(cfg.max_speed)
+    assert max(decel) <= cfg.brake_fraction * cfg.max_accel * 1.02
+    assert abs(robot.x - 2.0) <= 0.005
+
+
 def test_overshoot_is_corrected_by_reversing_slowly() -> None:
     ctrl = DriveController()
     robot = Unicycle(Pose2D(1.03, 0.0, 0.0))

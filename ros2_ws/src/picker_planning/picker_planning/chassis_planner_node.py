@@ -245,7 +245,9 @@ class ChassisPlannerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         pp = msg.pose.pose
         try:
-            self.manager.on_odom(self._now(), Pose2D(pp.position.x, pp.position.y, _yaw(pp.orientation)))
+            stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.manager.on_odom(self._now(), Pose2D(pp.position.x, pp.position.y, _yaw(pp.orientation)),
+                                 stamp_s=stamp_s)
         except PlanningError as exc:
             self.get_logger().warn(f"odom dropped: {exc}", throttle_duration_sec=2.0)
 

@@ -64,7 +64,10 @@ CAMERA_GROUPS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("fixed_camera", (("fixed_camera", "fixed_camera"),)),
     ("hand_camera", (("hand_camera", "hand_camera"),)),
 )
-MAX_STEPS_PER_TICK = 240  # bounded catch-up per timer callback (1 s of sim at 240 Hz)
+# Catch-up per timer callback, bounded to about one odom period (6 steps = 25 ms at 240 Hz): after a slow
+# tick (a render, a busy CPU) the debt is worked off over several ticks, with commands read and odom sent
+# in between, instead of moving the robot for up to max_lag_s (0.25 s) on a stale cmd_vel in one go.
+MAX_STEPS_PER_TICK = 6
 
 
 @dataclass(frozen=True)

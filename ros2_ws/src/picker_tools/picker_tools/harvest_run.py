@@ -29,6 +29,26 @@ def _alive_nodes(logdir: Path) -> dict[str, bool]:
     return out
 
 
+def process_stats(logdir: Path) -> dict[str, dict[str, float]]:
+    """Peak resident memory (VmHWM, MiB) and CPU time (s) of each node process of the run, from /proc."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, dict[str, float]] = {}
+    for pid_file in sorted(logdir.glob("*.pid")):
+        try:
+            pid = int(pid_file.read_text().strip())
+            status = Path(f"/proc/{pid}/status").read_text()
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except (OSError, ValueError):
+            continue
+        fields = stat.rsplit(")", 1)[1].split()  # after "pid (comm)": state is field 3, utime 14, stime 15
+        hwm_kb = next((int(line.split()[1]) for line in status.splitlines() if line.startswith("VmHWM:")), 0)
+        out[pid_file.stem] = {
+            "peak_rss_mib": round(hwm_kb / 1024.0, 1),
+            "cpu_s": round((int(fields[11]) + int(fields[12])) / tick, 1),
+        }
+    return out
+
+
 def _tail(path: Path, n: int = 5) -> str:
     try:
         return "\n".join(path.read_text(errors="replace").splitlines()[-n:])
@@ -36,7 +56,7 @@ def _tail(path: Path, n: int = 5) -> str:
         return ""
 
 
-def print_summary(metrics_path: Path) -> int:
+def print_summary(metrics_path: Path, run_summary: Path | None = None) -> int:
     try:
         m = json.loads(metrics_path.read_text())
     except (OSError, ValueError) as exc:
@@ -54,6 +74,13 @@ def print_summary(metrics_path: Path) -> int:
     print(f"  mean cycle        {g('mean_cycle_s', '{:.2f}')} s per picked fruit (sim time, incl. driving)")
     print(f"  unripe picked     {g('unripe_picked')}")
     print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
+    try:
+        procs = json.loads(run_summary.read_text()).get("processes") or {} if run_summary else {}
+    except (OSError, ValueError):
+        procs = {}
+    if procs:
+        print("  peak memory (MiB) " + ", ".join(f"{n} {p['peak_rss_mib']:.0f}" for n, p in sorted(procs.items())))
+        print("  CPU time (s)      " + ", ".join(f"{n} {p['cpu_s']:.0f}" for n, p in sorted(procs.items())))
     return 0
 
 
@@ -162,7 +189,9 @@ def monitor(args: argparse.Namespace) -> int:
         code = 130
     finally:
         if args.summary:
-            Path(args.summary).write_text(json.dumps({"status": status, "events": counts, "rtf": rtf[0]}) + "\n")
+            summary = {"status": status, "events": counts, "rtf": rtf[0], "sim_time_s": sim_time[0],
+                       "wall_s": time.monotonic() - t0, "processes": process_stats(logdir)}
+            Path(args.summary).write_text(json.dumps(summary) + "\n")
         node.destroy_node()
         rclpy.try_shutdown()
     return code
@@ -177,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--print-summary", type=Path, default=None)
     args = p.parse_args(argv)
     if args.print_summary is not None:
-        return print_summary(args.print_summary)
+        return print_summary(args.print_summary, Path(args.logdir) / "summary.json" if args.logdir else None)
     return monitor(args)
 
 

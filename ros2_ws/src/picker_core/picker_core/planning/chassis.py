@@ -2,8 +2,12 @@
 an acceleration-limited speed profile that brakes into the stop (target accuracy well under 1 cm).
 
 Pure and clock-free: `step(t_s, pose)` returns a (v m/s, w rad/s) command for base_link. Units SI.
-Speed profile: v = min(v_max, sqrt(2 a_brake d), k_stop d) with a floor `min_speed` until the along-path
-error d is within `position_tolerance`; |dv/dt| <= max_accel and |dw/dt| <= max_yaw_accel. Steering:
+Speed profile: v = min(v_max, sqrt(2 a_b d + c^2) - c) with c = a_b / k_stop (a_b = brake_fraction *
+max_accel), floored at `min_speed` until the along-path error d is within `position_tolerance`. It is
+sqrt(2 a_b d) at speed and k_stop * d near the stop, and following it never takes more than a_b of
+deceleration (min(sqrt(2 a_b d), k_stop d) asks 2 a_b where the two meet: the limiter lags and the robot
+overshoots). d is measured from the pose predicted to now: odom `pose_age_s` old, moving at the last
+command. |dv/dt| <= max_accel and |dw/dt| <= max_yaw_accel. Steering:
 w = k_heading * wrap(heading_path + atan(-k_lateral * lateral) - yaw).
 """
 
@@ -16,6 +20,7 @@ from picker_core.planning.cruise import Polyline, Pose2D, wrap_angle
 from picker_core.planning.errors import PlanningConfigError
 
 MAX_DT_S = 0.1  # a longer gap between steps (pause, late timer) is not credit for a big speed change
+MAX_PREDICT_S = 0.2  # older odom is not extrapolated further (the odom watchdog stops the robot at 0.5 s)
 
 
 @dataclass(frozen=True)
@@ -94,7 +99,8 @@ class DriveController:
         self._v = self._w = 0.0
         self._t = t_s
 
-    def step(self, t_s: float, pose: Pose2D) -> DriveCommand:
+    def step(self, t_s: float, pose: Pose2D, pose_age_s: float = 0.0) -> DriveCommand:
+        """Command for now; `pose` was measured `pose_age_s` ago (odom stamp vs now)."""
         c = self.config
         dt = 0.0 if self._t is None else min(max(t_s - self._t, 0.0), MAX_DT_S)
         self._t = t_s
@@ -103,7 +109,9 @@ class DriveController:
             self._w = _toward(self._w, 0.0, c.max_yaw_accel * dt)
             return DriveCommand(self._v, self._w, True, math.nan, 0.0, 0.0, "arrived")
         proj = self._line.project(pose.x, pose.y)
-        d = self._s_target - proj.s
+        # The robot kept moving at the last command since the pose was measured.
+        ahead = self._v * min(max(pose_age_s, 0.0), MAX_PREDICT_S) if math.isfinite(pose_age_s) else 0.0
+        d = self._s_target - (proj.s + ahead)
         direction = 1.0 if d >= 0 else -1.0
         heading_err = wrap_angle(proj.heading - pose.yaw)
         if abs(heading_err) > c.rotate_threshold:
@@ -119,8 +127,9 @@ class DriveController:
         elif abs(d) <= c.position_tolerance:
             v_des, w_des, mode = 0.0, 0.0, "arrived"
         else:
-            brake = math.sqrt(2.0 * c.brake_fraction * c.max_accel * abs(d))
-            mag = min(c.max_speed, brake, c.k_stop * abs(d))
+            a_b = c.brake_fraction * c.max_accel
+            knee = a_b / c.k_stop
+            mag = min(c.max_speed, math.sqrt(2.0 * a_b * abs(d) + knee * knee) - knee)
             v_des = direction * max(mag, c.min_speed)
             # Steer back onto the line; when reversing the correction mirrors.
             desired = proj.heading + math.atan(-c.k_lateral * proj.lateral * direction)

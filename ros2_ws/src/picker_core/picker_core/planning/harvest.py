@@ -77,7 +77,11 @@ class HarvestConfig:
     lift_tolerance_m: float = 0.01
     lift_settle_s: float = 0.3
     lift_timeout_s: float = 6.0
-    survey_timeout_s: float = 4.0  # per lift height, waiting for fresh arrays
+    survey_timeout_s: float = 4.0  # after the last capture, waiting for the survey's arrays
+    # After a capture request the lift moves on to the next view once this much sim time has passed (the
+    # simulator renders at its next tick; perception ranges each frame with /tf at its stamp, so the
+    # detections do not have to be back before the lift moves: they are collected after the last view).
+    capture_hold_s: float = 0.1
     odom_timeout_s: float = 0.5
     stop_tolerance_m: float = 0.01
     pick_order: str = "shi"  # "shi" | "optimised"
@@ -159,10 +163,10 @@ class Command:
 class _Survey:
     heights: list[float | None]
     index: int = 0
-    stage: str = "lift"  # lift -> settle -> capture
+    stage: str = "lift"  # per view: lift -> settle -> capture; after the last view: collect
     t_stage: float = 0.0
-    fresh_after: float = 0.0
-    got: set[str] = field(default_factory=set)
+    fresh_after: float | None = None  # the first capture: arrays stamped before it are not this survey's
+    got: dict[str, int] = field(default_factory=dict)  # arrays per source
     arrays: int = 0
     warnings: list[str] = field(default_factory=list)
 
@@ -194,6 +198,7 @@ class HarvestManager:
         self._start_leg: Leg | None = None
         self._pose: Pose2D | None = None
         self._t_odom: float | None = None
+        self._t_pose = 0.0  # when the latest pose was measured (odom stamp)
         self._lift: float | None = None
         self._t_last: float | None = None
         self._last_survey_s: float | None = None
@@ -267,11 +272,13 @@ class HarvestManager:
         self.message = "stopped by request"
         return True, "harvest stopped"
 
-    def on_odom(self, t_s: float, pose: Pose2D) -> None:
+    def on_odom(self, t_s: float, pose: Pose2D, stamp_s: float | None = None) -> None:
+        """`t_s` when received (the odom watchdog), `stamp_s` when measured (None: as received)."""
         if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
             raise PlanningError(f"odom pose must be finite, got {pose}")
         self._pose = pose
         self._t_odom = t_s
+        self._t_pose = t_s if stamp_s is None or not math.isfinite(stamp_s) else stamp_s
 
     def on_lift(self, t_s: float, lift_m: float) -> None:
         if math.isfinite(lift_m):
@@ -285,7 +292,7 @@ class HarvestManager:
         sv = self._survey
         if source not in SOURCES:
             raise PlanningError(f"unknown fruit source {source!r}")
-        if (self.phase != Phase.SURVEY or sv is None or sv.stage != "capture"
+        if (self.phase != Phase.SURVEY or sv is None or sv.fresh_after is None
                 or source not in self.config.sources or stamp_s < sv.fresh_after or self._pose is None):
             return 0
         p = np.asarray(positions, dtype=float).reshape(-1, 3)
@@ -314,7 +321,7 @@ class HarvestManager:
                                    confidence=float(confidence[i]), diameter=float(diameter[i]),
                                    source=source, range_m=rng))
         report = self.fruit_map.ingest(t_s, obs)
-        sv.got.add(source)
+        sv.got[source] = sv.got.get(source, 0) + 1
         sv.arrays += 1
         return len(report.created) + len(report.updated)
 
@@ -446,7 +453,9 @@ class HarvestManager:
             self.phase = Phase.STOPPED
             self.message = f"drive timeout after {t_s - self._t_drive_start:.1f} s (stuck?)"
             return 0.0, 0.0, False
-        cmd = self.drive.step(t_s, self._pose)
+        age = t_s - self._t_pose
+        # A stamp from another clock (negative or stale age) is not extrapolated.
+        cmd = self.drive.step(t_s, self._pose, age if 0.0 <= age <= self.config.odom_timeout_s else 0.0)
         return cmd.v, cmd.w, cmd.arrived
 
     def _arrived(self, t_s: float) -> None:
@@ -583,7 +592,7 @@ class HarvestManager:
         sv = self._survey
         c = self.config
         assert sv is not None
-        h = sv.heights[sv.index]
+        h = sv.heights[sv.index] if sv.index < len(sv.heights) else None
         if sv.stage == "lift":
             self._lift_command = h
             if h is None or (self._lift is not None and abs(self._lift - h) <= c.lift_tolerance_m):
@@ -594,20 +603,26 @@ class HarvestManager:
             return False
         if sv.stage == "settle":
             if t_s - sv.t_stage >= (c.lift_settle_s if h is not None else 0.0):
-                sv.stage, sv.t_stage, sv.fresh_after = "capture", t_s, t_s
+                sv.stage, sv.t_stage = "capture", t_s
+                if sv.fresh_after is None:
+                    sv.fresh_after = t_s
                 self._emit_capture = tuple(c.sources)
-                sv.got = set()
             return False
-        # capture
-        if set(c.sources) <= sv.got or t_s - sv.t_stage > c.survey_timeout_s:
-            missing = sorted(set(c.sources) - sv.got)
-            if missing:
-                sv.warnings.append(f"no fresh array from {', '.join(missing)} at lift {h}")
+        if sv.stage == "capture":
+            if t_s - sv.t_stage < c.capture_hold_s:
+                return False
             sv.index += 1
             if sv.index < len(sv.heights):
                 sv.stage, sv.t_stage = "lift", t_s
                 self._lift_command = sv.heights[sv.index]
                 return False
+            sv.stage, sv.t_stage = "collect", t_s
+        # collect: one array per view and source, or what came within survey_timeout_s of the last capture
+        views = len(sv.heights)
+        if all(sv.got.get(src, 0) >= views for src in c.sources) or t_s - sv.t_stage > c.survey_timeout_s:
+            short = [f"{src} {sv.got.get(src, 0)}/{views}" for src in c.sources if sv.got.get(src, 0) < views]
+            if short:
+                sv.warnings.append(f"arrays missing: {', '.join(short)}")
             self._survey = None
             if sv.arrays == 0:
                 # Perception silent: do not drive blind; survey again (the status says why).

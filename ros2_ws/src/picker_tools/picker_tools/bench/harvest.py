@@ -37,6 +37,7 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     try:
         summary = json.loads((ROOT / "log" / run_name / "summary.json").read_text())
         out["rtf"] = summary.get("rtf")
+        out["processes"] = summary.get("processes")  # peak RSS (MiB) and CPU s per node process
     except (OSError, ValueError):
         out["rtf"] = None
     out["completed"] = proc.returncode == 0
@@ -64,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     p = parser("harvest", __doc__ or "")
     p.add_argument("--scenario", default="greenhouse_tomato")
     p.add_argument("--controller", default="shi_p")
-    p.add_argument("--rtf", type=float, default=0.0, help="0 = free-run (default), 1 = real time")
+    p.add_argument("--rtf", type=float, default=1.0, help="1 = real time (default), 0 = free-run")
     p.add_argument("--aisles", type=int, default=None)
     p.add_argument("--aisle-length", type=float, default=None)
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
