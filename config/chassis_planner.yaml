@@ -9,7 +9,9 @@
     aisle_centres_y: [0.0]        # map y of each aisle, in cruise order
     aisle_x_range: [-1.1, 7.1]    # map x of the aisle ends (m)
     serpentine: true
-    pick_order: shi               # shi (right A..B, then left D..C) | optimised (shortest joint-space tour)
+    # shi (right A..B, then left D..C) | optimised (shortest joint-space tour, lift included). Greenhouse seed 0
+    # (2026-12-17, one run each): optimised 13.1 s per fruit (pre-positioning 1.50 s), shi 13.8 s (1.83 s).
+    pick_order: optimised
     # Survey: the stereo camera rides on the lift (z = 0.15 + lift) and sees +-16.7 deg vertically; these
     # three heights cover fruit at 0.30-1.60 m from 1.05 m to 1.8 m ahead of the arm base.
     survey_lifts: [0.35, 0.80, 1.20]

@@ -41,3 +41,20 @@ def test_slots_cycle() -> None:
     n = len(params.bin_slots_xy)
     assert store_slot_xy(-1.0, params, 0) == store_slot_xy(-1.0, params, n)
     assert store_slot_xy(-1.0, params, 0) != store_slot_xy(-1.0, params, 1)
+
+
+def test_low_fruit_near_the_waist_gets_the_short_pre_position() -> None:
+    """Seen in the greenhouse (seed 0): fruit 0.41 m high and 0.38 m to the side need the lift at its bottom,
+    and the elbow limit (-130 deg) then rules out the 0.13 and 0.10 m pre-positions; 0.08 m is reachable."""
+    from picker_core.kinematics import UnreachableError
+    from picker_core.servo.pick import plan_for_target
+
+    geom = ArmGeometry.from_yaml(ROOT / "config" / "robot.yaml")
+    target = np.array([-0.178, -0.376, 0.41])
+    plan = plan_for_target(geom, target, 0.07, PickParams())
+    assert plan.solutions[0].standoff == pytest.approx(0.08)
+    assert plan.lift == pytest.approx(0.0, abs=0.03)
+    with pytest.raises(UnreachableError):
+        plan_for_target(geom, target, 0.07, PickParams(pre_standoff_min_m=0.10))
+    # Fruit that the usual pre-positions reach keep them.
+    assert plan_for_target(geom, np.array([0.0, -0.4, 0.8]), 0.07, PickParams()).solutions[0].standoff == 0.13

@@ -96,6 +96,11 @@ class ArmServoParams:
         metadata=param("pre-positioning distance tried first (wider hand view; pre_standoff_m if out of reach)",
                        range=(0.06, 0.3)),
     )
+    pre_standoff_min_m: float = field(
+        default=0.08,
+        metadata=param("last-resort pre-positioning distance (low fruit near the waist; >= pre_standoff_m: off)",
+                       range=(0.05, 0.3)),
+    )
     trajectory_speed_fraction: float = field(
         default=0.8, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
     )
@@ -144,6 +149,7 @@ class ArmServoNode(Node):
             pick=PickParams(
                 pre_standoff_m=self.cfg.pre_standoff_m,
                 pre_standoff_preferred_m=self.cfg.pre_standoff_preferred_m,
+                pre_standoff_min_m=self.cfg.pre_standoff_min_m,
                 bin_xy=(self.cfg.bin_x, self.cfg.bin_y),
             ),
             loop=LoopParams(

@@ -40,6 +40,9 @@ class PickParams:
     # Tried first: from farther back the hand camera still sees a fruit whose global estimate is 5 cm off
     # (measured: 100 % vs 10 % found at the pre-position); pre_standoff_m where it is out of reach.
     pre_standoff_preferred_m: float = 0.13
+    # Last resort for low fruit close to the waist (lift at its bottom, the elbow at its limit): the hand
+    # camera sees little of the fruit from there and the servo hands over to the blind approach early.
+    pre_standoff_min_m: float = 0.08
     beam_distance_m: float = 0.01  # photoelectric trigger distance (Shi l = 1 cm)
     default_diameter_m: float = 0.07  # when the goal carries no diameter
     detach_pull_m: float = 0.07
@@ -68,12 +71,17 @@ def plan_for_target(
     """Pre-position and contact both reachable at one lift (the preferred, farther pre-position first);
     raises UnreachableError with the reason."""
     contact = contact_standoff(diameter_m, params)
+    tries = [params.pre_standoff_m]
     if params.pre_standoff_preferred_m > params.pre_standoff_m:
+        tries.insert(0, params.pre_standoff_preferred_m)
+    if contact < params.pre_standoff_min_m < params.pre_standoff_m:
+        tries.append(params.pre_standoff_min_m)
+    for pre in tries[:-1]:
         try:
-            return plan_pick(geom, target_base, [params.pre_standoff_preferred_m, contact])
+            return plan_pick(geom, target_base, [pre, contact])
         except UnreachableError:
             pass
-    return plan_pick(geom, target_base, [params.pre_standoff_m, contact])
+    return plan_pick(geom, target_base, [tries[-1], contact])
 
 
 def side_of(geom: ArmGeometry, target_base: ArrayLike) -> float:
