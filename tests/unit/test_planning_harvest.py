@@ -413,6 +413,26 @@ def test_reach_check_failure_is_recorded_without_sending() -> None:
     assert mgr.fruit_map.tracks()[0].last_reason == "UNREACHABLE: waist limit (test)"
 
 
+def test_fruit_unreachable_mid_window_is_left_for_the_stop_that_puts_it_at_the_rear() -> None:
+    """As in the greenhouse: a low fruit in the middle of the window is out of the arm's reach (elbow limit)
+    but reachable at the box's rear edge; it is not failed but picked from the next stop."""
+    fruits = [TrueFruit("a", np.array([1.0, -0.40, 0.8]), True), TrueFruit("b", np.array([1.13, -0.40, 0.8]), True)]
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    checked: list[float] = []
+
+    def reach(p: np.ndarray) -> str | None:
+        checked.append(float(p[0]))
+        return None if p[0] < -0.12 else "elbow limit (test)"
+
+    mgr = HarvestManager(legs, HarvestConfig(), reach_check=reach)
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0))
+    run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE
+    assert all(f.picked for f in fruits), [f.id for f in fruits if not f.picked]
+    assert mgr.failed_by_reason == {} and len(world.sent) == 2
+    assert any(x > -0.12 for x in checked)  # b was refused once, from the first stop
+
+
 def test_rejected_goal_is_final_and_server_unavailable_is_retried() -> None:
     class Picky(StandIn):
         def arm(self, t: float, req) -> None:  # noqa: ANN001

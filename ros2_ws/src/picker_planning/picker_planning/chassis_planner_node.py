@@ -44,6 +44,7 @@ from picker_core.planning.harvest import (
     PickRequest,
 )
 from picker_core.planning.stop_rule import PickBox
+from picker_core.servo.pick import PickParams, plan_for_target
 from picker_interfaces.action import Pick
 from picker_interfaces.msg import Fruit, FruitArray
 from rclpy.action import ActionClient
@@ -232,8 +233,9 @@ class ChassisPlannerNode(Node):
             return None
 
     def _reach_check(self, p_base: NDArray[np.float64]) -> str | None:
+        """The arm's own test (arm_servo's default pre-positions and the contact pose at one lift)."""
         try:
-            plan_pick(self.geom, p_base, (0.0,))
+            plan_for_target(self.geom, p_base, math.nan, PickParams())
         except KinematicsError as exc:
             return str(exc)
         return None

@@ -211,6 +211,7 @@ class HarvestManager:
         self._emit_capture: tuple[str, ...] = ()
         self._picked_since_survey = False
         self._look_backs: dict[tuple[int, int], int] = {}  # (leg, stop s in cm) -> look-backs done
+        self._deferred: set[str] = set()  # tracks left once for a stop that puts them at the box's rear
         self._survey: _Survey | None = None
         self._lift_command: float | None = None
         self._t_drive_start = 0.0
@@ -662,6 +663,13 @@ class HarvestManager:
             p_base = self._base_position(tr)
             if self._reach_check is not None:
                 why = self._reach_check(p_base)
+                ax = c.arm_base_in_base_link[0]
+                if why is not None and fid not in self._deferred and p_base[0] - ax > c.planning_box.x_min + 0.05:
+                    # Often reachable from a stop further on, with the fruit at the box's rear edge (low fruit
+                    # near the waist: the arm folds less there); the stop rule puts it there next.
+                    self._deferred.add(fid)
+                    self.message = f"{fid}: not reachable from this stop ({why}); left for the next one"
+                    continue
                 if why is not None:
                     self.fruit_map.record_attempt(fid, False, f"UNREACHABLE: {why}", retryable=False)
                     self.failed_by_reason["UNREACHABLE"] = self.failed_by_reason.get("UNREACHABLE", 0) + 1
