@@ -23,7 +23,9 @@
     max_look_backs: 1
     max_observation_range_m: 2.2
     window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
-    lateral_slack_m: 0.03
+    # Accept fruit this far beyond the box's |y| range (estimate noise, and the arm reaches 0.57 m; the
+    # evaluator counts fruit up to 0.55 m as reachable): citrus fruit sit at 0.46-0.54 m. The reach check decides.
+    lateral_slack_m: 0.06
     lift_tolerance_m: 0.01
     lift_settle_s: 0.1            # the lift stops without oscillation (kinematic in the simulator)
     lift_timeout_s: 6.0
@@ -34,7 +36,7 @@
     retry_codes: [LOST_TARGET, TIMEOUT, GRIP_FAILED, DROPPED]
     pick_timeout_s: 120.0
     max_speed: 0.5                # <= robot.yaml chassis.max_linear_speed
-    max_accel: 0.5                # <= robot.yaml chassis.max_linear_accel
+    max_accel: 0.7                # <= robot.yaml chassis.max_linear_accel (0.8; the planner brakes at 0.8 x this)
     max_yaw_rate: 0.8
     max_yaw_accel: 2.0
     gate_m: [0.05, 0.035, 0.035]  # association gate (map x = aisle / depth direction, y, z)

@@ -64,7 +64,7 @@ class SequencerParams:
 
     pick: PickParams = field(default_factory=PickParams)
     loop: LoopParams = field(default_factory=LoopParams)
-    trajectory_speed_fraction: float = 0.8  # of each joint's max speed
+    trajectory_speed_fraction: float = 0.8  # of each joint's max speed (0.95 measured: servo 0.6 s slower)
     min_move_time_s: float = 0.5
     position_tolerance: float = 0.01
     move_timeout_margin_s: float = 3.0  # a move may take this much longer than planned
