@@ -128,6 +128,10 @@ class PlannerParams:
         "directory of robot.yaml (empty: $PICKER_ROOT/config)"))
 
 
+def _stamp_s(stamp) -> float:  # noqa: ANN001 - builtin_interfaces/Time
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def _yaw(q) -> float:  # noqa: ANN001 - geometry_msgs/Quaternion
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
@@ -247,9 +251,8 @@ class ChassisPlannerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         pp = msg.pose.pose
         try:
-            stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.manager.on_odom(self._now(), Pose2D(pp.position.x, pp.position.y, _yaw(pp.orientation)),
-                                 stamp_s=stamp_s)
+                                 stamp_s=_stamp_s(msg.header.stamp))
         except PlanningError as exc:
             self.get_logger().warn(f"odom dropped: {exc}", throttle_duration_sec=2.0)
 
@@ -274,7 +277,7 @@ class ChassisPlannerNode(Node):
             return
         f = msg.fruits
         pos = np.array([[x.position.x, x.position.y, x.position.z] for x in f], dtype=float).reshape(-1, 3)
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = _stamp_s(msg.header.stamp)
         try:
             self.manager.on_fruits(self._now(), source, stamp, in_map, pos, [int(x.stage) for x in f],
                                    [float(x.ripeness) for x in f], [float(x.confidence) for x in f],

@@ -64,10 +64,10 @@ CAMERA_GROUPS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("fixed_camera", (("fixed_camera", "fixed_camera"),)),
     ("hand_camera", (("hand_camera", "hand_camera"),)),
 )
-# Catch-up per timer callback, bounded to about one odom period (6 steps = 25 ms at 240 Hz): after a slow
-# tick (a render, a busy CPU) the debt is worked off over several ticks, with commands read and odom sent
-# in between, instead of moving the robot for up to max_lag_s (0.25 s) on a stale cmd_vel in one go.
-MAX_STEPS_PER_TICK = 6
+# Catch-up per timer callback, bounded to about one odom period (25 ms of sim: 6 steps at 240 Hz): after a
+# slow tick (a render, a busy CPU) the debt is worked off over several ticks, with commands read and odom
+# sent in between, instead of moving the robot for up to max_lag_s (0.25 s) on a stale cmd_vel in one go.
+MAX_CATCH_UP_PER_TICK_S = 0.025
 
 
 @dataclass(frozen=True)
@@ -186,6 +186,7 @@ class SimBridge(Node):
         self.pacer = Pacer(
             c.rtf, w.time_step, free_run_chunk=max(1, int(math.ceil(c.physics_rate_hz / c.clock_rate_hz)))
         )
+        self.max_steps_per_tick = max(1, round(MAX_CATCH_UP_PER_TICK_S / w.time_step))
         self.cmd_vel_dog = Watchdog(c.cmd_vel_timeout_s)
         self.arm_dog = Watchdog(c.arm_command_timeout_s)
         self.throttle = Throttle(2.0)
@@ -366,7 +367,7 @@ class SimBridge(Node):
         w = self.world
         wall = time.monotonic()
         if not self.paused:
-            n = min(self.pacer.steps_due(wall, w.time_s), MAX_STEPS_PER_TICK)
+            n = min(self.pacer.steps_due(wall, w.time_s), self.max_steps_per_tick)
             for _ in range(n):
                 if self.plan is not None:
                     w.command_joint_positions(self.plan.sample(w.time_s))

@@ -74,10 +74,12 @@ def print_summary(metrics_path: Path, run_summary: Path | None = None) -> int:
     print(f"  mean cycle        {g('mean_cycle_s', '{:.2f}')} s per picked fruit (sim time, incl. driving)")
     print(f"  unripe picked     {g('unripe_picked')}")
     print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
-    try:
-        procs = json.loads(run_summary.read_text()).get("processes") or {} if run_summary else {}
-    except (OSError, ValueError):
-        procs = {}
+    procs: dict[str, dict[str, float]] = {}
+    if run_summary is not None:
+        try:
+            procs = json.loads(run_summary.read_text()).get("processes") or {}
+        except (OSError, ValueError):
+            pass  # the summary is optional here: the metrics above are the report
     if procs:
         print("  peak memory (MiB) " + ", ".join(f"{n} {p['peak_rss_mib']:.0f}" for n, p in sorted(procs.items())))
         print("  CPU time (s)      " + ", ".join(f"{n} {p['cpu_s']:.0f}" for n, p in sorted(procs.items())))

@@ -150,7 +150,7 @@ class PlayerNode(Node):
         if self.options.publish_clock and not self.plan.recorded_clock:
             self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
             self.create_timer(1.0 / self.options.clock_rate_hz, self._publish_clock)
-        offered = dict(self.pubs, **({CLOCK_TOPIC: self._clock_pub} if self._clock_pub else {}))
+        offered = {**self.pubs, **({CLOCK_TOPIC: self._clock_pub} if self._clock_pub else {})}
         wanted = tuple(t.strip() for t in self.cfg.wait_for.split(",") if t.strip())
         unknown = [t for t in wanted if t not in offered]
         if unknown:

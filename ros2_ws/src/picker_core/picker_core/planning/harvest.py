@@ -41,6 +41,9 @@ SOURCES = ("stereo", "fixed")
 PICK_CODES = ("OK", "UNREACHABLE", "LOST_TARGET", "TIMEOUT", "GRIP_FAILED", "DROPPED", "CANCELED", "REJECTED")
 # Results that do not count as an attempt: the planner itself cancelled (stop), or the server was absent.
 NOT_AN_ATTEMPT = ("PLANNER_CANCELED", "SERVER_UNAVAILABLE")
+# A fruit the arm cannot reach from a stop is left for the next one only if that stop can bring it this much
+# closer to the pick box's rear edge (m).
+DEFER_MIN_AHEAD_M = 0.05
 MAX_DECISIONS_PER_STEP = 8  # decide() chains (survey done -> plan -> drive) within one step, capped
 ON_LINE_M = 0.05  # a robot this close to the first aisle's line, heading along it, backs up to its start
 
@@ -167,7 +170,6 @@ class _Survey:
     t_stage: float = 0.0
     fresh_after: float | None = None  # the first capture: arrays stamped before it are not this survey's
     got: dict[str, int] = field(default_factory=dict)  # arrays per source
-    arrays: int = 0
     warnings: list[str] = field(default_factory=list)
 
 
@@ -323,7 +325,6 @@ class HarvestManager:
                                    source=source, range_m=rng))
         report = self.fruit_map.ingest(t_s, obs)
         sv.got[source] = sv.got.get(source, 0) + 1
-        sv.arrays += 1
         return len(report.created) + len(report.updated)
 
     def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str) -> None:
@@ -625,7 +626,7 @@ class HarvestManager:
             if short:
                 sv.warnings.append(f"arrays missing: {', '.join(short)}")
             self._survey = None
-            if sv.arrays == 0:
+            if not sv.got:
                 # Perception silent: do not drive blind; survey again (the status says why).
                 self._start_survey(t_s)
                 self.message = f"no fruit arrays from {', '.join(c.sources)}: surveying again"
@@ -663,14 +664,14 @@ class HarvestManager:
             p_base = self._base_position(tr)
             if self._reach_check is not None:
                 why = self._reach_check(p_base)
-                ax = c.arm_base_in_base_link[0]
-                if why is not None and fid not in self._deferred and p_base[0] - ax > c.planning_box.x_min + 0.05:
-                    # Often reachable from a stop further on, with the fruit at the box's rear edge (low fruit
-                    # near the waist: the arm folds less there); the stop rule puts it there next.
-                    self._deferred.add(fid)
-                    self.message = f"{fid}: not reachable from this stop ({why}); left for the next one"
-                    continue
                 if why is not None:
+                    ahead_of_rear = p_base[0] - c.arm_base_in_base_link[0] - c.planning_box.x_min
+                    if fid not in self._deferred and ahead_of_rear > DEFER_MIN_AHEAD_M:
+                        # Often reachable from a stop further on, with the fruit at the box's rear edge (low
+                        # fruit near the waist: the arm folds less there); the stop rule puts it there next.
+                        self._deferred.add(fid)
+                        self.message = f"{fid}: not reachable from this stop ({why}); left for the next one"
+                        continue
                     self.fruit_map.record_attempt(fid, False, f"UNREACHABLE: {why}", retryable=False)
                     self.failed_by_reason["UNREACHABLE"] = self.failed_by_reason.get("UNREACHABLE", 0) + 1
                     self.attempts_log.append((t_s, fid, "UNREACHABLE", f"not sent: {why}"))
