@@ -12,7 +12,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 die() { echo "harvest.sh: $*" >&2; exit 2; }
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RTF=1; RECORD=1; RUN=""; TIMEOUT=1800
+SCENARIO=greenhouse_tomato; SEED=0; CONTROLLER=""; GLOBAL=""; RTF=1; RECORD=1; RUN=""; TIMEOUT=1800
 AISLES=""; AISLE_LEN=""; SET=()
 while [ $# -gt 0 ]; do
   case "$1" in

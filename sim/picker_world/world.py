@@ -29,7 +29,9 @@ Frames
 Fruit (ground truth: for evaluation only, never for a controller or an estimator)
     .fruits() -> [FruitTruth(id, position, diameter_m, axes_m, stage, ripeness, hsv, state, on_plant)]
     .events() -> [WorldEvent(time_s, kind, fruit_id, detail)], drained; kinds fruit_grasped,
-                 fruit_detached, fruit_released, fruit_in_bin, fruit_dropped
+                 fruit_detached, fruit_released, fruit_in_bin, fruit_dropped, fruit_unloaded (crate exchange,
+                 BIN_CAPACITY_FRUIT); .crates_filled
+    .freeze_radius_m   far hanging fruit are frozen (FREEZE_RADIUS_M; None = never); .frozen_fruit_ids()
     .place_fruit(position, axes_m, stage, ...) -> id   .move_fruit(id, position)   .remove_fruit(id)
     .place_fruit_in_view(camera, distance_m, lateral_m=(0, 0), occlusion=0.0, axes_m=..., stage=RIPE)
 State
@@ -165,6 +167,19 @@ LEAF_PUSH_REACH_M = FINGER_LENGTH + 0.03
 LEAF_PUSH_HALF_WIDTH_M = 0.10
 LEAF_PUSH_SHIFT_M = 0.12
 LEAF_PUSH_PERIOD_STEPS = 12
+# Far-away hanging fruit are frozen (static, stem constraint removed) while the robot is away: with 600
+# fruit on their stems the solver alone ran the world at 0.3x real time. Nothing but the robot moves a
+# hanging fruit and it hangs still (measured drift 0.0), so images and picks are unchanged. A fruit thaws
+# once the chassis comes within FREEZE_RADIUS_M (xy, base_link to fruit), and freezes again beyond
+# FREEZE_RADIUS_M + FREEZE_HYSTERESIS_M; the arm reaches ~0.6 m from its base.
+FREEZE_RADIUS_M = 2.0
+FREEZE_HYSTERESIS_M = 0.25
+FREEZE_PERIOD_STEPS = 24
+# Crate exchange: the bin holds one layer of fruit (~15 of 6-8 cm in 0.24 x 0.40 m; a second layer bruises
+# and rolls over the walls). Once BIN_CAPACITY_FRUIT fruit rest in it, they are unloaded into a crate at
+# once (event fruit_unloaded, state stays IN_BIN, the body leaves the simulation). No time is charged for
+# the exchange.
+BIN_CAPACITY_FRUIT = 15
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 
@@ -227,6 +242,8 @@ class _Fruit:
     bin_base_T_fruit: NDArray[np.float64] | None = None
     free_since_s: float = 0.0
     slow_since_s: float | None = None
+    frozen: bool = False  # static and off its stem while the robot is far (see FREEZE_RADIUS_M)
+    unloaded_pose: tuple[Any, Any] | None = None  # in a crate: no body, last (position, quaternion)
 
 
 @dataclass
@@ -257,6 +274,7 @@ class _Token:
     joints: tuple[tuple[float, float], ...]
     occluder: tuple[Any, Any] | None
     leaves: tuple[tuple[bool, tuple[float, ...]], ...] = ()  # (pushed, position) per pushable leaf
+    crates_filled: int = 0
 
 
 @dataclass
@@ -367,6 +385,9 @@ class World:
         self.leaves_pushed_total = 0
         self._build_props(list(self.scenario.props) + stems)
         self._occluder: int | None = None
+        self.freeze_radius_m: float | None = FREEZE_RADIUS_M  # None: every fruit stays dynamic
+        self.bin_capacity = BIN_CAPACITY_FRUIT
+        self.crates_filled = 0
         self._cameras = self._make_cameras()
         for vp in self.scenario.view_placements:
             self._apply_view_placement(vp, "sweep_0")
@@ -484,9 +505,17 @@ class World:
             p.createMultiBody(0, -1, vis, basePosition=[0, 0, 0])
 
     def _add_fruit(self, spec: FruitSpec) -> _Fruit:
-        p = self._p
         if spec.id in getattr(self, "_fruits", {}):
             raise WorldCommandError(f"fruit id {spec.id!r} already exists")
+        fr = _Fruit(spec=spec, body=self._fruit_body(spec))
+        top = (spec.position[0], spec.position[1], spec.position[2] + spec.axes_m[2] / 2.0)
+        fr.stem_pivot = top
+        self._attach_stem(fr)
+        self._fruits[spec.id] = fr
+        return fr
+
+    def _fruit_body(self, spec: FruitSpec) -> int:
+        p = self._p
         axes = np.asarray(spec.axes_m)
         rgba = list(hsv_to_rgba(spec.hsv, self._bright))
         vis = p.createVisualShape(
@@ -506,12 +535,7 @@ class World:
         )
         for link in self._finger_links:
             p.setCollisionFilterPair(self._robot, body, link, -1, 0)
-        fr = _Fruit(spec=spec, body=body)
-        top = (spec.position[0], spec.position[1], spec.position[2] + axes[2] / 2.0)
-        fr.stem_pivot = top
-        self._attach_stem(fr)
-        self._fruits[spec.id] = fr
-        return fr
+        return body
 
     def _spheroid_file(self, semi_axes: NDArray[np.float64]) -> Path:
         """One OBJ per fruit size (0.01 mm resolution), shared by fruit of that size."""
@@ -558,6 +582,37 @@ class World:
             self._step_fruits()
             if self._leaves and self._steps % LEAF_PUSH_PERIOD_STEPS == 0:
                 self._push_leaves()
+            if self.freeze_radius_m is not None and self._steps % FREEZE_PERIOD_STEPS == 0:
+                self._freeze_far_fruit(self.freeze_radius_m)
+
+    def _freeze_far_fruit(self, radius_m: float) -> None:
+        s = self._state
+        for fr in self._fruits.values():
+            if fr.state != ATTACHED or not fr.on_plant:
+                continue
+            d = math.hypot(fr.stem_pivot[0] - s.x, fr.stem_pivot[1] - s.y)
+            if fr.frozen and d < radius_m:
+                self._set_frozen(fr, False)
+            elif not fr.frozen and d > radius_m + FREEZE_HYSTERESIS_M:
+                self._set_frozen(fr, True)
+
+    def _set_frozen(self, fr: _Fruit, frozen: bool) -> None:
+        """Freeze: static, off its stem, at rest where it hangs. Thaw: dynamic again, back on its stem."""
+        if fr.frozen == frozen:
+            return
+        p = self._p
+        if frozen:
+            if fr.stem_cid is not None:
+                p.removeConstraint(fr.stem_cid)
+            fr.stem_cid = None
+            p.resetBaseVelocity(fr.body, [0, 0, 0], [0, 0, 0])
+            p.changeDynamics(fr.body, -1, mass=0.0)
+        else:
+            p.changeDynamics(fr.body, -1, mass=self.physics.mass_kg)
+            p.resetBaseVelocity(fr.body, [0, 0, 0], [0, 0, 0])
+            if fr.on_plant:
+                self._attach_stem(fr)
+        fr.frozen = frozen
 
     def _push_leaves(self) -> None:
         """Sweep aside the leaves inside the finger envelope (see LEAF_PUSH_*)."""
@@ -913,15 +968,38 @@ class World:
             cid = self._fix(-1, fr.body, base_T_fruit, BIN_HOLD_FORCE_N)
             fr.bin_cid, fr.bin_base_T_fruit, fr.state = cid, base_T_fruit, IN_BIN
             self._event("fruit_in_bin", fr, "")
+            in_bin = [f for f in self._fruits.values() if f.state == IN_BIN and f.unloaded_pose is None]
+            if len(in_bin) >= self.bin_capacity:
+                self.crates_filled += 1
+                for f in in_bin:
+                    self._unload(f)
         elif rested or now - fr.free_since_s > self.physics.max_free_time_s:
             fr.state = DROPPED
             self._event("fruit_dropped", fr, f"at ({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f})")
+
+    def _unload(self, fr: _Fruit) -> None:
+        """Into the crate: the body leaves the simulation, the fruit stays IN_BIN."""
+        self._drop_constraints(fr)
+        fr.unloaded_pose = self._p.getBasePositionAndOrientation(fr.body)
+        fr.bin_base_T_fruit = None
+        self._p.removeBody(fr.body)
+        fr.body = -1
+        self._event("fruit_unloaded", fr, f"crate {self.crates_filled}")
+
+    def _fruit_pose(self, fr: _Fruit) -> tuple[Any, Any]:
+        if fr.unloaded_pose is not None:
+            return fr.unloaded_pose
+        return self._p.getBasePositionAndOrientation(fr.body)
+
+    def frozen_fruit_ids(self) -> set[str]:
+        """Hanging fruit currently frozen because the robot is far (see FREEZE_RADIUS_M)."""
+        return {fid for fid, fr in self._fruits.items() if fr.frozen}
 
     def fruits(self) -> list[FruitTruth]:
         """Ground truth of every fruit (evaluation only: never feed this to a controller or estimator)."""
         out = []
         for fr in self._fruits.values():
-            pos, _ = self._p.getBasePositionAndOrientation(fr.body)
+            pos, _ = self._fruit_pose(fr)
             s = fr.spec
             out.append(
                 FruitTruth(
@@ -977,6 +1055,7 @@ class World:
     def move_fruit(self, fruit_id: str, position: Sequence[float]) -> None:
         """Re-hang an attached, not grasped fruit at a new centre (m, map)."""
         fr = self._fruit(fruit_id)
+        self._set_frozen(fr, False)
         if fr.state != ATTACHED or fr.stem_cid is None:
             raise WorldCommandError(
                 f"fruit {fruit_id!r} is {STATE_NAMES[fr.state]}, only ATTACHED fruit can move"
@@ -993,7 +1072,8 @@ class World:
         """Take a fruit out of the world (its body is deleted)."""
         fr = self._fruit(fruit_id)
         self._drop_constraints(fr)
-        self._p.removeBody(fr.body)
+        if fr.unloaded_pose is None:
+            self._p.removeBody(fr.body)
         del self._fruits[fruit_id]
 
     def _drop_constraints(self, fr: _Fruit) -> None:
@@ -1258,6 +1338,8 @@ class World:
         "bin_base_T_fruit",
         "free_since_s",
         "slow_since_s",
+        "frozen",
+        "unloaded_pose",
     )
 
     def save_state(self) -> _Token:
@@ -1267,8 +1349,8 @@ class World:
         p = self._p
         fruits = {}
         for fid, fr in self._fruits.items():
-            pos, orn = p.getBasePositionAndOrientation(fr.body)
-            lin, ang = p.getBaseVelocity(fr.body)
+            pos, orn = self._fruit_pose(fr)
+            lin, ang = ((0, 0, 0), (0, 0, 0)) if fr.unloaded_pose is not None else p.getBaseVelocity(fr.body)
             rec = {k: copy.deepcopy(getattr(fr, k)) for k in self._SAVED_FIELDS}
             rec.update(spec=fr.spec, pose=(pos, orn), velocity=(lin, ang))
             fruits[fid] = rec
@@ -1282,6 +1364,7 @@ class World:
             tuple(joints),
             occ,
             tuple((leaf.pushed, tuple(p.getBasePositionAndOrientation(leaf.body)[0])) for leaf in self._leaves),
+            self.crates_filled,
         )
 
     def restore_state(self, token: _Token) -> None:
@@ -1298,11 +1381,21 @@ class World:
                 current = None
             fr = current if current is not None else self._add_fruit(saved["spec"])
             self._drop_constraints(fr)
+            if fr.unloaded_pose is not None:  # back out of the crate
+                fr.body, fr.unloaded_pose = self._fruit_body(fr.spec), None
+            elif fr.frozen:
+                p.changeDynamics(fr.body, -1, mass=self.physics.mass_kg)
             for k in self._SAVED_FIELDS:
                 setattr(fr, k, copy.deepcopy(saved[k]))
+            if fr.unloaded_pose is not None:
+                self._p.removeBody(fr.body)
+                fr.body = -1
+                continue
             p.resetBasePositionAndOrientation(fr.body, *saved["pose"])
             p.resetBaseVelocity(fr.body, *saved["velocity"])
-            if fr.on_plant:
+            if fr.frozen:
+                p.changeDynamics(fr.body, -1, mass=0.0)
+            elif fr.on_plant:
                 self._attach_stem(fr)
             if fr.grasp_tool_T_fruit is not None:
                 fr.grasp_cid = self._fix(
@@ -1315,6 +1408,7 @@ class World:
         self._steps = int(round(token.time_s / self.time_step))
         self._state = copy.deepcopy(token.robot)
         self._events = list(token.events)
+        self.crates_filled = token.crates_filled
         if self._occluder is not None:
             p.resetBasePositionAndOrientation(self._occluder, *(token.occluder or (PARK_XYZ, (0, 0, 0, 1))))
         for leaf, (pushed, xyz) in zip(self._leaves, token.leaves):

@@ -30,13 +30,15 @@ def world():
     w.close()
 
 
-def fruit_ahead_of_palm(world: World, gap_m: float, lateral_m: float = 0.0, d: float = 0.07) -> str:
+def fruit_ahead_of_palm(
+    world: World, gap_m: float, lateral_m: float = 0.0, d: float = 0.07, fruit_id: str = "f"
+) -> str:
     """Place a fruit on the approach axis, its surface gap_m ahead of the palm, offset along the fingers."""
     world.reset_joint_positions(ARM_RIGHT)
     world.step(5)
     t = world.link_transform("tool_link")
     c = t[:3, 3] + t[:3, 0] * (d / 2 + gap_m) + t[:3, 2] * lateral_m
-    return world.place_fruit(c, (d, d, d), fruit_id="f")
+    return world.place_fruit(c, (d, d, d), fruit_id=fruit_id)
 
 
 def state(world: World, fid: str = "f"):

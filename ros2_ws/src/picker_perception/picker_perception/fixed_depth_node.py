@@ -12,7 +12,6 @@ skips the frame with a throttled warning; blobs that cannot be estimated are dro
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +19,7 @@ from picker_common import qos
 from picker_common.images import ImageEncodingError, camera_from_info, image_to_rgb, numpy_to_image
 from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
+from picker_common.processing import ProcessingReport
 from picker_common.tf import TfListener
 from picker_core.camera import CameraModelError, PinholeCamera
 from picker_core.mono_depth import (
@@ -78,8 +78,7 @@ class FixedDepthNode(Node):
         self._camera: PinholeCamera | None = None
         self._camera_key: tuple | None = None
         self._last_processed = -np.inf
-        self._latency_ms: deque[float] = deque(maxlen=100)
-        self._last_report = time.monotonic()
+        self.processing = ProcessingReport(self, "frame")
         self.pub = self.create_publisher(FruitArray, "global/fixed/fruits", qos.STATE)
         self.debug_pub = self.create_publisher(Image, "global/fixed/debug_image", qos.SENSOR)
         self.create_subscription(CameraInfo, "fixed_camera/camera_info", self._on_info, qos.CAMERA_INFO)
@@ -147,7 +146,7 @@ class FixedDepthNode(Node):
             log.warning(f"frame skipped: {exc}", throttle_duration_sec=THROTTLE_S)
             return
         fruits, _dropped = estimate_fruits(seg.blobs, cam, self.depth, base_T_cam)
-        self._latency_ms.append((time.perf_counter() - t0) * 1e3)
+        self.processing.add((time.perf_counter() - t0) * 1e3)
         fr = [f for f in fruits if f.position_base is not None]
         prior = self.depth.prior.mean_diameter_m
         self.pub.publish(
@@ -166,9 +165,7 @@ class FixedDepthNode(Node):
             labels = [f"{STAGE_NAMES[f.stage]} z={f.depth_m:.2f} m" for f in fr]
             img = draw_blobs(rgb, blobs, labels)
             self.debug_pub.publish(numpy_to_image(img, "rgb8", msg.header.stamp, msg.header.frame_id))
-        if now - self._last_report >= 10.0 and self._latency_ms:
-            self._last_report = now
-            log.info(f"frame processing median {np.median(self._latency_ms):.1f} ms")
+        self.processing.report()
 
 
 def main(args: list[str] | None = None) -> int:

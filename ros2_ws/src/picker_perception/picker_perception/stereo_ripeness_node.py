@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import functools
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +22,7 @@ from picker_common import qos
 from picker_common.images import ImageEncodingError, camera_from_info, image_to_rgb, numpy_to_image
 from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
+from picker_common.processing import ProcessingReport
 from picker_common.tf import TfListener
 from picker_core.camera import CameraModelError, StereoCamera
 from picker_core.segmentation import STAGE_NAMES, draw_blobs
@@ -147,8 +147,7 @@ class StereoRipenessNode(Node):
         self._last_processed = -np.inf
         self._tf_wait: tuple[Image, Image, float] | None = None  # the newest pair waiting for its /tf
         self.create_timer(0.02, self._retry_tf_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._latency_ms: deque[float] = deque(maxlen=100)
-        self._last_report = time.monotonic()
+        self.processing = ProcessingReport(self, "pair")
         self.pub = self.create_publisher(FruitArray, "global/stereo/fruits", qos.STATE)
         self.debug_pub = self.create_publisher(Image, "global/stereo/debug_image", qos.SENSOR)
         for side in ("left", "right"):
@@ -264,7 +263,7 @@ class StereoRipenessNode(Node):
         except StereoError as exc:
             log.warning(f"stereo pair skipped: {exc}", throttle_duration_sec=THROTTLE_S)
             return
-        self._latency_ms.append((time.perf_counter() - t0) * 1e3)
+        self.processing.add((time.perf_counter() - t0) * 1e3)
         header = Header(stamp=left_msg.header.stamp, frame_id=self.cfg.base_frame)
         fr = [f for f in result.fruits if f.position_base is not None]
         self.pub.publish(
@@ -280,19 +279,13 @@ class StereoRipenessNode(Node):
         )
         if self.debug_pub.get_subscription_count() > 0:
             self._publish_debug(left, left_msg, result)
-        self._report()
+        self.processing.report()
 
     def _publish_debug(self, left: np.ndarray, msg: Image, result: StereoResult) -> None:
         blobs = [result.left.blobs[f.left_index] for f in result.fruits]
         labels = [f"{STAGE_NAMES[f.stage]} {f.position_left[2]:.2f} m" for f in result.fruits]
         img = draw_blobs(left, blobs, labels)
         self.debug_pub.publish(numpy_to_image(img, "rgb8", msg.header.stamp, msg.header.frame_id))
-
-    def _report(self) -> None:
-        now = time.monotonic()
-        if now - self._last_report >= 10.0 and self._latency_ms:
-            self._last_report = now
-            self.get_logger().info(f"pair processing median {np.median(self._latency_ms):.1f} ms")
 
 
 def main(args: list[str] | None = None) -> int:

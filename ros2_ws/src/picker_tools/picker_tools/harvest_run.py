@@ -75,11 +75,17 @@ def print_summary(metrics_path: Path, run_summary: Path | None = None) -> int:
     print(f"  unripe picked     {g('unripe_picked')}")
     print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
     procs: dict[str, dict[str, float]] = {}
+    perception: dict[str, dict[str, float]] = {}
     if run_summary is not None:
         try:
-            procs = json.loads(run_summary.read_text()).get("processes") or {}
+            run = json.loads(run_summary.read_text())
+            procs, perception = run.get("processes") or {}, run.get("perception") or {}
         except (OSError, ValueError):
             pass  # the summary is optional here: the metrics above are the report
+    for n, st in sorted(perception.items()):
+        if st.get("frames"):
+            print(f"  {n + ' per frame':17s} {st['median_ms']:.0f} ms median, {st['p90_ms']:.0f} ms p90 "
+                  f"({st['frames']:.0f} frames)")
     if procs:
         print("  peak memory (MiB) " + ", ".join(f"{n} {p['peak_rss_mib']:.0f}" for n, p in sorted(procs.items())))
         print("  CPU time (s)      " + ", ".join(f"{n} {p['cpu_s']:.0f}" for n, p in sorted(procs.items())))
@@ -102,6 +108,7 @@ def monitor(args: argparse.Namespace) -> int:
     counts = {"in_bin": 0, "dropped": 0}
     rtf = [float("nan")]
     sim_time = [float("nan")]
+    perception: dict[str, dict[str, float]] = {}
 
     def on_status(msg: String) -> None:
         try:
@@ -117,6 +124,12 @@ def monitor(args: argparse.Namespace) -> int:
 
     def on_diag(msg: DiagnosticArray) -> None:
         for st in msg.status:
+            if st.name.endswith(": processing"):  # picker_common.processing: per-frame perception cost
+                try:
+                    perception[st.hardware_id] = {kv.key: float(kv.value) for kv in st.values}
+                except ValueError:
+                    pass
+                continue
             for kv in st.values:
                 target = {"rtf_achieved": rtf, "sim_time_s": sim_time}.get(kv.key)
                 if target is not None:
@@ -192,7 +205,8 @@ def monitor(args: argparse.Namespace) -> int:
     finally:
         if args.summary:
             summary = {"status": status, "events": counts, "rtf": rtf[0], "sim_time_s": sim_time[0],
-                       "wall_s": time.monotonic() - t0, "processes": process_stats(logdir)}
+                       "wall_s": time.monotonic() - t0, "processes": process_stats(logdir),
+                       "perception": perception}
             Path(args.summary).write_text(json.dumps(summary) + "\n")
         node.destroy_node()
         rclpy.try_shutdown()

@@ -38,6 +38,9 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
         summary = json.loads((ROOT / "log" / run_name / "summary.json").read_text())
         out["rtf"] = summary.get("rtf")
         out["processes"] = summary.get("processes")  # peak RSS (MiB) and CPU s per node process
+        out["perception"] = summary.get("perception")  # per-frame processing ms per perception node
+        out["sim_duration_s"] = h.get("sim_duration_s")
+        out["wall_s"] = summary.get("wall_s")
     except (OSError, ValueError):
         out["rtf"] = None
     out["completed"] = proc.returncode == 0
@@ -48,6 +51,8 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
     extra = [] if args.aisles is None else ["--aisles", str(args.aisles)]
     if args.aisle_length is not None:
         extra += ["--aisle-length", str(args.aisle_length)]
+    for kv in args.set:
+        extra += ["--set", kv]
     res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller, "rtf_target": args.rtf}
     if not args.lab_hanger_only:
         res.update(_harvest(args.scenario, args.seed, args, extra))
@@ -68,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rtf", type=float, default=1.0, help="1 = real time (default), 0 = free-run")
     p.add_argument("--aisles", type=int, default=None)
     p.add_argument("--aisle-length", type=float, default=None)
+    p.add_argument("--set", action="append", default=[], metavar="PARAM=VALUE",
+                   help="scenario parameter override, as harvest.sh --set (repeatable)")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
     p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")
