@@ -34,7 +34,7 @@ from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
 from picker_core.camera import PinholeCamera
 from picker_core.kinematics import JOINT_NAMES, ArmGeometry, KinematicsError, UnreachableError
-from picker_core.servo.features import HandFeatureParams, hand_features
+from picker_core.servo.features import HandFeatureParams, expected_radius_px, hand_features
 from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller
 from picker_core.servo.loop import LoopParams
 from picker_core.servo.pick import PickParams, side_of
@@ -176,6 +176,7 @@ class ArmServoNode(Node):
         self._seq: PickSequencer | None = None
         self._fruit_id = ""
         self._anchor: tuple[float, float] | None = None
+        self._anchor_radius = math.nan  # the tracked blob's radius (px), NaN when not tracking
         self._diameter = math.nan
         self._out: PickOutputs | None = None
         self._stored = {1.0: 0, -1.0: 0}  # fruit stored per side: the next bin release slot
@@ -254,6 +255,7 @@ class ArmServoNode(Node):
         t = self._now()
         with self._lock:
             cam, anchor, seq, diameter = self._camera, self._anchor, self._seq, self._diameter
+            radius = self._anchor_radius
             q = self._q
             self._last_image_t = t
         if seq is None:
@@ -265,8 +267,9 @@ class ArmServoNode(Node):
             return
         if anchor is None and seq is not None and q is not None:
             anchor = seq.loop.predicted_uv(q)
+            radius = expected_radius_px(cam, seq.loop.estimate_cam(q), diameter) if cam is not None else math.nan
         w0 = time.perf_counter()
-        obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t)
+        obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t, radius)
         self.get_logger().debug(
             f"hand image t={t:.3f}: {obs.n_blobs} blob(s) in {1e3 * (time.perf_counter() - w0):.1f} ms wall, "
             f"anchor {anchor}, features {obs.features}",
@@ -277,6 +280,7 @@ class ArmServoNode(Node):
             self._fills_view = obs.fills_view
             # Track the blob; when it is lost, the next image starts again from the estimate's projection.
             self._anchor = (obs.features.u, obs.features.v) if obs.features is not None else None
+            self._anchor_radius = obs.radius_px if obs.features is not None else math.nan
 
     def _on_beam(self, msg: Range) -> None:
         # REP 117 fixed-distance sensor: -inf = something within range (blocked), +inf = clear.
@@ -340,6 +344,7 @@ class ArmServoNode(Node):
         self._camera_enable(True)
         with self._lock:
             self._seq, self._fruit_id, self._anchor = seq, goal.target.id, None
+            self._anchor_radius = math.nan
             self._features, self._fills_view, self._last_image_t = None, False, None
             self._diameter = float(goal.target.diameter) if goal.target.diameter > 0 else math.nan
             self._out = None

@@ -7,7 +7,9 @@ border). Area: the fitted outline's area (keeps growing once the fruit overflows
 When the fruit covers the whole image (the last centimetres) or its outline cannot be fitted, no
 features are returned and `fills_view` tells the loop to finish blind along the optical axis.
 Target choice: the blob nearest to the tracked position (previous step), else to the projection of the
-global estimate, gated; never simulator truth.
+global estimate, gated in position and in apparent size (the previous blob's, else the estimate's range
+with the diameter prior): in a dense canopy the fruit behind the target are near it in the image but
+several times smaller. Never simulator truth.
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ class HandFeatureParams:
     # error seen from the preferred pre-position).
     gate_px: float = 130.0
     min_arc_coverage: float = 0.2  # fraction of the outline needed for the cone fit
+    # With an expected apparent radius (the estimate's range and the diameter prior), a blob whose radius
+    # is off by more than this factor is another fruit (in a dense canopy: the ones behind, 3-10x smaller
+    # from the pre-position), and within the gate the cost is distance / gate_px + |ln(r / r_expected)|.
+    size_ratio_max: float = 2.5
 
 
 @dataclass(frozen=True)
@@ -42,16 +48,43 @@ class HandObservation:
     n_blobs: int
     range_m: float  # camera -> fruit centre (m) from the cone and the diameter prior; NaN if unknown
     fills_view: bool  # the fruit covers the whole image (no edge left): the final, blind centimetres
+    radius_px: float = math.nan  # the chosen blob's apparent radius (px): the size gate of the next image
 
 
-def _pick_blob(blobs: list[Blob], anchor: tuple[float, float] | None, gate_px: float) -> Blob | None:
+def _blob_radius_px(b: Blob) -> float:
+    if b.ellipse is not None:
+        return math.sqrt(b.ellipse.semi_major * b.ellipse.semi_minor)
+    return math.sqrt(b.area_px / math.pi)
+
+
+def _pick_blob(
+    blobs: list[Blob],
+    anchor: tuple[float, float] | None,
+    gate_px: float,
+    expected_radius_px: float = math.nan,
+    size_ratio_max: float = math.inf,
+) -> Blob | None:
+    """The target among `blobs`: nearest to `anchor` within gate_px; with an expected radius, only blobs
+    of about that size, ranked by distance and size mismatch together. No anchor: the largest blob."""
     if not blobs:
         return None
     if anchor is None:
         return max(blobs, key=lambda b: b.area_px)
-    d = [math.hypot(b.center_uv[0] - anchor[0], b.center_uv[1] - anchor[1]) for b in blobs]
-    i = int(np.argmin(d))
-    return blobs[i] if d[i] <= gate_px else None
+    sized = math.isfinite(expected_radius_px) and expected_radius_px > 0
+    best, best_cost = None, math.inf
+    for b in blobs:
+        d = math.hypot(b.center_uv[0] - anchor[0], b.center_uv[1] - anchor[1])
+        if d > gate_px:
+            continue
+        cost = d / gate_px
+        if sized:
+            mismatch = abs(math.log(max(_blob_radius_px(b), 1e-6) / expected_radius_px))
+            if mismatch > math.log(size_ratio_max):
+                continue
+            cost += mismatch
+        if cost < best_cost:
+            best, best_cost = b, cost
+    return best
 
 
 def hand_features(
@@ -61,13 +94,18 @@ def hand_features(
     anchor_uv: tuple[float, float] | None,
     diameter_m: float = math.nan,
     stamp_s: float = math.nan,
+    expected_radius_px: float = math.nan,
 ) -> HandObservation:
-    """Segment one hand-camera image and describe the target blob (None when it is not seen)."""
+    """Segment one hand-camera image and describe the target blob (None when it is not seen).
+    `expected_radius_px` (NaN: unknown) is where the target's apparent size is expected to be (see
+    expected_radius_px()); it keeps the servo off smaller fruit behind the target."""
     seg = segment(image_rgb, params.segmentation)
     blobs = [b for b in seg.blobs if b.stage in params.stages]
     h, w = image_rgb.shape[:2]
     fills = bool(seg.blobs) and max(b.area_px for b in seg.blobs) >= 0.97 * w * h
-    blob = None if fills else _pick_blob(blobs, anchor_uv, params.gate_px)
+    blob = None if fills else _pick_blob(
+        blobs, anchor_uv, params.gate_px, expected_radius_px, params.size_ratio_max
+    )
     if blob is None or blob.ellipse is None:
         return HandObservation(features=None, n_blobs=len(blobs), range_m=math.nan, fills_view=fills)
     u, v = blob.center_uv
@@ -90,4 +128,15 @@ def hand_features(
         touches_border=blob.touches_border,
         stamp_s=stamp_s,
     )
-    return HandObservation(features=feats, n_blobs=len(blobs), range_m=rng_m, fills_view=fills)
+    return HandObservation(
+        features=feats, n_blobs=len(blobs), range_m=rng_m, fills_view=fills, radius_px=_blob_radius_px(blob)
+    )
+
+
+def expected_radius_px(camera: PinholeCamera, target_cam: NDArray[np.float64], diameter_m: float) -> float:
+    """Apparent radius (px) of a sphere of diameter_m centred at target_cam (optical frame, m); NaN when it
+    is behind the camera or the diameter is unknown."""
+    z = float(target_cam[2])
+    if not (math.isfinite(diameter_m) and diameter_m > 0 and z > 0.5 * diameter_m):
+        return math.nan
+    return float(0.5 * (camera.fx + camera.fy) * 0.5 * diameter_m / z)

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from picker_core.camera import StereoCamera
 from picker_core.kinematics import ArmGeometry, UnreachableError, forward
 from picker_core.segmentation import RIPE, SegmentationParams
-from picker_core.servo.features import HandFeatureParams, hand_features
+from picker_core.servo.features import HandFeatureParams, expected_radius_px, hand_features
 from picker_core.servo.laws import CONTROLLERS, make_controller
 from picker_core.servo.loop import TERMINAL, LoopParams, Phase, ServoLoop
 from picker_core.servo.paper_sim import bound_monte_carlo
@@ -196,6 +196,7 @@ class Bench:
         loop.start(t0)
         fparams = HandFeatureParams()
         anchor = loop.predicted_uv(w.joint_positions())
+        radius = expected_radius_px(self.hand, loop.estimate_cam(w.joint_positions()), FRUIT_DIAMETER)
         blocked = False
         settle_t: float | None = None
         step = None
@@ -203,9 +204,13 @@ class Bench:
             q = w.joint_positions()
             t = w.time_s
             rgb = _noisy(w.render("hand_camera").rgb, rng, self.pixel_noise)
-            ho = hand_features(rgb, self.hand, fparams, anchor, FRUIT_DIAMETER, t)
+            ho = hand_features(rgb, self.hand, fparams, anchor, FRUIT_DIAMETER, t, radius)
             # Track the blob; once lost, look again where the estimate projects (as the node does).
-            anchor = (ho.features.u, ho.features.v) if ho.features is not None else loop.predicted_uv(q)
+            if ho.features is not None:
+                anchor, radius = (ho.features.u, ho.features.v), ho.radius_px
+            else:
+                anchor = loop.predicted_uv(q)
+                radius = expected_radius_px(self.hand, loop.estimate_cam(q), FRUIT_DIAMETER)
             step = loop.step(
                 t, q, self.dt, ho.features, t, blocked or w.photoelectric_blocked(), ho.fills_view
             )
