@@ -21,7 +21,13 @@
     # doubled the time per fruit (38.9 s vs 22.3 s) without a better success rate in that run.
     look_back_m: 0.0
     max_look_backs: 1
+    # Detections farther ahead of the arm base are ignored. Stereo: in the greenhouse runs of 2026-12-17 (seeds
+    # 0/1) every detection up to 3.2 m ahead matched a fruit within 5 cm with the right stage (median error
+    # 0.2-0.8 cm), and fruit hidden from the 1.05-1.8 m band were seen only from 2.3-2.4 m; beyond 3.4 m
+    # errors grow to 1.5-3 cm and some detections match nothing. The fixed camera's size-prior depth is kept
+    # at 2.2 m.
     max_observation_range_m: 2.2
+    stereo_max_observation_range_m: 3.0
     window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
     # Accept fruit this far beyond the box's |y| range (estimate noise, and the arm reaches 0.57 m; the
     # evaluator counts fruit up to 0.55 m as reachable): citrus fruit sit at 0.46-0.54 m. The reach check decides.
@@ -40,6 +46,7 @@
     max_yaw_rate: 0.8
     max_yaw_accel: 2.0
     gate_m: [0.05, 0.035, 0.035]  # association gate (map x = aisle / depth direction, y, z)
+    depth_gate_per_m2: 0.01       # x gate for views from far: 0.01 * range^2 (4.8 cm at 2.2 m, 9 cm at 3 m)
     stereo_sigma_1m: 0.01
     fixed_sigma_1m: 0.02
     min_confidence: 0.05

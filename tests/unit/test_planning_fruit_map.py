@@ -67,6 +67,21 @@ def test_outside_the_gate_is_a_new_fruit() -> None:
     assert len(m) == 2
 
 
+def test_the_depth_gate_widens_for_far_views_only() -> None:
+    m = FruitMap()
+    m.ingest(0.0, [ob(2.0, rng=2.8)])  # seen first from 2.8 m: the x gate is 0.01 * 2.8^2 = 7.8 cm
+    m.ingest(1.0, [ob(2.065, rng=1.0)])  # the close view 6.5 cm further: the same fruit
+    assert len(m) == 1
+    near = FruitMap()
+    near.ingest(0.0, [ob(2.0, rng=1.0)])
+    near.ingest(1.0, [ob(2.065, rng=1.0)])  # 6.5 cm apart seen from 1 m: two fruit (gate 5 cm)
+    assert len(near) == 2
+    lateral = FruitMap()
+    lateral.ingest(0.0, [ob(2.0, rng=2.8)])
+    lateral.ingest(1.0, [ob(2.0, y=-0.44, rng=2.8)])  # y and z gates do not widen
+    assert len(lateral) == 2
+
+
 def test_stereo_and_fixed_sources_fuse_into_one_track() -> None:
     m = FruitMap()
     m.ingest(0.0, [ob(2.0, source="stereo")])
@@ -134,7 +149,7 @@ def test_skip_and_unknown_ids() -> None:
 @pytest.mark.parametrize(
     "kwargs",
     [{"gate_m": (0.05, 0.0, 0.03)}, {"max_attempts": 0}, {"min_observations": 0},
-     {"sigma_at_1m": (("stereo", -1.0),)}, {"min_confidence": 1.5}],
+     {"sigma_at_1m": (("stereo", -1.0),)}, {"min_confidence": 1.5}, {"depth_gate_per_m2": -0.1}],
 )
 def test_bad_fusion_config(kwargs: dict) -> None:
     with pytest.raises(PlanningConfigError):

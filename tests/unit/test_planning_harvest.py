@@ -331,7 +331,9 @@ def test_fruit_arrays_outside_a_survey_or_stale_are_ignored() -> None:
     assert mgr.on_fruits(t, "fixed", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 0  # source not selected
     assert mgr.on_fruits(t, "stereo", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 1
     far = np.array([[5.0, -0.4, 0.8]])
-    assert mgr.on_fruits(t, "stereo", t, False, far, [RIPE], [0.9], [0.9], [0.07]) == 0  # beyond 2.2 m
+    assert mgr.on_fruits(t, "stereo", t, False, far, [RIPE], [0.9], [0.9], [0.07]) == 0  # beyond 3.0 m
+    mid = np.array([[2.7, -0.4, 0.8]])  # 2.7 m ahead of the arm base: the stereo pair's range still
+    assert mgr.on_fruits(t, "stereo", t, False, mid, [RIPE], [0.9], [0.9], [0.07]) == 1
 
 
 def test_config_validation() -> None:
@@ -370,6 +372,8 @@ def test_fixed_source_surveys_with_one_view_and_no_lift_motion() -> None:
     assert all(c.lift_target is None for c in cmds + more)
     pts = np.array([[2.0, -0.4, 0.9]])
     assert mgr.on_fruits(t, "fixed", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 1
+    mid = np.array([[2.7, -0.4, 0.9]])  # beyond the fixed camera's 2.2 m (its size-prior depth)
+    assert mgr.on_fruits(t, "fixed", t, False, mid, [RIPE], [0.9], [0.9], [0.07]) == 0
     t, _ = _advance(mgr, t, lambda: mgr.phase == Phase.DRIVE, pose, t_max=t + 1.0)
     assert mgr.phase == Phase.DRIVE and mgr.surveys == 1
 

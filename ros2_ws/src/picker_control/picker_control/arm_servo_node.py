@@ -258,8 +258,13 @@ class ArmServoNode(Node):
             radius = self._anchor_radius
             q = self._q
             self._last_image_t = t
-        if seq is None:
-            return  # segment only while a pick runs (the camera's liveness is still tracked)
+            servoing = self._out is not None and self._out.phase in (PickPhase.ROTATION, PickPhase.SERVO)
+            if not servoing:
+                # Acquire afresh when the servo starts: tracking through the pre-position sweep latched onto
+                # fruit far behind the target (rows of other aisles), which the servo then chased.
+                self._anchor, self._anchor_radius, self._features = None, math.nan, None
+        if seq is None or not servoing:
+            return  # segment only while the servo runs (the camera's liveness is still tracked)
         try:
             rgb = image_to_rgb(msg)
         except ValueError as exc:

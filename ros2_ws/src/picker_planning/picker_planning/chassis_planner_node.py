@@ -80,7 +80,10 @@ class PlannerParams:
     survey_spacing_m: float = field(default=0.75, metadata=param(
         "maximum travel between two surveys (m)", range=(0.05, 5.0)))
     max_observation_range_m: float = field(default=2.2, metadata=param(
-        "ignore detections farther ahead of the arm base (m)", range=(0.3, 10.0)))
+        "ignore detections farther ahead of the arm base (m); the fixed camera's, and the stereo's when "
+        "stereo_max_observation_range_m is 0", range=(0.3, 10.0)))
+    stereo_max_observation_range_m: float = field(default=3.0, metadata=param(
+        "the same for the stereo pair (m); 0 = max_observation_range_m", range=(0.0, 10.0)))
     window_margin_m: float = field(default=0.02, metadata=param(
         "shrink the pick box's x extent by this at both ends when planning (m)", range=(0.0, 0.15)))
     lateral_slack_m: float = field(default=0.03, metadata=param(
@@ -110,6 +113,8 @@ class PlannerParams:
                                                              range=(0.01, 20.0)))
     gate_m: tuple[float, ...] = field(default=(0.05, 0.035, 0.035), metadata=param(
         "association gate half-axes in map x, y, z (m)"))
+    depth_gate_per_m2: float = field(default=0.01, metadata=param(
+        "the x gate widens to this * range^2 for views from far (m per m^2; 0 = fixed gate)", range=(0.0, 0.1)))
     stereo_sigma_1m: float = field(default=0.01, metadata=param(
         "stereo position sigma at 1 m (m), grows with range^2", range=(1e-4, 1.0)))
     fixed_sigma_1m: float = field(default=0.02, metadata=param(
@@ -166,6 +171,7 @@ class ChassisPlannerNode(Node):
                 box=PickBox(), lift_range=(geom.lower[0], geom.upper[0]), arm_base_in_base_link=arm_base,
                 survey_lifts=p.survey_lifts, sources=sources, lift_sources=("stereo",),
                 survey_spacing_m=p.survey_spacing_m, max_observation_range_m=p.max_observation_range_m,
+                stereo_max_observation_range_m=p.stereo_max_observation_range_m or p.max_observation_range_m,
                 look_back_m=p.look_back_m, max_look_backs=p.max_look_backs,
                 lateral_slack_m=p.lateral_slack_m, window_margin_m=p.window_margin_m,
                 lift_tolerance_m=p.lift_tolerance_m, lift_settle_s=p.lift_settle_s,
@@ -177,7 +183,7 @@ class ChassisPlannerNode(Node):
             fusion = FusionConfig(gate_m=(p.gate_m[0], p.gate_m[1], p.gate_m[2]),
                                   sigma_at_1m=(("stereo", p.stereo_sigma_1m), ("fixed", p.fixed_sigma_1m)),
                                   min_confidence=p.min_confidence, max_attempts=p.max_attempts,
-                                  min_observations=p.min_observations)
+                                  min_observations=p.min_observations, depth_gate_per_m2=p.depth_gate_per_m2)
             drive = DriveConfig(max_speed=p.max_speed, max_accel=p.max_accel, max_yaw_rate=p.max_yaw_rate,
                                 max_yaw_accel=p.max_yaw_accel, position_tolerance=0.4 * p.stop_tolerance_m)
             self.manager = HarvestManager(legs, cfg, fusion, drive, joint_map=self._joint_map,

@@ -35,6 +35,9 @@ class TrackStatus(Enum):
 @dataclass(frozen=True)
 class FusionConfig:
     gate_m: tuple[float, float, float] = (0.05, 0.035, 0.035)
+    # Along x (the global cameras' depth direction in an aisle) the gate widens for far observations to
+    # depth_gate_per_m2 * range^2 (stereo depth error grows with range^2): 4.8 cm at 2.2 m, 9 cm at 3 m.
+    depth_gate_per_m2: float = 0.01
     sigma_at_1m: tuple[tuple[str, float], ...] = (("stereo", 0.01), ("fixed", 0.02))
     min_confidence: float = 0.05  # detections below are ignored
     max_attempts: int = 2
@@ -43,6 +46,8 @@ class FusionConfig:
     def __post_init__(self) -> None:
         if len(self.gate_m) != 3 or not all(math.isfinite(g) and g > 0 for g in self.gate_m):
             raise PlanningConfigError(f"gate_m must be 3 positive numbers, got {self.gate_m}")
+        if not (math.isfinite(self.depth_gate_per_m2) and self.depth_gate_per_m2 >= 0):
+            raise PlanningConfigError(f"depth_gate_per_m2 must be >= 0, got {self.depth_gate_per_m2}")
         for name, s in self.sigma_at_1m:
             if not (math.isfinite(s) and s > 0):
                 raise PlanningConfigError(f"sigma_at_1m[{name!r}] must be > 0, got {s}")
@@ -84,6 +89,7 @@ class Track:
     sources: set[str]
     first_seen_s: float
     last_seen_s: float
+    min_range_m: float = math.inf  # the closest view so far (m): how far its position can be off
     status: TrackStatus = TrackStatus.PENDING
     attempts: int = 0
     reasons: list[str] = field(default_factory=list)
@@ -145,7 +151,14 @@ class FruitMap:
         if ids and obs:
             tp = np.stack([self._tracks[i].position for i in ids])
             op = np.asarray([o.position for o in obs])
-            d = np.sqrt((((op[:, None, :] - tp[None, :, :]) / gate) ** 2).sum(axis=2))
+            # The x gate of a pair follows the less certain of the two: the observation's range, or the
+            # closest view the track has had.
+            r_obs = np.asarray([o.range_m for o in obs])
+            r_trk = np.asarray([self._tracks[i].min_range_m for i in ids])
+            r = np.maximum(r_obs[:, None], r_trk[None, :])
+            gx = np.maximum(gate[0], self.config.depth_gate_per_m2 * r**2)
+            diff = op[:, None, :] - tp[None, :, :]
+            d = np.sqrt((diff[:, :, 0] / gx) ** 2 + ((diff[:, :, 1:] / gate[1:]) ** 2).sum(axis=2))
             oi, ti = np.nonzero(d <= 1.0)
             pairs = sorted((float(d[a, b]), int(a), int(b)) for a, b in zip(oi, ti))
         used_o: set[int] = set()
@@ -172,6 +185,7 @@ class FruitMap:
             id=tid, position=np.asarray(o.position, dtype=float), weight=self._weight(o), n_obs=1,
             stage_votes={int(o.stage): o.confidence}, ripeness=o.ripeness, diameter=o.diameter,
             confidence=o.confidence, sources={o.source}, first_seen_s=t_s, last_seen_s=t_s,
+            min_range_m=o.range_m,
         )
         return tid
 
@@ -187,6 +201,7 @@ class FruitMap:
         tr.confidence = max(tr.confidence, o.confidence)
         tr.sources.add(o.source)
         tr.last_seen_s = t_s
+        tr.min_range_m = min(tr.min_range_m, o.range_m)
 
     # ------------------------------------------------------------------ life cycle
     def pickable(self, tr: Track) -> bool:

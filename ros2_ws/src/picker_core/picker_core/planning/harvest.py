@@ -73,6 +73,7 @@ class HarvestConfig:
     look_back_m: float = 0.0
     max_look_backs: int = 1
     max_observation_range_m: float = 2.2  # ignore detections farther ahead of the arm base (m)
+    stereo_max_observation_range_m: float = 3.0  # the same for the stereo pair (see chassis_planner.yaml)
     lateral_slack_m: float = 0.03  # accept fruit this far outside the box's |y| range (estimate error)
     # Plan windows on the pick box shrunk by this much in x at both ends, so that a fruit that Shi's rule
     # puts exactly on the box edge (A at start) stays inside it despite estimate and stop errors.
@@ -129,8 +130,9 @@ class HarvestConfig:
         if not (math.isfinite(self.look_back_m) and 0.0 <= self.look_back_m <= 5.0) or self.max_look_backs < 0:
             raise PlanningConfigError(
                 f"look_back_m must be in [0, 5] and max_look_backs >= 0, got {self.look_back_m}, {self.max_look_backs}")
-        for name in ("max_observation_range_m", "lift_tolerance_m", "lift_timeout_s", "survey_timeout_s",
-                     "odom_timeout_s", "pick_timeout_s", "server_retry_s", "drive_timeout_margin_s"):
+        for name in ("max_observation_range_m", "stereo_max_observation_range_m", "lift_tolerance_m",
+                     "lift_timeout_s", "survey_timeout_s", "odom_timeout_s", "pick_timeout_s", "server_retry_s",
+                     "drive_timeout_margin_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise PlanningConfigError(f"{name} must be finite and > 0, got {v}")
@@ -313,10 +315,12 @@ class HarvestManager:
             p_map = np.column_stack([pose.x + c * p[:, 0] - s * p[:, 1],
                                      pose.y + s * p[:, 0] + c * p[:, 1], p[:, 2]])
         ax, ay, az = self.config.arm_base_in_base_link
+        limit = (self.config.stereo_max_observation_range_m if source == "stereo"
+                 else self.config.max_observation_range_m)
         obs: list[Observation] = []
         for i in range(n):
             ahead = p_base[i, 0] - ax
-            if not math.isfinite(ahead) or ahead > self.config.max_observation_range_m:
+            if not math.isfinite(ahead) or ahead > limit:
                 continue
             rng = float(np.linalg.norm(p_base[i] - np.array([ax, ay, az])))
             obs.append(Observation(position=(float(p_map[i, 0]), float(p_map[i, 1]), float(p_map[i, 2])),
