@@ -171,9 +171,13 @@ LEAF_PUSH_PERIOD_STEPS = 12
 # fruit on their stems the solver alone ran the world at 0.3x real time. Nothing but the robot moves a
 # hanging fruit and it hangs still (measured drift 0.0), so images and picks are unchanged. A fruit thaws
 # once the chassis comes within FREEZE_RADIUS_M (xy, base_link to fruit), and freezes again beyond
-# FREEZE_RADIUS_M + FREEZE_HYSTERESIS_M; the arm reaches ~0.6 m from its base.
-FREEZE_RADIUS_M = 2.0
-FREEZE_HYSTERESIS_M = 0.25
+# FREEZE_RADIUS_M + FREEZE_HYSTERESIS_M; the arm reaches ~0.6 m from its base, the chassis ~0.4 m.
+FREEZE_RADIUS_M = 1.2
+FREEZE_HYSTERESIS_M = 0.2
+# Frozen fruit are drawn with a coarser spheroid (a far fruit is <= 60 px wide in any camera; the EGL/llvmpipe
+# rasteriser's cost follows the vertex count: 600 fruit took the hand image from 22 to 64 ms).
+FINE_SPHEROID = (14, 24)  # (latitude, longitude) segments
+COARSE_SPHEROID = (8, 12)
 FREEZE_PERIOD_STEPS = 24
 # Crate exchange: the bin holds one layer of fruit (~15 of 6-8 cm in 0.24 x 0.40 m; a second layer bruises
 # and rolls over the walls). Once BIN_CAPACITY_FRUIT fruit rest in it, they are unloaded into a crate at
@@ -243,6 +247,7 @@ class _Fruit:
     free_since_s: float = 0.0
     slow_since_s: float | None = None
     frozen: bool = False  # static and off its stem while the robot is far (see FREEZE_RADIUS_M)
+    coarse: bool = False  # the body has the coarse mesh (frozen fruit only)
     unloaded_pose: tuple[Any, Any] | None = None  # in a crate: no body, last (position, quaternion)
 
 
@@ -378,6 +383,7 @@ class World:
         self._bright = self.scenario.lighting.brightness
         self._build_robot()
         self._fruits: dict[str, _Fruit] = {}
+        self._fruit_shapes: dict[tuple[Any, ...], tuple[int, int]] = {}  # (id, axes, hsv, coarse) -> shapes
         for spec in self.scenario.fruits:
             self._add_fruit(spec)
         stems = [st for st in (_stem_prop(f) for f in self.scenario.fruits) if st is not None]
@@ -514,15 +520,29 @@ class World:
         self._fruits[spec.id] = fr
         return fr
 
-    def _fruit_body(self, spec: FruitSpec) -> int:
+    def _fruit_body(
+        self,
+        spec: FruitSpec,
+        coarse: bool = False,
+        pose: tuple[Any, Any] | None = None,
+    ) -> int:
+        """A body for the fruit: fine mesh and dynamic, or (frozen) coarse mesh and static. Shapes are made
+        once per fruit and level of detail."""
         p = self._p
-        axes = np.asarray(spec.axes_m)
-        rgba = list(hsv_to_rgba(spec.hsv, self._bright))
-        vis = p.createVisualShape(
-            pybullet.GEOM_MESH, fileName=str(self._spheroid_file(axes / 2.0)), rgbaColor=rgba
+        key = (spec.id, spec.axes_m, spec.hsv, coarse)
+        if key not in self._fruit_shapes:
+            axes = np.asarray(spec.axes_m)
+            rgba = list(hsv_to_rgba(spec.hsv, self._bright))
+            vis = p.createVisualShape(
+                pybullet.GEOM_MESH, fileName=str(self._spheroid_file(axes / 2.0, coarse)), rgbaColor=rgba
+            )
+            col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=float(axes.mean() / 2.0))
+            self._fruit_shapes[key] = (vis, col)
+        vis, col = self._fruit_shapes[key]
+        pos, orn = pose if pose is not None else (spec.position, (0.0, 0.0, 0.0, 1.0))
+        body = p.createMultiBody(
+            0.0 if coarse else self.physics.mass_kg, col, vis, basePosition=pos, baseOrientation=orn
         )
-        col = p.createCollisionShape(pybullet.GEOM_SPHERE, radius=float(axes.mean() / 2.0))
-        body = p.createMultiBody(self.physics.mass_kg, col, vis, basePosition=spec.position)
         p.changeDynamics(
             body,
             -1,
@@ -537,12 +557,13 @@ class World:
             p.setCollisionFilterPair(self._robot, body, link, -1, 0)
         return body
 
-    def _spheroid_file(self, semi_axes: NDArray[np.float64]) -> Path:
-        """One OBJ per fruit size (0.01 mm resolution), shared by fruit of that size."""
+    def _spheroid_file(self, semi_axes: NDArray[np.float64], coarse: bool = False) -> Path:
+        """One OBJ per fruit size (0.01 mm resolution) and level of detail, shared by fruit of that size."""
         key = "_".join(f"{round(v * 1e5):d}" for v in semi_axes)
-        path = Path(self._tmp.name) / f"spheroid_{key}.obj"
+        n_lat, n_lon = COARSE_SPHEROID if coarse else FINE_SPHEROID
+        path = Path(self._tmp.name) / f"spheroid_{key}_{n_lat}x{n_lon}.obj"
         if not path.exists():
-            write_spheroid(path, (float(semi_axes[0]), float(semi_axes[1]), float(semi_axes[2])))
+            write_spheroid(path, (float(semi_axes[0]), float(semi_axes[1]), float(semi_axes[2])), n_lat, n_lon)
         return path
 
     def _attach_stem(self, fr: _Fruit) -> None:
@@ -597,22 +618,26 @@ class World:
                 self._set_frozen(fr, True)
 
     def _set_frozen(self, fr: _Fruit, frozen: bool) -> None:
-        """Freeze: static, off its stem, at rest where it hangs. Thaw: dynamic again, back on its stem."""
+        """Freeze: static coarse body, off its stem, at rest where it hangs. Thaw: dynamic fine body again,
+        back on its stem."""
         if fr.frozen == frozen:
             return
-        p = self._p
-        if frozen:
-            if fr.stem_cid is not None:
-                p.removeConstraint(fr.stem_cid)
-            fr.stem_cid = None
-            p.resetBaseVelocity(fr.body, [0, 0, 0], [0, 0, 0])
-            p.changeDynamics(fr.body, -1, mass=0.0)
-        else:
-            p.changeDynamics(fr.body, -1, mass=self.physics.mass_kg)
-            p.resetBaseVelocity(fr.body, [0, 0, 0], [0, 0, 0])
-            if fr.on_plant:
-                self._attach_stem(fr)
+        if fr.stem_cid is not None:
+            self._p.removeConstraint(fr.stem_cid)
+        fr.stem_cid = None
+        self._set_detail(fr, coarse=frozen)
         fr.frozen = frozen
+        if not frozen and fr.on_plant:
+            self._attach_stem(fr)
+
+    def _set_detail(self, fr: _Fruit, coarse: bool) -> None:
+        """Swap the body (no constraint may hold it) for the other level of detail, at the same pose."""
+        if fr.coarse == coarse:
+            return
+        pose = self._p.getBasePositionAndOrientation(fr.body)
+        self._p.removeBody(fr.body)
+        fr.body = self._fruit_body(fr.spec, coarse, pose)
+        fr.coarse = coarse
 
     def _push_leaves(self) -> None:
         """Sweep aside the leaves inside the finger envelope (see LEAF_PUSH_*)."""
@@ -1382,20 +1407,17 @@ class World:
             fr = current if current is not None else self._add_fruit(saved["spec"])
             self._drop_constraints(fr)
             if fr.unloaded_pose is not None:  # back out of the crate
-                fr.body, fr.unloaded_pose = self._fruit_body(fr.spec), None
-            elif fr.frozen:
-                p.changeDynamics(fr.body, -1, mass=self.physics.mass_kg)
+                fr.body, fr.unloaded_pose, fr.coarse = self._fruit_body(fr.spec), None, False
             for k in self._SAVED_FIELDS:
                 setattr(fr, k, copy.deepcopy(saved[k]))
             if fr.unloaded_pose is not None:
                 self._p.removeBody(fr.body)
                 fr.body = -1
                 continue
+            self._set_detail(fr, coarse=fr.frozen)
             p.resetBasePositionAndOrientation(fr.body, *saved["pose"])
             p.resetBaseVelocity(fr.body, *saved["velocity"])
-            if fr.frozen:
-                p.changeDynamics(fr.body, -1, mass=0.0)
-            elif fr.on_plant:
+            if fr.on_plant and not fr.frozen:
                 self._attach_stem(fr)
             if fr.grasp_tool_T_fruit is not None:
                 fr.grasp_cid = self._fix(
