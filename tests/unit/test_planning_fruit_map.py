@@ -52,12 +52,42 @@ def test_neighbouring_fruit_stay_separate() -> None:
     assert sorted(tr.n_obs for tr in m.tracks()) == [2, 2]
 
 
-def test_one_frame_never_merges_two_detections() -> None:
+def test_one_frame_never_associates_two_detections_with_one_track() -> None:
     m = FruitMap()
-    rep = m.ingest(0.0, [ob(2.0), ob(2.02)])  # inside one gate, but one frame = two fruits
+    rep = m.ingest(0.0, [ob(2.0), ob(2.07)])  # a truss along the row: 7 cm apart, inside a far view's gate
     assert len(rep.created) == 2 and len(m) == 2
-    rep = m.ingest(1.0, [ob(2.001), ob(2.019)])
+    rep = m.ingest(1.0, [ob(2.001), ob(2.069)])
     assert len(rep.updated) == 2 and len(m) == 2
+
+
+def test_two_detections_closer_than_a_fruit_are_one_fruit() -> None:
+    # A leaf across a fruit split its blob in two: centres 2 cm apart cannot be two fruit (6-8 cm wide).
+    m = FruitMap()
+    m.ingest(0.0, [ob(2.0), ob(2.02)])
+    assert m.counts()["tracks"] == 1 and m.counts()[TrackStatus.MERGED.value] == 1
+    (keep,) = [tr for tr in m.tracks() if tr.status == TrackStatus.PENDING]
+    assert keep.n_obs == 2 and keep.position[0] == pytest.approx(2.01)
+
+
+def test_duplicate_tracks_are_merged_and_a_picked_one_absorbs_its_twin() -> None:
+    m = FruitMap()
+    far = m._create(ob(2.03, rng=2.8), 0.0)  # tracks of one fruit that ended up 3 cm apart
+    near = m._create(ob(2.0, rng=1.0), 1.0)
+    m._merge_duplicates()
+    assert m[far].status == TrackStatus.MERGED and m[far].merged_into == near  # the heavier one keeps it
+    assert m[near].n_obs == 2 and m[near].position[0] < 2.001
+    m.record_attempt(near, True, "OK")
+    twin = m._create(ob(2.01), 3.0)  # a late duplicate of the picked fruit
+    m._merge_duplicates()
+    assert m[twin].status == TrackStatus.MERGED and m[twin].merged_into == near
+    assert not m.pickable(m[twin])
+    with pytest.raises(PlanningError, match="not pending"):  # its keeper is picked already
+        m.record_attempt(twin, False, "LOST_TARGET")
+    apart = FruitMap()
+    apart._create(ob(2.0), 0.0)
+    apart._create(ob(2.065), 0.0)  # 6.5 cm: two fruit
+    apart._merge_duplicates()
+    assert apart.counts()["tracks"] == 2
 
 
 def test_outside_the_gate_is_a_new_fruit() -> None:

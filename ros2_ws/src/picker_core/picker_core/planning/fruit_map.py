@@ -30,6 +30,7 @@ class TrackStatus(Enum):
     PICKED = "picked"
     FAILED = "failed"  # attempts exhausted or a non-retryable failure
     SKIPPED = "skipped"  # left behind (passed, beyond the aisle end, unreachable), with a reason
+    MERGED = "merged"  # a duplicate of `merged_into` (two tracks of one fruit met within the gate)
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,7 @@ class Track:
     first_seen_s: float
     last_seen_s: float
     min_range_m: float = math.inf  # the closest view so far (m): how far its position can be off
+    merged_into: str | None = None
     status: TrackStatus = TrackStatus.PENDING
     attempts: int = 0
     reasons: list[str] = field(default_factory=list)
@@ -144,7 +146,7 @@ class FruitMap:
         obs = [o for o in frame if self._valid(o)]
         ignored = len(frame) - len(obs)
         gate = np.asarray(self.config.gate_m)
-        ids = list(self._tracks)
+        ids = [i for i, tr in self._tracks.items() if tr.status != TrackStatus.MERGED]
         created: list[str] = []
         updated: list[str] = []
         pairs: list[tuple[float, int, int]] = []
@@ -173,7 +175,50 @@ class FruitMap:
         for a, o in enumerate(obs):
             if a not in used_o:
                 created.append(self._create(o, t_s))
+        self._merge_duplicates()
         return IngestReport(tuple(created), tuple(updated), ignored)
+
+    def _merge_duplicates(self) -> None:
+        """Two tracks within the fixed gate of each other are one fruit (distinct fruit centres are at least
+        a diameter apart, > the gate): a far view first ranged a few cm off and a close one made a second
+        track, and both then followed the fruit. A pending duplicate of a picked/failed/skipped track is
+        absorbed by it; of two pending ones the lighter is folded into the heavier."""
+        gate = np.asarray(self.config.gate_m)
+        for _ in range(len(self._tracks)):  # each pass merges one pair at most
+            live = [tr for tr in self._tracks.values() if tr.status != TrackStatus.MERGED]
+            if len(live) < 2:
+                return
+            p = np.stack([tr.position for tr in live])
+            d = np.sqrt((((p[:, None, :] - p[None, :, :]) / gate) ** 2).sum(axis=2))
+            np.fill_diagonal(d, np.inf)
+            pending = np.array([tr.status == TrackStatus.PENDING for tr in live])
+            d[~pending[:, None] & ~pending[None, :]] = np.inf  # two settled tracks stay as they are
+            a, b = np.unravel_index(int(np.argmin(d)), d.shape)
+            if d[a, b] > 1.0:
+                return
+            ta, tb = live[a], live[b]
+            if pending[a] and (not pending[b] or tb.weight > ta.weight):
+                ta, tb = tb, ta  # ta: the keeper (the settled one, else the heavier)
+            self._fold(ta, tb)
+
+    def _fold(self, keep: Track, dup: Track) -> None:
+        if keep.status == TrackStatus.PENDING:
+            total = keep.weight + dup.weight
+            keep.position = (keep.weight * keep.position + dup.weight * dup.position) / total
+            keep.ripeness = (keep.weight * keep.ripeness + dup.weight * dup.ripeness) / total
+            keep.diameter = (keep.weight * keep.diameter + dup.weight * dup.diameter) / total
+            keep.weight = total
+            keep.n_obs += dup.n_obs
+            for stage, v in dup.stage_votes.items():
+                keep.stage_votes[stage] = keep.stage_votes.get(stage, 0.0) + v
+            keep.confidence = max(keep.confidence, dup.confidence)
+            keep.sources |= dup.sources
+            keep.first_seen_s = min(keep.first_seen_s, dup.first_seen_s)
+            keep.last_seen_s = max(keep.last_seen_s, dup.last_seen_s)
+            keep.min_range_m = min(keep.min_range_m, dup.min_range_m)
+            keep.attempts = max(keep.attempts, dup.attempts)
+        dup.status, dup.merged_into = TrackStatus.MERGED, keep.id
+        dup.reasons.append(f"duplicate of {keep.id}")
 
     def _weight(self, o: Observation) -> float:
         return o.confidence / self.config.sigma(o.source, o.range_m) ** 2
@@ -212,6 +257,10 @@ class FruitMap:
                        retryable: bool = True) -> TrackStatus:
         """After a Pick result: PICKED, PENDING (retry allowed), or FAILED with the reason."""
         tr = self[track_id]
+        for _ in range(len(self._tracks)):  # a track merged since the goal was sent: its keeper's attempt
+            if tr.merged_into is None:
+                break
+            tr = self[tr.merged_into]
         if tr.status != TrackStatus.PENDING:
             raise PlanningError(f"{track_id} is {tr.status.value}, not pending: cannot record an attempt")
         tr.attempts += 1
@@ -232,7 +281,8 @@ class FruitMap:
         out = {s.value: 0 for s in TrackStatus}
         for tr in self._tracks.values():
             out[tr.status.value] += 1
-        out["ripe_seen"] = sum(1 for tr in self._tracks.values() if tr.stage == RIPE)
-        out["unripe_seen"] = sum(1 for tr in self._tracks.values() if tr.stage != RIPE)
-        out["tracks"] = len(self._tracks)
+        live = [tr for tr in self._tracks.values() if tr.status != TrackStatus.MERGED]
+        out["ripe_seen"] = sum(1 for tr in live if tr.stage == RIPE)
+        out["unripe_seen"] = sum(1 for tr in live if tr.stage != RIPE)
+        out["tracks"] = len(live)
         return out
