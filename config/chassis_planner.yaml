@@ -47,6 +47,9 @@
     max_yaw_accel: 2.0
     gate_m: [0.05, 0.035, 0.035]  # association gate (map x = aisle / depth direction, y, z)
     depth_gate_per_m2: 0.01       # x gate for views from far: 0.01 * range^2 (4.8 cm at 2.2 m, 9 cm at 3 m)
+    duplicate_fraction: 0.75      # tracks closer than 0.75 diameter are one fruit (touching fruit: 1 diameter)
+    far_range_m: 2.2              # a track seen only from beyond this needs far_min_observations views
+    far_min_observations: 2       # (single far detections were phantoms in dense runs)
     stereo_sigma_1m: 0.01
     fixed_sigma_1m: 0.02
     min_confidence: 0.05

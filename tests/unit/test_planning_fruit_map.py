@@ -90,6 +90,31 @@ def test_duplicate_tracks_are_merged_and_a_picked_one_absorbs_its_twin() -> None
     assert apart.counts()["tracks"] == 2
 
 
+def test_a_fruit_seen_only_from_far_needs_two_views() -> None:
+    m = FruitMap()
+    far = m.ingest(0.0, [ob(2.0, rng=2.8)]).created[0]
+    near = m.ingest(0.0, [ob(3.0, rng=1.5)]).created[0]
+    assert not m.pickable(m[far]) and m.pickable(m[near])  # one view from 2.8 m: maybe a phantom
+    m.ingest(1.0, [ob(2.01, rng=2.7)])
+    assert m.pickable(m[far])
+
+
+def test_fixed_camera_tracks_are_not_merged() -> None:
+    m = FruitMap()
+    a = m._create(ob(2.0, source="fixed"), 0.0)
+    b = m._create(ob(2.03, source="fixed"), 0.0)  # size-prior depth: 3 cm is within its error
+    m._merge_duplicates()
+    assert m[a].status == m[b].status == TrackStatus.PENDING
+
+
+def test_tracks_of_unknown_size_are_never_merged() -> None:
+    m = FruitMap()
+    a = m._create(Observation((2.0, -0.4, 0.8), RIPE, 0.9, 0.9, float("nan"), "stereo", 1.0), 0.0)
+    b = m._create(Observation((2.01, -0.4, 0.8), RIPE, 0.9, 0.9, float("nan"), "stereo", 1.0), 0.0)
+    m._merge_duplicates()
+    assert m[a].status == m[b].status == TrackStatus.PENDING
+
+
 def test_outside_the_gate_is_a_new_fruit() -> None:
     m = FruitMap(FusionConfig(gate_m=(0.05, 0.035, 0.035)))
     m.ingest(0.0, [ob(2.0)])
@@ -179,7 +204,8 @@ def test_skip_and_unknown_ids() -> None:
 @pytest.mark.parametrize(
     "kwargs",
     [{"gate_m": (0.05, 0.0, 0.03)}, {"max_attempts": 0}, {"min_observations": 0},
-     {"sigma_at_1m": (("stereo", -1.0),)}, {"min_confidence": 1.5}, {"depth_gate_per_m2": -0.1}],
+     {"sigma_at_1m": (("stereo", -1.0),)}, {"min_confidence": 1.5}, {"depth_gate_per_m2": -0.1},
+     {"duplicate_fraction": 1.0}, {"far_min_observations": 0}],
 )
 def test_bad_fusion_config(kwargs: dict) -> None:
     with pytest.raises(PlanningConfigError):

@@ -115,6 +115,12 @@ class PlannerParams:
         "association gate half-axes in map x, y, z (m)"))
     depth_gate_per_m2: float = field(default=0.01, metadata=param(
         "the x gate widens to this * range^2 for views from far (m per m^2; 0 = fixed gate)", range=(0.0, 0.1)))
+    duplicate_fraction: float = field(default=0.75, metadata=param(
+        "tracks closer than this fraction of their diameter are one fruit (0 = never merge)", range=(0.0, 0.99)))
+    far_range_m: float = field(default=2.2, metadata=param(
+        "a track seen only from beyond this (m) needs far_min_observations views", range=(0.3, 10.0)))
+    far_min_observations: int = field(default=2, metadata=param(
+        "views needed by a track seen only from beyond far_range_m", range=(1, 10)))
     stereo_sigma_1m: float = field(default=0.01, metadata=param(
         "stereo position sigma at 1 m (m), grows with range^2", range=(1e-4, 1.0)))
     fixed_sigma_1m: float = field(default=0.02, metadata=param(
@@ -183,7 +189,9 @@ class ChassisPlannerNode(Node):
             fusion = FusionConfig(gate_m=(p.gate_m[0], p.gate_m[1], p.gate_m[2]),
                                   sigma_at_1m=(("stereo", p.stereo_sigma_1m), ("fixed", p.fixed_sigma_1m)),
                                   min_confidence=p.min_confidence, max_attempts=p.max_attempts,
-                                  min_observations=p.min_observations, depth_gate_per_m2=p.depth_gate_per_m2)
+                                  min_observations=p.min_observations, depth_gate_per_m2=p.depth_gate_per_m2,
+                                  duplicate_fraction=p.duplicate_fraction, far_range_m=p.far_range_m,
+                                  far_min_observations=p.far_min_observations)
             drive = DriveConfig(max_speed=p.max_speed, max_accel=p.max_accel, max_yaw_rate=p.max_yaw_rate,
                                 max_yaw_accel=p.max_yaw_accel, position_tolerance=0.4 * p.stop_tolerance_m)
             self.manager = HarvestManager(legs, cfg, fusion, drive, joint_map=self._joint_map,

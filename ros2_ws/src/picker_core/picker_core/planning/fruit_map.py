@@ -39,6 +39,16 @@ class FusionConfig:
     # Along x (the global cameras' depth direction in an aisle) the gate widens for far observations to
     # depth_gate_per_m2 * range^2 (stereo depth error grows with range^2): 4.8 cm at 2.2 m, 9 cm at 3 m.
     depth_gate_per_m2: float = 0.01
+    # Two tracks whose centres are closer than this fraction of their diameter are one fruit (touching fruit
+    # are one diameter apart): a far view ranged a few cm off made a second track of a fruit seen up close.
+    duplicate_fraction: float = 0.75
+    # Only tracks with a view from these sources are merged: the fixed camera's size-prior depth is off by
+    # 2-3 cm in a canopy (citrus), enough for two real neighbours to look like duplicates.
+    merge_sources: tuple[str, ...] = ("stereo",)
+    # A track seen only from beyond far_range_m (m from the arm base) needs far_min_observations views before
+    # it is sent: a single far detection is as often a phantom (a mismatched pair in a dense canopy).
+    far_range_m: float = 2.2
+    far_min_observations: int = 2
     sigma_at_1m: tuple[tuple[str, float], ...] = (("stereo", 0.01), ("fixed", 0.02))
     min_confidence: float = 0.05  # detections below are ignored
     max_attempts: int = 2
@@ -49,6 +59,12 @@ class FusionConfig:
             raise PlanningConfigError(f"gate_m must be 3 positive numbers, got {self.gate_m}")
         if not (math.isfinite(self.depth_gate_per_m2) and self.depth_gate_per_m2 >= 0):
             raise PlanningConfigError(f"depth_gate_per_m2 must be >= 0, got {self.depth_gate_per_m2}")
+        if not (0.0 <= self.duplicate_fraction < 1.0):
+            raise PlanningConfigError(f"duplicate_fraction must be in [0, 1), got {self.duplicate_fraction}")
+        if not (math.isfinite(self.far_range_m) and self.far_range_m > 0) or self.far_min_observations < 1:
+            raise PlanningConfigError(
+                f"far_range_m must be > 0 and far_min_observations >= 1, got {self.far_range_m}, "
+                f"{self.far_min_observations}")
         for name, s in self.sigma_at_1m:
             if not (math.isfinite(s) and s > 0):
                 raise PlanningConfigError(f"sigma_at_1m[{name!r}] must be > 0, got {s}")
@@ -179,17 +195,26 @@ class FruitMap:
         return IngestReport(tuple(created), tuple(updated), ignored)
 
     def _merge_duplicates(self) -> None:
-        """Two tracks within the fixed gate of each other are one fruit (distinct fruit centres are at least
-        a diameter apart, > the gate): a far view first ranged a few cm off and a close one made a second
-        track, and both then followed the fruit. A pending duplicate of a picked/failed/skipped track is
-        absorbed by it; of two pending ones the lighter is folded into the heavier."""
-        gate = np.asarray(self.config.gate_m)
+        """Two tracks closer than duplicate_fraction of their mean diameter are one fruit (touching fruit are
+        a diameter apart): a far view ranged a few cm off made a second track of a fruit also seen up close.
+        A pending duplicate of a picked/failed/skipped track is absorbed by it; of two pending ones the
+        lighter is folded into the heavier."""
+        frac = self.config.duplicate_fraction
+        if frac <= 0:
+            return
         for _ in range(len(self._tracks)):  # each pass merges one pair at most
             live = [tr for tr in self._tracks.values() if tr.status != TrackStatus.MERGED]
             if len(live) < 2:
                 return
             p = np.stack([tr.position for tr in live])
-            d = np.sqrt((((p[:, None, :] - p[None, :, :]) / gate) ** 2).sum(axis=2))
+            dia = np.asarray([tr.diameter for tr in live], dtype=float)
+            ok = np.isfinite(dia) & (dia > 0) & np.array([bool(tr.sources & set(self.config.merge_sources))
+                                                          for tr in live])
+            dia = np.where(ok, dia, 0.0)  # unknown size or no such source: never a duplicate
+            with np.errstate(divide="ignore", invalid="ignore"):
+                d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2) / (
+                    frac * 0.5 * (dia[:, None] + dia[None, :]))
+            d[~np.isfinite(d)] = np.inf
             np.fill_diagonal(d, np.inf)
             pending = np.array([tr.status == TrackStatus.PENDING for tr in live])
             d[~pending[:, None] & ~pending[None, :]] = np.inf  # two settled tracks stay as they are
@@ -250,8 +275,11 @@ class FruitMap:
 
     # ------------------------------------------------------------------ life cycle
     def pickable(self, tr: Track) -> bool:
+        c = self.config
+        need = c.min_observations if tr.min_range_m <= c.far_range_m else max(c.min_observations,
+                                                                              c.far_min_observations)
         return (tr.status == TrackStatus.PENDING and tr.stage == RIPE
-                and tr.n_obs >= self.config.min_observations and tr.attempts < self.config.max_attempts)
+                and tr.n_obs >= need and tr.attempts < c.max_attempts)
 
     def record_attempt(self, track_id: str, success: bool, reason: str,
                        retryable: bool = True) -> TrackStatus:
