@@ -170,6 +170,19 @@ def test_stereo_node_ranges_a_rendered_pair(node, launch, rendered: dict) -> Non
     n = len(got)
     _pump(node, lambda: feeder.publish(encoding="bgr8"), lambda: len(got) > n + 1, 20.0, "bgr8 result")
     assert len(got[-1].fruits) == 2
+    # The per-pair processing cost reaches /diagnostics (harvest summaries and benchmarks read it there).
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diag: dict[str, float] = {}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == "stereo_ripeness: processing":
+                diag.update({kv.key: float(kv.value) for kv in st.values})
+
+    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, qos.STATE)
+    _pump(node, feeder.publish, lambda: diag.get("frames", 0) >= 2, 20.0, "processing diagnostics")
+    assert 0.0 < diag["median_ms"] <= diag["p90_ms"] < 10000.0
     assert proc.alive(), proc.output()
 
 
