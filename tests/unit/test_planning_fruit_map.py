@@ -97,6 +97,8 @@ def test_a_fruit_seen_only_from_far_needs_two_views() -> None:
     assert not m.pickable(m[far]) and m.pickable(m[near])  # one view from 2.8 m: maybe a phantom
     m.ingest(1.0, [ob(2.01, rng=2.7)])
     assert m.pickable(m[far])
+    fixed = m.ingest(2.0, [ob(4.0, rng=2.4, source="fixed")]).created[0]
+    assert m.pickable(m[fixed])  # the fixed camera's single views count (one per survey)
 
 
 def test_fixed_camera_tracks_are_not_merged() -> None:

@@ -45,8 +45,9 @@ class FusionConfig:
     # Only tracks with a view from these sources are merged: the fixed camera's size-prior depth is off by
     # 2-3 cm in a canopy (citrus), enough for two real neighbours to look like duplicates.
     merge_sources: tuple[str, ...] = ("stereo",)
-    # A track seen only from beyond far_range_m (m from the arm base) needs far_min_observations views before
-    # it is sent: a single far detection is as often a phantom (a mismatched pair in a dense canopy).
+    # A track seen only from beyond far_range_m (m from the arm base), by merge_sources only, needs
+    # far_min_observations views before it is sent: a single far stereo detection is often a phantom (a
+    # mismatched pair in a dense canopy). The fixed camera surveys once per stop and stops at 2.2 m ahead.
     far_range_m: float = 2.2
     far_min_observations: int = 2
     sigma_at_1m: tuple[tuple[str, float], ...] = (("stereo", 0.01), ("fixed", 0.02))
@@ -276,8 +277,8 @@ class FruitMap:
     # ------------------------------------------------------------------ life cycle
     def pickable(self, tr: Track) -> bool:
         c = self.config
-        need = c.min_observations if tr.min_range_m <= c.far_range_m else max(c.min_observations,
-                                                                              c.far_min_observations)
+        far = tr.min_range_m > c.far_range_m and tr.sources <= set(c.merge_sources)  # stereo-only, from far
+        need = max(c.min_observations, c.far_min_observations) if far else c.min_observations
         return (tr.status == TrackStatus.PENDING and tr.stage == RIPE
                 and tr.n_obs >= need and tr.attempts < c.max_attempts)
 
