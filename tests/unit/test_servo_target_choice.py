@@ -43,12 +43,3 @@ def test_size_gate_picks_the_near_target_over_a_small_fruit_nearer_the_anchor() 
 def test_size_gate_rejects_everything_of_the_wrong_size() -> None:
     obs = hand_features(scene(), HAND, HandFeatureParams(), (205.0, 110.0), 0.07, expected_radius_px=200.0)
     assert obs.features is None and obs.n_blobs == 2
-
-
-def test_acquisition_gate_is_wider_when_the_size_is_known() -> None:
-    img = scene()
-    anchor = (270.0, 200.0)  # a poor estimate: 175 px from the target, beyond the tracking gate
-    tracking = hand_features(img, HAND, HandFeatureParams(), anchor, 0.07, expected_radius_px=55.0)
-    assert tracking.features is None
-    acq = hand_features(img, HAND, HandFeatureParams(), anchor, 0.07, expected_radius_px=55.0, acquiring=True)
-    assert acq.features is not None and math.hypot(acq.features.u - 110, acq.features.v - 125) < 5

@@ -270,12 +270,11 @@ class ArmServoNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f"hand image ignored: {exc}", throttle_duration_sec=5.0)
             return
-        acquiring = anchor is None
         if anchor is None and seq is not None and q is not None:
             anchor = seq.loop.predicted_uv(q)
             radius = expected_radius_px(cam, seq.loop.estimate_cam(q), diameter) if cam is not None else math.nan
         w0 = time.perf_counter()
-        obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t, radius, acquiring)
+        obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t, radius)
         self.get_logger().debug(
             f"hand image t={t:.3f}: {obs.n_blobs} blob(s) in {1e3 * (time.perf_counter() - w0):.1f} ms wall, "
             f"anchor {anchor}, features {obs.features}",

@@ -33,10 +33,6 @@ class HandFeatureParams:
     # A blob farther than this from the tracked/predicted position is not the target (130 px: a 5 cm global
     # error seen from the preferred pre-position).
     gate_px: float = 130.0
-    # When acquiring (no tracked blob yet, anchor = the estimate's projection, size gate on): the global
-    # estimate can be 3 cm off (fixed camera in a canopy), ~70 px at the pre-position; the size gate keeps
-    # the far fruit out, so the position gate can be wider.
-    acquire_gate_px: float = 220.0
     min_arc_coverage: float = 0.2  # fraction of the outline needed for the cone fit
     # With an expected apparent radius (the estimate's range and the diameter prior), a blob whose radius
     # is off by more than this factor is another fruit (in a dense canopy: the ones behind, 3-10x smaller
@@ -99,19 +95,17 @@ def hand_features(
     diameter_m: float = math.nan,
     stamp_s: float = math.nan,
     expected_radius_px: float = math.nan,
-    acquiring: bool = False,
 ) -> HandObservation:
     """Segment one hand-camera image and describe the target blob (None when it is not seen).
     `expected_radius_px` (NaN: unknown) is where the target's apparent size is expected to be (see
-    expected_radius_px()); it keeps the servo off smaller fruit behind the target. `acquiring`: the anchor
-    is the estimate's projection, not a tracked blob (wider position gate when the size is known)."""
+    expected_radius_px()); it keeps the servo off smaller fruit behind the target."""
     seg = segment(image_rgb, params.segmentation)
     blobs = [b for b in seg.blobs if b.stage in params.stages]
     h, w = image_rgb.shape[:2]
     fills = bool(seg.blobs) and max(b.area_px for b in seg.blobs) >= 0.97 * w * h
-    sized = math.isfinite(expected_radius_px) and expected_radius_px > 0
-    gate = params.acquire_gate_px if (acquiring and sized) else params.gate_px
-    blob = None if fills else _pick_blob(blobs, anchor_uv, gate, expected_radius_px, params.size_ratio_max)
+    blob = None if fills else _pick_blob(
+        blobs, anchor_uv, params.gate_px, expected_radius_px, params.size_ratio_max
+    )
     if blob is None or blob.ellipse is None:
         return HandObservation(features=None, n_blobs=len(blobs), range_m=math.nan, fills_view=fills)
     u, v = blob.center_uv

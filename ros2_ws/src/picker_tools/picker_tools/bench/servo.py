@@ -197,7 +197,6 @@ class Bench:
         fparams = HandFeatureParams()
         anchor = loop.predicted_uv(w.joint_positions())
         radius = expected_radius_px(self.hand, loop.estimate_cam(w.joint_positions()), FRUIT_DIAMETER)
-        acquiring = True
         blocked = False
         settle_t: float | None = None
         step = None
@@ -205,14 +204,13 @@ class Bench:
             q = w.joint_positions()
             t = w.time_s
             rgb = _noisy(w.render("hand_camera").rgb, rng, self.pixel_noise)
-            ho = hand_features(rgb, self.hand, fparams, anchor, FRUIT_DIAMETER, t, radius, acquiring)
+            ho = hand_features(rgb, self.hand, fparams, anchor, FRUIT_DIAMETER, t, radius)
             # Track the blob; once lost, look again where the estimate projects (as the node does).
             if ho.features is not None:
-                anchor, radius, acquiring = (ho.features.u, ho.features.v), ho.radius_px, False
+                anchor, radius = (ho.features.u, ho.features.v), ho.radius_px
             else:
                 anchor = loop.predicted_uv(q)
                 radius = expected_radius_px(self.hand, loop.estimate_cam(q), FRUIT_DIAMETER)
-                acquiring = True
             step = loop.step(
                 t, q, self.dt, ho.features, t, blocked or w.photoelectric_blocked(), ho.fills_view
             )
