@@ -64,7 +64,7 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
         FruitArray, "global/stereo/fruits", lambda m: got.setdefault(_stamp(m), m), qos.STATE
     )
     params = str(ROOT / "config" / "stereo_ripeness.yaml")
-    launch("picker_perception", "stereo_ripeness", "--params-file", params, "-p", "use_sim_time:=true")
+    stereo = launch("picker_perception", "stereo_ripeness", "--params-file", params, "-p", "use_sim_time:=true")
     player = launch("picker_tools", "player", "-p", f"bag:={BAG}", "-p", f"wait_for:={','.join(INPUTS)}",
                     "-p", f"topics:={','.join(INPUTS)}")  # fmt: skip
     wait_for(lambda: set(recorded) <= set(got) or not player.alive(), info.duration_ns / 1e9 + 90.0, node,
@@ -72,7 +72,8 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
     try:
         wait_for(lambda: set(recorded) <= set(got), 10.0, node, "the last re-detection")
     except AssertionError as exc:
-        raise AssertionError(f"{exc}: missing stamps {sorted(set(recorded) - set(got))}, got {sorted(got)}") from None
+        raise AssertionError(f"{exc}: missing stamps {sorted(set(recorded) - set(got))}, got {sorted(got)}; "
+                             f"stereo_ripeness said:\n{stereo.output()[-3000:]}") from None
     for stamp, live in recorded.items():
         again = got[stamp]
         assert again.header.frame_id == live.header.frame_id

@@ -229,6 +229,10 @@ class StereoRipenessNode(Node):
         log = self.get_logger()
         ranger = self._stereo_ranger()
         if ranger is None:
+            # A pair may arrive a moment before the first camera_info (executor order): wait as for /tf.
+            first = time.monotonic() if first_try_s is None else first_try_s
+            if time.monotonic() - first < self.cfg.tf_wait_s:
+                self._tf_wait = (left_msg, right_msg, first)
             return
         if left_msg.encoding not in ("rgb8", "bgr8") or right_msg.encoding not in ("rgb8", "bgr8"):
             log.warning(
