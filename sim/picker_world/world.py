@@ -169,8 +169,8 @@ LEAF_PUSH_SHIFT_M = 0.12
 LEAF_PUSH_PERIOD_STEPS = 12
 # Far-away hanging fruit are frozen (static, stem constraint removed) while the robot is away: with 600
 # fruit on their stems the solver alone ran the world at 0.3x real time. Nothing but the robot moves a
-# hanging fruit and it hangs still (measured drift 0.0), so images and picks are unchanged. A fruit thaws
-# once the chassis comes within FREEZE_RADIUS_M (xy, base_link to fruit), and freezes again beyond
+# hanging fruit and it hangs still (measured drift 0.0), so it stays where it was (drawn coarser, below).
+# A fruit thaws once the chassis comes within FREEZE_RADIUS_M (xy, base_link to fruit), freezes again beyond
 # FREEZE_RADIUS_M + FREEZE_HYSTERESIS_M; the arm reaches ~0.6 m from its base, the chassis ~0.4 m.
 FREEZE_RADIUS_M = 1.2
 FREEZE_HYSTERESIS_M = 0.2

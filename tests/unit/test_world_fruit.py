@@ -118,8 +118,9 @@ def test_twist_detaches_a_grasped_fruit(world: World) -> None:
     assert "fruit_detached" in kinds
 
 
-def test_release_over_the_bin_lands_in_it_and_rides_along(world: World) -> None:
-    fruit_ahead_of_palm(world, 0.004)
+def into_bin(world: World, fid: str = "f") -> list:
+    """Grasp a fruit ahead of the palm, pull it off, release it over the bin; the events of the release."""
+    fruit_ahead_of_palm(world, 0.004, fruit_id=fid)
     world.command_gripper(1.0)
     run(world, 0.6)
     pull = ARM_RIGHT.copy()
@@ -129,7 +130,11 @@ def test_release_over_the_bin_lands_in_it_and_rides_along(world: World) -> None:
     world.command_joint_positions(drop_pose(world))
     run(world, 3.0)
     world.command_gripper(0.0)
-    events = run(world, 2.0)
+    return run(world, 2.0)
+
+
+def test_release_over_the_bin_lands_in_it_and_rides_along(world: World) -> None:
+    events = into_bin(world)
     assert [e.kind for e in events] == ["fruit_released", "fruit_in_bin"]
     assert state(world).state == IN_BIN
     x0, y0, _ = world.base_pose()

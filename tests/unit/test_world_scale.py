@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from picker_world.world import ATTACHED, FREEZE_PERIOD_STEPS, FREEZE_RADIUS_M, IN_BIN, World
-from test_world_fruit import ARM_RIGHT, drop_pose, fruit_ahead_of_palm, run, state
+from test_world_fruit import into_bin, run, state
 
 
 def positions(world: World) -> dict[str, np.ndarray]:
@@ -62,21 +62,6 @@ def test_save_restore_is_exact_across_freeze_and_thaw(greenhouse: World) -> None
     second = drive()
     assert first.keys() == second.keys()
     assert max(np.linalg.norm(first[k] - second[k]) for k in first) < 1e-9
-
-
-def into_bin(world: World, fid: str) -> list:
-    """Grasp a fruit ahead of the palm, pull it off, drop it over the bin; the events of the drop."""
-    fruit_ahead_of_palm(world, 0.004, fruit_id=fid)
-    world.command_gripper(1.0)
-    run(world, 0.6)
-    pull = ARM_RIGHT.copy()
-    pull[0] += 0.10
-    world.command_joint_positions(pull)
-    run(world, 0.8)
-    world.command_joint_positions(drop_pose(world))
-    run(world, 3.0)
-    world.command_gripper(0.0)
-    return run(world, 2.0)
 
 
 def test_a_full_bin_is_unloaded_into_a_crate_and_restore_brings_it_back() -> None:

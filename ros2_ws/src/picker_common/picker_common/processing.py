@@ -40,17 +40,18 @@ class ProcessingReport:
 
     def report(self) -> None:
         now = time.monotonic()
-        if not self._ms:
-            return
+        log_due, pub_due = now - self._last_log >= LOG_PERIOD_S, now - self._last_pub >= PUBLISH_PERIOD_S
+        if not self._ms or not (log_due or pub_due):
+            return  # called once per frame: the statistics only when due
         s = self.stats()
-        if now - self._last_log >= LOG_PERIOD_S:
+        if log_due:
             self._last_log = now
             recent = float(np.median(self._ms[-100:]))
             self._node.get_logger().info(
                 f"{self._what} processing median {recent:.1f} ms (last {min(100, len(self._ms))}), "
                 f"{s['median_ms']:.1f} ms over {len(self._ms)}"
             )
-        if now - self._last_pub >= PUBLISH_PERIOD_S:
+        if pub_due:
             self._last_pub = now
             status = DiagnosticStatus(
                 level=DiagnosticStatus.OK,

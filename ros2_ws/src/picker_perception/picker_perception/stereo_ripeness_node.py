@@ -225,14 +225,20 @@ class StereoRipenessNode(Node):
             self._tf_wait = None
             self._process(left, right, first)
 
+    def _wait_for_retry(self, left_msg: Image, right_msg: Image, first_try_s: float | None) -> bool:
+        """Keep the pair for the retry timer while within tf_wait_s of its first try; False once that is over."""
+        first = time.monotonic() if first_try_s is None else first_try_s
+        if time.monotonic() - first >= self.cfg.tf_wait_s:
+            return False
+        self._tf_wait = (left_msg, right_msg, first)
+        return True
+
     def _process(self, left_msg: Image, right_msg: Image, first_try_s: float | None = None) -> None:
         log = self.get_logger()
         ranger = self._stereo_ranger()
         if ranger is None:
             # A pair may arrive a moment before the first camera_info (executor order): wait as for /tf.
-            first = time.monotonic() if first_try_s is None else first_try_s
-            if time.monotonic() - first < self.cfg.tf_wait_s:
-                self._tf_wait = (left_msg, right_msg, first)
+            self._wait_for_retry(left_msg, right_msg, first_try_s)
             return
         if left_msg.encoding not in ("rgb8", "bgr8") or right_msg.encoding not in ("rgb8", "bgr8"):
             log.warning(
@@ -244,10 +250,8 @@ class StereoRipenessNode(Node):
         try:
             base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id, _stamp_ns(left_msg) * 1e-9)
         except (TransformError, LookupError) as exc:
-            first = time.monotonic() if first_try_s is None else first_try_s
-            if time.monotonic() - first < self.cfg.tf_wait_s:
-                self._tf_wait = (left_msg, right_msg, first)  # /tf of this stamp may still be on its way
-                return
+            if self._wait_for_retry(left_msg, right_msg, first_try_s):
+                return  # /tf of this stamp may still be on its way
             try:  # exact while the robot stands still (survey captures); better than losing the pair
                 base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id)
             except (TransformError, LookupError):
