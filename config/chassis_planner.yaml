@@ -36,6 +36,12 @@
     lift_settle_s: 0.1            # the lift stops without oscillation (kinematic in the simulator)
     lift_timeout_s: 6.0
     survey_timeout_s: 4.0
+    # Decide as soon as a survey's last view is captured (the cameras render on request); its arrays are fused
+    # when they come, with the pose they were taken from (in the seed 0 bag no picked fruit was first seen by
+    # the survey just before its pick). A survey still waits when the previous one got no arrays, or when a
+    # camera has no capture service (streaming).
+    decide_before_arrays: true
+    late_array_timeout_s: 15.0
     odom_timeout_s: 0.5
     stop_tolerance_m: 0.01
     max_attempts: 2
@@ -48,8 +54,13 @@
     gate_m: [0.05, 0.035, 0.035]  # association gate (map x = aisle / depth direction, y, z)
     depth_gate_per_m2: 0.01       # x gate for views from far: 0.01 * range^2 (4.8 cm at 2.2 m, 9 cm at 3 m)
     duplicate_fraction: 0.75      # tracks closer than 0.75 diameter are one fruit (touching fruit: 1 diameter)
-    far_range_m: 2.2              # a track seen only from beyond this needs far_min_observations views
-    far_min_observations: 2       # (single far detections were phantoms in dense runs)
+    # A track seen only from farther ahead than far_range_m (m, not 3-D range) needs far_min_observations views
+    # and gets far_max_attempts: single far detections were phantoms in dense runs, but requiring two views
+    # lost a real fruit per greenhouse run (seed 0, 2026-12-17: tomato_032, seen once from 2.97 m and hidden
+    # from every nearer survey); a phantom costs one LOST_TARGET attempt.
+    far_range_m: 2.2
+    far_min_observations: 1
+    far_max_attempts: 1
     stereo_sigma_1m: 0.01
     fixed_sigma_1m: 0.02
     min_confidence: 0.05

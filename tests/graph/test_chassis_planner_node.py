@@ -54,6 +54,9 @@ class StandIns:
         node.create_subscription(String, "planner/status", lambda m: self.status.append(json.loads(m.data)),
                                  qos.STATE)
         node.create_subscription(Path, "planner/path", self.paths.append, qos.LATCHED)
+        self.tracks: list[dict] = []
+        node.create_subscription(String, "planner/tracks", lambda m: self.tracks.append(json.loads(m.data)),
+                                 qos.LATCHED)
         self.server = ActionServer(node, Pick, "arm/pick", execute_callback=self._execute)
         self._Pick = Pick
         node.create_timer(0.02, self._tick)
@@ -153,4 +156,9 @@ def test_chassis_planner_harvests_stand_in_aisle(node, launch) -> None:
     assert st["picked"] == 2 and st["failed"] == 0 and st["unripe_seen"] == 1
     assert world.max_v <= 0.5 + 1e-9
     assert abs(world.x - 1.6) < 0.01  # drove to the aisle end
+    # The latched track table: both ripe fruit picked, the unripe one pending with its reason.
+    wait_for(lambda: bool(world.tracks) and len(world.tracks[-1]["tracks"]) >= 3, 10.0, node, "planner/tracks")
+    rows = world.tracks[-1]["tracks"]
+    assert sorted(t["status"] for t in rows) == ["pending", "picked", "picked"], rows
+    assert next(t for t in rows if t["status"] == "pending")["why_not"].startswith("stage unripe")
     assert proc.alive(), proc.output()

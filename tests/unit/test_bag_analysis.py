@@ -39,6 +39,16 @@ def test_harvest_summary(metrics: dict, run_bag: tuple[Path, SyntheticFacts]) ->
     assert h["driving_share"] == pytest.approx(0.3)
 
 
+def test_missed_fruit_get_the_reason_of_their_planner_track(metrics: dict) -> None:
+    m = metrics["missed"]
+    assert m["available"]
+    rows = {r["id"]: r for r in m["fruit"]}
+    assert set(rows) == {"t2", "t3"}  # the ripe reachable fruit not in the bin
+    assert rows["t2"]["track"] == "fruit_0003" and rows["t2"]["category"] == "failed DROPPED"
+    assert rows["t3"]["category"] == "not detected" and rows["t3"]["nearest_track_m"] == pytest.approx(0.25)
+    assert m["by_reason"] == {"failed DROPPED": 1, "not detected": 1}
+
+
 def test_per_fruit_timeline(metrics: dict) -> None:
     f = metrics["fruits"]
     assert (

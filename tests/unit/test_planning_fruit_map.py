@@ -90,8 +90,24 @@ def test_duplicate_tracks_are_merged_and_a_picked_one_absorbs_its_twin() -> None
     assert apart.counts()["tracks"] == 2
 
 
-def test_a_fruit_seen_only_from_far_needs_two_views() -> None:
-    m = FruitMap()
+def test_the_far_rule_measures_distance_ahead_not_height() -> None:
+    m = FruitMap(FusionConfig(far_min_observations=2))
+    # A fruit 1.4 m above the arm base, 1.74 m ahead: 2.25 m in 3-D but not far (seed 0's tomato_039).
+    high = m.ingest(0.0, [Observation((1.74, 0.37, 1.58), RIPE, 0.9, 0.9, 0.07, "stereo", 2.25, 1.74)]).created[0]
+    assert m.pickable(m[high])
+    far = m.ingest(0.0, [Observation((2.8, 0.37, 0.3), RIPE, 0.9, 0.9, 0.07, "stereo", 2.8, 2.8)]).created[0]
+    assert not m.pickable(m[far])
+
+
+def test_a_fruit_seen_only_from_far_gets_one_attempt_or_needs_two_views() -> None:
+    m = FruitMap()  # default: one far view is enough, but only one attempt while it is seen only from far
+    once = m.ingest(0.0, [ob(2.0, rng=2.8)]).created[0]
+    assert m.pickable(m[once])
+    assert m.record_attempt(once, False, "LOST_TARGET: nothing there") == TrackStatus.FAILED
+    twice = m.ingest(0.0, [ob(3.0, rng=2.8)]).created[0]
+    m.ingest(1.0, [ob(3.0, rng=1.2)])  # seen from near as well: the usual two attempts
+    assert m.record_attempt(twice, False, "LOST_TARGET: x") == TrackStatus.PENDING and m.pickable(m[twice])
+    m = FruitMap(FusionConfig(far_min_observations=2))
     far = m.ingest(0.0, [ob(2.0, rng=2.8)]).created[0]
     near = m.ingest(0.0, [ob(3.0, rng=1.5)]).created[0]
     assert not m.pickable(m[far]) and m.pickable(m[near])  # one view from 2.8 m: maybe a phantom
@@ -207,8 +223,20 @@ def test_skip_and_unknown_ids() -> None:
     "kwargs",
     [{"gate_m": (0.05, 0.0, 0.03)}, {"max_attempts": 0}, {"min_observations": 0},
      {"sigma_at_1m": (("stereo", -1.0),)}, {"min_confidence": 1.5}, {"depth_gate_per_m2": -0.1},
-     {"duplicate_fraction": 1.0}, {"far_min_observations": 0}],
+     {"duplicate_fraction": 1.0}, {"far_min_observations": 0}, {"far_max_attempts": 0}],
 )
 def test_bad_fusion_config(kwargs: dict) -> None:
     with pytest.raises(PlanningConfigError):
         FusionConfig(**kwargs)
+
+
+def test_blocker_names_the_missing_views_and_the_vote() -> None:
+    m = FruitMap(FusionConfig(far_min_observations=2))
+    far = m.ingest(0.0, [ob(2.0, rng=2.8)]).created[0]
+    assert m.blocker(m[far]) == "1 of 2 views, seen only from 2.80 m ahead"
+    green = m.ingest(0.0, [ob(3.0, stage=UNRIPE, rng=1.5)]).created[0]
+    assert m.blocker(m[green]).startswith("stage unripe (ripe vote 0.00)")
+    near = m.ingest(0.0, [ob(4.0, rng=1.5)]).created[0]
+    assert m.blocker(m[near]) == "" and m.pickable(m[near])
+    m.record_attempt(near, False, "GRIP_FAILED: slipped", retryable=False)
+    assert m.blocker(m[near]) == "failed: GRIP_FAILED: slipped"

@@ -218,19 +218,25 @@ def test_harvests_every_ripe_fruit_of_a_short_aisle_and_never_sends_unripe() -> 
     assert st["picked"] == len(ripe) and st["failed"] == 0 and 0.0 < st["driving_share"] < 1.0
 
 
-def test_survey_views_do_not_wait_for_each_others_detections() -> None:
-    """Perception takes 1 s per capture (a loaded stereo node): the lift moves on after each capture and
-    the survey collects the three arrays at the end, so a survey costs the lift travel + one latency,
-    not three latencies; every fruit is still found and harvested."""
-    latency = 1.0
+def harvest_with_latency(latency: float, **cfg) -> tuple[HarvestManager, dict, list[TrueFruit]]:  # noqa: ANN003
+    """A 16-fruit aisle with perception `latency` s behind each capture: every ripe fruit picked, no other."""
     fruits = make_fruits(1, 16, (0.1, 3.2), (-0.40, 0.40))
-    mgr, _ = single_aisle()
+    mgr, _ = single_aisle(**cfg)
     world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=2)
     out = run(mgr, world, 900.0, capture_latency_s=latency)
     assert mgr.phase == Phase.DONE, mgr.status()
     ripe = [f for f in fruits if f.ripe]
     assert all(f.picked for f in ripe), [f.id for f in ripe if not f.picked]
     assert not any(f.picked for f in fruits if not f.ripe)
+    return mgr, out, fruits
+
+
+def test_survey_views_do_not_wait_for_each_others_detections() -> None:
+    """Perception takes 1 s per capture (a loaded stereo node), surveys waiting for their arrays: the lift
+    moves on after each capture and the survey collects the three arrays at the end, so a survey costs the
+    lift travel + one latency, not three latencies; every fruit is still found and harvested."""
+    latency = 1.0
+    mgr, out, _ = harvest_with_latency(latency, decide_before_arrays=False)
     views = len(mgr.config.survey_lifts)
     lift_travel = (max(mgr.config.survey_lifts) - min(mgr.config.survey_lifts)) / 0.5  # stand-in: 0.5 m/s
     per_view = mgr.config.lift_settle_s + mgr.config.capture_hold_s + 2 * DT  # + control-step rounding
@@ -238,6 +244,51 @@ def test_survey_views_do_not_wait_for_each_others_detections() -> None:
     later = out["survey_times"][1:]
     assert later and max(later) <= lift_travel + views * per_view + latency + 2 * DT, out["survey_times"]
     assert max(later) < views * latency + lift_travel  # what waiting per view would at least cost
+
+
+def test_surveys_decide_on_capture_and_fuse_late_arrays_with_their_pose() -> None:
+    """Perception 5 s behind (longer than a survey's lift sweep): after the first survey (which waits, as
+    perception is not known to be alive yet) each survey decides once its last view is captured; the
+    arrays come while the robot drives or picks and are placed with the pose they were taken from."""
+    latency = 5.0
+    mgr, out, fruits = harvest_with_latency(latency)
+    assert mgr.fruit_map.counts()["tracks"] == len(fruits)  # late arrays at the right place: no ghosts
+    assert out["survey_times"][0] > latency and max(out["survey_times"][1:]) < latency - 1.0, out["survey_times"]
+    assert mgr.late_arrays >= len(mgr.config.survey_lifts) * (mgr.surveys - 2)
+
+
+def test_a_streaming_camera_or_a_silent_previous_survey_makes_the_survey_wait() -> None:
+    latency = 3.0
+    fruits = make_fruits(1, 8, (0.1, 3.2), (-0.40, 0.40))
+    mgr, _ = single_aisle()
+    mgr.captures_on_demand = False  # what the node sets when a camera has no capture service
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=2)
+    out = run(mgr, world, 900.0, capture_latency_s=latency)
+    assert mgr.phase == Phase.DONE and mgr.late_arrays == 0
+    assert min(out["survey_times"]) > latency
+
+
+def test_late_arrays_too_late_or_from_no_survey_are_dropped() -> None:
+    mgr, _ = single_aisle(late_array_timeout_s=5.0, survey_lifts=(0.35,))
+    pose = Pose2D(-1.2, 0.0, 0.0)
+    mgr.on_odom(0.0, pose)
+    mgr.start(0.0)
+    pts = np.array([[1.0, -0.4, 0.8]])
+    t, _ = _advance(mgr, 0.0, lambda: mgr._survey is not None and mgr._survey.stage == "capture", pose)
+    t_first = t
+    assert mgr.on_fruits(t, "stereo", t, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 1
+    t, _ = _advance(mgr, t, lambda: mgr.phase == Phase.DRIVE, pose, t_max=t + 10.0)
+    rec = mgr._past_surveys[-1]
+    assert rec.t_from == pytest.approx(t_first, abs=DT) and rec.got == {"stereo": 1}
+    moved = Pose2D(-0.9, 0.0, 0.0)
+    mgr.on_odom(t, moved)
+    # A view of that survey, after it: placed with the survey's pose, not the robot's current one.
+    assert mgr.on_fruits(t + 1.0, "stereo", rec.t_to, False, pts + [0.5, 0, 0], [RIPE], [0.9], [0.9],
+                         [0.07]) == 1
+    assert any(abs(tr.position[0] - 0.3) < 1e-9 for tr in mgr.fruit_map.tracks())  # -1.2 + 1.5
+    assert mgr.on_fruits(t + 6.0, "stereo", rec.t_to, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 0  # late
+    assert mgr.on_fruits(t + 1.0, "stereo", rec.t_to + 0.5, False, pts, [RIPE], [0.9], [0.9], [0.07]) == 0
+    assert mgr.late_arrays == 1
 
 
 def test_two_aisles_serpentine_with_shared_row() -> None:
@@ -527,3 +578,22 @@ def test_looking_back_after_picks_finds_the_fruit_the_picked_one_hid() -> None:
     backs = [b for a, b in zip(targets, targets[1:]) if b < a - 0.5]
     assert backs, f"no look-back drive in {targets}"
     assert len(backs) <= 2  # at most one per pick stop (max_look_backs = 1)
+
+
+def test_every_track_says_why_it_was_not_sent() -> None:
+    fruits = [TrueFruit("near", np.array([1.0, -0.40, 0.80]), True),
+              TrueFruit("wide", np.array([2.5, -0.68, 0.80]), True),  # seen, but beyond the arm's lateral reach
+              TrueFruit("green", np.array([2.0, -0.40, 0.90]), False)]
+    mgr, _ = single_aisle()
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=3)
+    run(mgr, world, 600.0)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    rows = mgr.fruit_map.snapshot()
+    by_truth = {f.id: min(rows, key=lambda r: float(np.linalg.norm(np.asarray(r["xyz"]) - f.p)))
+                for f in fruits}
+    assert by_truth["near"]["status"] == "picked" and not by_truth["near"]["pickable"]
+    wide = by_truth["wide"]
+    assert wide["status"] == "skipped" and "outside the pick box" in wide["why_not"], wide
+    assert by_truth["green"]["status"] == "pending" and by_truth["green"]["why_not"].startswith("stage unripe")
+    rev = mgr.fruit_map.revision
+    assert rev > 0 and mgr.fruit_map.snapshot() == rows  # a snapshot changes nothing

@@ -50,6 +50,7 @@ TOPICS = {
     "odom": ("odom",),
     "tf": ("/tf", "/tf_static"),
     "status": ("planner/status",),
+    "tracks": ("planner/tracks",),
     "path": ("planner/path",),
     "stop": ("planner/stop_point",),
     "feedback": ("arm/pick/_action/feedback",),
@@ -116,6 +117,7 @@ class RunData:
         default_factory=lambda: defaultdict(list)
     )
     statuses: list[tuple[float, dict[str, Any]]] = field(default_factory=list)
+    tracks: dict[str, Any] = field(default_factory=dict)  # the last planner/tracks document (JSON)
     path_xy: list[tuple[float, float]] = field(default_factory=list)
     stops: list[tuple[float, float, float]] = field(default_factory=list)
     feedback: list[tuple[float, str, str, float]] = field(default_factory=list)
@@ -168,6 +170,14 @@ def read_run(
                 continue
             if key in ("status",):
                 pending_log.append((key, log_ns, msg))
+                continue
+            if key == "tracks":
+                try:
+                    doc = json.loads(msg.data)
+                except (ValueError, TypeError):
+                    continue
+                if isinstance(doc, dict) and isinstance(doc.get("tracks"), list):
+                    data.tracks = doc
                 continue
             _ingest(data, key, conn.topic, msg, log_ns, start_ns)
         if progress is not None:
@@ -620,6 +630,63 @@ def harvest_summary(
     }
 
 
+MISS_GATE_M = 0.06  # a planner track within this of a missed fruit is taken as its track
+
+
+def _miss_category(track: dict[str, Any]) -> str:
+    status = str(track.get("status", ""))
+    why = str(track.get("why_not", ""))
+    if status == "failed":
+        last = (track.get("reasons") or [""])[-1]
+        return f"failed {str(last).split(':', 1)[0]}".strip()
+    if status == "skipped":
+        return "skipped: " + why.split(":", 1)[-1].strip()
+    if status == "picked":
+        return "its track was picked (another fruit went to the bin)"
+    if status == "pending":
+        if why.startswith("stage"):
+            return "stage vote not ripe"
+        if "views" in why:
+            return "too few views"
+        return "pending at the end" if not why else why
+    return status or "unknown"
+
+
+def missed_fruit(data: RunData) -> dict[str, Any]:
+    """Why each ripe reachable fruit that is not in the bin was missed, from the planner's last
+    planner/tracks snapshot (matched by position, evaluation only): never detected (no track within
+    MISS_GATE_M), or its track's status and reason."""
+    truth = data.truth_last
+    ripe = [f for f in data.truth_first.values() if f.stage == STAGE_RIPE]
+    missed = [f for f in ripe if reachable(data, f) in (None, True)
+              and not (truth.get(f.id) is not None and truth[f.id].state == STATE_IN_BIN)]
+    doc = data.tracks
+    if not doc:
+        return {"available": False, "fruit": [f.id for f in missed]}
+    tracks = [t for t in doc.get("tracks", []) if t.get("status") != "merged" and t.get("xyz") is not None]
+    same_frame = str(doc.get("frame", "map")) in (data.truth_frame, "map", "odom")
+    xyz = np.asarray([t["xyz"] for t in tracks], dtype=float).reshape(-1, 3)
+    rows: list[dict[str, Any]] = []
+    by_reason: dict[str, int] = defaultdict(int)
+    for f in missed:
+        d = np.linalg.norm(xyz - f.position, axis=1) if len(xyz) and same_frame else np.zeros(0)
+        k = int(np.argmin(d)) if len(d) else -1
+        row: dict[str, Any]
+        if k < 0 or d[k] > MISS_GATE_M:
+            category = "not detected"
+            row = {"id": f.id, "category": category, "track": None,
+                   "nearest_track_m": round(float(d[k]), 3) if k >= 0 else None}
+        else:
+            t = tracks[k]
+            category = _miss_category(t)
+            row = {"id": f.id, "category": category, "track": t.get("id"),
+                   "track_error_m": round(float(d[k]), 3), "status": t.get("status"),
+                   "why_not": t.get("why_not"), "n_obs": t.get("n_obs"), "min_ahead_m": t.get("min_ahead_m")}
+        rows.append(row)
+        by_reason[category] += 1
+    return {"available": True, "fruit": rows, "by_reason": dict(by_reason)}
+
+
 def analyse(data: RunData) -> dict[str, Any]:
     """All metrics of a run (JSON-serialisable; NaN where unknown)."""
     timelines = fruit_timelines(data)
@@ -632,6 +699,7 @@ def analyse(data: RunData) -> dict[str, Any]:
         "present": present,
         "harvest": harvest_summary(data, timelines, cycles),
         "cycle_times": cycles,
+        "missed": missed_fruit(data),
         "fruits": timelines,
         "ranging": {
             k: ({kk: vv for kk, vv in v.items() if kk != "samples"} if isinstance(v, dict) else v)

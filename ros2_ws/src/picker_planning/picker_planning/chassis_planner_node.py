@@ -8,7 +8,10 @@ Subscribes: odom (nav_msgs/Odometry; the odom frame is taken as the map frame), 
             chosen by `global_source` (stereo | fixed | both).
 Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_controller/joint_trajectory (lift
             only, during surveys), planner/path (nav_msgs/Path, latched), planner/stop_point (PoseStamped,
-            latched), planner/status (std_msgs/String with one JSON object, see HarvestManager.status()).
+            latched), planner/status (std_msgs/String with one JSON object, see HarvestManager.status()),
+            planner/tracks (std_msgs/String, latched: a JSON object {stamp, revision, tracks: [...]} with
+            every fruit track and why it is not sent, see FruitMap.snapshot(); published when it changes,
+            at most at status_rate_hz).
 Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
 Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
 """
@@ -95,7 +98,12 @@ class PlannerParams:
     lift_timeout_s: float = field(default=6.0, metadata=param(
         "give up on a lift move (s)", range=(0.1, 60.0)))
     survey_timeout_s: float = field(default=4.0, metadata=param(
-        "wait per lift height for fresh fruit arrays (s)", range=(0.1, 60.0)))
+        "after a survey's last capture, wait at most this long for its arrays (s)", range=(0.1, 60.0)))
+    decide_before_arrays: bool = field(default=True, metadata=param(
+        "with on-demand cameras, decide once a survey's last view is captured; its arrays are fused when they "
+        "come (false: wait for them, as with a streaming camera)"))
+    late_array_timeout_s: float = field(default=15.0, metadata=param(
+        "arrays of a finished survey are fused up to this long after it (s)", range=(0.5, 120.0)))
     odom_timeout_s: float = field(default=0.5, metadata=param(
         "odom older than this stops the chassis (s)", range=(0.05, 10.0)))
     stop_tolerance_m: float = field(default=0.01, metadata=param(
@@ -118,9 +126,12 @@ class PlannerParams:
     duplicate_fraction: float = field(default=0.75, metadata=param(
         "tracks closer than this fraction of their diameter are one fruit (0 = never merge)", range=(0.0, 0.99)))
     far_range_m: float = field(default=2.2, metadata=param(
-        "a track seen only from beyond this (m) needs far_min_observations views", range=(0.3, 10.0)))
-    far_min_observations: int = field(default=2, metadata=param(
+        "a track seen only from farther ahead of the arm base than this (m) needs far_min_observations views",
+        range=(0.3, 10.0)))
+    far_min_observations: int = field(default=1, metadata=param(
         "views needed by a track seen only from beyond far_range_m", range=(1, 10)))
+    far_max_attempts: int = field(default=1, metadata=param(
+        "attempts allowed on a track seen only from beyond far_range_m", range=(1, 10)))
     stereo_sigma_1m: float = field(default=0.01, metadata=param(
         "stereo position sigma at 1 m (m), grows with range^2", range=(1e-4, 1.0)))
     fixed_sigma_1m: float = field(default=0.02, metadata=param(
@@ -182,6 +193,7 @@ class ChassisPlannerNode(Node):
                 lateral_slack_m=p.lateral_slack_m, window_margin_m=p.window_margin_m,
                 lift_tolerance_m=p.lift_tolerance_m, lift_settle_s=p.lift_settle_s,
                 lift_timeout_s=p.lift_timeout_s, survey_timeout_s=p.survey_timeout_s,
+                decide_before_arrays=p.decide_before_arrays, late_array_timeout_s=p.late_array_timeout_s,
                 odom_timeout_s=p.odom_timeout_s, stop_tolerance_m=p.stop_tolerance_m, pick_order=p.pick_order,
                 retry_codes=p.retry_codes, pick_timeout_s=p.pick_timeout_s,
                 joint_max_speed=geom.max_speed,
@@ -191,7 +203,8 @@ class ChassisPlannerNode(Node):
                                   min_confidence=p.min_confidence, max_attempts=p.max_attempts,
                                   min_observations=p.min_observations, depth_gate_per_m2=p.depth_gate_per_m2,
                                   duplicate_fraction=p.duplicate_fraction, far_range_m=p.far_range_m,
-                                  far_min_observations=p.far_min_observations)
+                                  far_min_observations=p.far_min_observations,
+                                  far_max_attempts=p.far_max_attempts)
             drive = DriveConfig(max_speed=p.max_speed, max_accel=p.max_accel, max_yaw_rate=p.max_yaw_rate,
                                 max_yaw_accel=p.max_yaw_accel, position_tolerance=0.4 * p.stop_tolerance_m)
             self.manager = HarvestManager(legs, cfg, fusion, drive, joint_map=self._joint_map,
@@ -212,6 +225,8 @@ class ChassisPlannerNode(Node):
         self.pub_path = self.create_publisher(PathMsg, "planner/path", qos.LATCHED)
         self.pub_stop = self.create_publisher(PoseStamped, "planner/stop_point", qos.LATCHED)
         self.pub_status = self.create_publisher(String, "planner/status", qos.STATE)
+        self.pub_tracks = self.create_publisher(String, "planner/tracks", qos.LATCHED)
+        self._tracks_revision = -1
         self.create_subscription(Odometry, "odom", self._on_odom, qos.STATE)
         self.create_subscription(JointState, "joint_states", self._on_joints, qos.STATE)
         for src in sources:
@@ -329,6 +344,11 @@ class ChassisPlannerNode(Node):
             client = self.capture_clients.get(src)
             if client is not None and client.service_is_ready():
                 client.call_async(Trigger.Request())
+            elif self.manager.captures_on_demand:
+                # A streaming camera: its frame of a view may come after the lift moved on, so every survey
+                # waits for its arrays.
+                self.manager.captures_on_demand = False
+                self.get_logger().info(f"no {CAPTURE_SERVICES[src]} service: surveys wait for their arrays")
         if cmd.stop_point != self._last_stop and cmd.stop_point is not None:
             self._publish_stop(cmd.stop_point)
         self._last_stop = cmd.stop_point
@@ -437,6 +457,12 @@ class ChassisPlannerNode(Node):
         st = self.manager.status()
         st["stamp"] = self._now()
         self.pub_status.publish(String(data=json.dumps(st, sort_keys=True)))
+        fmap = self.manager.fruit_map
+        if fmap.revision != self._tracks_revision:
+            self._tracks_revision = fmap.revision
+            doc = {"stamp": st["stamp"], "revision": fmap.revision, "frame": self.p.map_frame,
+                   "tracks": fmap.snapshot()}
+            self.pub_tracks.publish(String(data=json.dumps(doc, sort_keys=True)))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -74,6 +74,9 @@ def print_summary(metrics_path: Path, run_summary: Path | None = None) -> int:
     print(f"  mean cycle        {g('mean_cycle_s', '{:.2f}')} s per picked fruit (sim time, incl. driving)")
     print(f"  unripe picked     {g('unripe_picked')}")
     print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
+    missed = m.get("missed") or {}
+    if missed.get("available") and missed.get("by_reason"):
+        print(f"  missed, why       {json.dumps(missed['by_reason'])}")
     procs: dict[str, dict[str, float]] = {}
     perception: dict[str, dict[str, float]] = {}
     if run_summary is not None:

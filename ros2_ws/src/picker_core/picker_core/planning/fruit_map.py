@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from picker_core.planning.errors import PlanningConfigError, PlanningError
 
 UNRIPE, TURNING, RIPE = 0, 1, 2  # picker_interfaces/Fruit stages
+STAGE_NAMES = {UNRIPE: "unripe", TURNING: "turning", RIPE: "ripe"}
 MIN_RANGE_FOR_SIGMA_M = 0.3
 
 
@@ -45,11 +46,15 @@ class FusionConfig:
     # Only tracks with a view from these sources are merged: the fixed camera's size-prior depth is off by
     # 2-3 cm in a canopy (citrus), enough for two real neighbours to look like duplicates.
     merge_sources: tuple[str, ...] = ("stereo",)
-    # A track seen only from beyond far_range_m (m from the arm base), by merge_sources only, needs
-    # far_min_observations views before it is sent: a single far stereo detection is often a phantom (a
-    # mismatched pair in a dense canopy). The fixed camera surveys once per stop and stops at 2.2 m ahead.
+    # A track seen only from farther than far_range_m ahead of the arm base (along the robot's x: the
+    # 3-D range would count a high fruit's height as distance), by merge_sources only, needs
+    # far_min_observations views before it is sent and gets at most far_max_attempts: a single far stereo
+    # detection can be a phantom (a mismatched pair in a dense canopy), and a real fruit hidden from nearer
+    # views (greenhouse seed 0: one per run) is lost if never tried. The fixed camera surveys once per stop and
+    # stops at 2.2 m ahead.
     far_range_m: float = 2.2
-    far_min_observations: int = 2
+    far_min_observations: int = 1
+    far_max_attempts: int = 1
     sigma_at_1m: tuple[tuple[str, float], ...] = (("stereo", 0.01), ("fixed", 0.02))
     min_confidence: float = 0.05  # detections below are ignored
     max_attempts: int = 2
@@ -62,10 +67,11 @@ class FusionConfig:
             raise PlanningConfigError(f"depth_gate_per_m2 must be >= 0, got {self.depth_gate_per_m2}")
         if not (0.0 <= self.duplicate_fraction < 1.0):
             raise PlanningConfigError(f"duplicate_fraction must be in [0, 1), got {self.duplicate_fraction}")
-        if not (math.isfinite(self.far_range_m) and self.far_range_m > 0) or self.far_min_observations < 1:
+        if (not (math.isfinite(self.far_range_m) and self.far_range_m > 0) or self.far_min_observations < 1
+                or self.far_max_attempts < 1):
             raise PlanningConfigError(
-                f"far_range_m must be > 0 and far_min_observations >= 1, got {self.far_range_m}, "
-                f"{self.far_min_observations}")
+                f"far_range_m must be > 0, far_min_observations and far_max_attempts >= 1, got "
+                f"{self.far_range_m}, {self.far_min_observations}, {self.far_max_attempts}")
         for name, s in self.sigma_at_1m:
             if not (math.isfinite(s) and s > 0):
                 raise PlanningConfigError(f"sigma_at_1m[{name!r}] must be > 0, got {s}")
@@ -92,6 +98,11 @@ class Observation:
     diameter: float
     source: str
     range_m: float  # distance from the robot when seen (m): weights the fusion
+    ahead_m: float = math.nan  # distance ahead of the arm base when seen (m; NaN: use range_m): far rule
+
+
+def _ahead(o: Observation) -> float:
+    return o.ahead_m if math.isfinite(o.ahead_m) else o.range_m
 
 
 @dataclass
@@ -108,6 +119,7 @@ class Track:
     first_seen_s: float
     last_seen_s: float
     min_range_m: float = math.inf  # the closest view so far (m): how far its position can be off
+    min_ahead_m: float = math.inf  # the nearest view so far, ahead of the arm base (m): the far rule
     merged_into: str | None = None
     status: TrackStatus = TrackStatus.PENDING
     attempts: int = 0
@@ -141,6 +153,7 @@ class FruitMap:
         self.config = config if config is not None else FusionConfig()
         self._tracks: dict[str, Track] = {}
         self._next = 1
+        self.revision = 0  # bumped on every change of a track: publish the snapshot only when it moved
 
     def __len__(self) -> int:
         return len(self._tracks)
@@ -193,6 +206,8 @@ class FruitMap:
             if a not in used_o:
                 created.append(self._create(o, t_s))
         self._merge_duplicates()
+        if created or updated:
+            self.revision += 1
         return IngestReport(tuple(created), tuple(updated), ignored)
 
     def _merge_duplicates(self) -> None:
@@ -242,6 +257,7 @@ class FruitMap:
             keep.first_seen_s = min(keep.first_seen_s, dup.first_seen_s)
             keep.last_seen_s = max(keep.last_seen_s, dup.last_seen_s)
             keep.min_range_m = min(keep.min_range_m, dup.min_range_m)
+            keep.min_ahead_m = min(keep.min_ahead_m, dup.min_ahead_m)
             keep.attempts = max(keep.attempts, dup.attempts)
         dup.status, dup.merged_into = TrackStatus.MERGED, keep.id
         dup.reasons.append(f"duplicate of {keep.id}")
@@ -256,7 +272,7 @@ class FruitMap:
             id=tid, position=np.asarray(o.position, dtype=float), weight=self._weight(o), n_obs=1,
             stage_votes={int(o.stage): o.confidence}, ripeness=o.ripeness, diameter=o.diameter,
             confidence=o.confidence, sources={o.source}, first_seen_s=t_s, last_seen_s=t_s,
-            min_range_m=o.range_m,
+            min_range_m=o.range_m, min_ahead_m=_ahead(o),
         )
         return tid
 
@@ -273,14 +289,21 @@ class FruitMap:
         tr.sources.add(o.source)
         tr.last_seen_s = t_s
         tr.min_range_m = min(tr.min_range_m, o.range_m)
+        tr.min_ahead_m = min(tr.min_ahead_m, _ahead(o))
 
     # ------------------------------------------------------------------ life cycle
-    def pickable(self, tr: Track) -> bool:
+    def _limits(self, tr: Track) -> tuple[bool, int, int]:
+        """(seen only from far, views needed, attempts allowed) for `tr`."""
         c = self.config
-        far = tr.min_range_m > c.far_range_m and tr.sources <= set(c.merge_sources)  # stereo-only, from far
-        need = max(c.min_observations, c.far_min_observations) if far else c.min_observations
+        far = tr.min_ahead_m > c.far_range_m and tr.sources <= set(c.merge_sources)  # stereo-only, from far
+        if far:
+            return True, max(c.min_observations, c.far_min_observations), min(c.max_attempts, c.far_max_attempts)
+        return False, c.min_observations, c.max_attempts
+
+    def pickable(self, tr: Track) -> bool:
+        _, need, attempts = self._limits(tr)
         return (tr.status == TrackStatus.PENDING and tr.stage == RIPE
-                and tr.n_obs >= need and tr.attempts < c.max_attempts)
+                and tr.n_obs >= need and tr.attempts < attempts)
 
     def record_attempt(self, track_id: str, success: bool, reason: str,
                        retryable: bool = True) -> TrackStatus:
@@ -294,9 +317,10 @@ class FruitMap:
             raise PlanningError(f"{track_id} is {tr.status.value}, not pending: cannot record an attempt")
         tr.attempts += 1
         tr.reasons.append(reason)
+        self.revision += 1
         if success:
             tr.status = TrackStatus.PICKED
-        elif not retryable or tr.attempts >= self.config.max_attempts:
+        elif not retryable or tr.attempts >= self._limits(tr)[2]:
             tr.status = TrackStatus.FAILED
         return tr.status
 
@@ -305,6 +329,38 @@ class FruitMap:
         if tr.status == TrackStatus.PENDING:
             tr.status = TrackStatus.SKIPPED
             tr.reasons.append(reason)
+            self.revision += 1
+
+    def blocker(self, tr: Track) -> str:
+        """Why `tr` is not sent to the arm ('' when it is pickable): its status and last reason, the stage
+        vote, or the views it still lacks."""
+        if tr.status != TrackStatus.PENDING:
+            return f"{tr.status.value}: {tr.last_reason}" if tr.last_reason else tr.status.value
+        if tr.stage != RIPE:
+            total = sum(tr.stage_votes.values())
+            share = tr.stage_votes.get(RIPE, 0.0) / total if total > 0 else 0.0
+            return f"stage {STAGE_NAMES[tr.stage]} (ripe vote {share:.2f})"
+        far, need, attempts = self._limits(tr)
+        if tr.attempts >= attempts:
+            return f"{tr.attempts} attempts"
+        if tr.n_obs < need:
+            where = f", seen only from {tr.min_ahead_m:.2f} m ahead" if far else ""
+            return f"{tr.n_obs} of {need} views{where}"
+        return ""
+
+    def snapshot(self) -> list[dict[str, object]]:
+        """Every track as plain data (map position in m), for planner/tracks and the bag's evaluation."""
+        out: list[dict[str, object]] = []
+        for tr in self._tracks.values():
+            out.append({
+                "id": tr.id, "xyz": [round(float(v), 4) for v in tr.position], "stage": tr.stage,
+                "diameter": round(float(tr.diameter), 4) if math.isfinite(tr.diameter) else None,
+                "n_obs": tr.n_obs, "sources": sorted(tr.sources),
+                "min_ahead_m": round(tr.min_ahead_m, 3) if math.isfinite(tr.min_ahead_m) else None,
+                "status": tr.status.value, "attempts": tr.attempts, "merged_into": tr.merged_into,
+                "pickable": self.pickable(tr), "why_not": self.blocker(tr), "reasons": list(tr.reasons),
+            })
+        return out
 
     def counts(self) -> dict[str, int]:
         out = {s.value: 0 for s in TrackStatus}

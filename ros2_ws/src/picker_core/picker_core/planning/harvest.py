@@ -86,6 +86,13 @@ class HarvestConfig:
     # simulator renders at its next tick; perception ranges each frame with /tf at its stamp, so the
     # detections do not have to be back before the lift moves: they are collected after the last view).
     capture_hold_s: float = 0.1
+    # Decide as soon as the last view is captured (on-demand cameras), not when its arrays are back: the
+    # next stop's window was seen by the surveys before (in the greenhouse runs no picked fruit was first
+    # seen by the survey just before its pick); arrays that come later are fused with the pose of the survey
+    # that captured them while the robot drives or picks, up to late_array_timeout_s after it. Only once the
+    # previous survey got arrays from every source (perception alive): else the survey waits, as before.
+    decide_before_arrays: bool = True
+    late_array_timeout_s: float = 15.0
     odom_timeout_s: float = 0.5
     stop_tolerance_m: float = 0.01
     pick_order: str = "shi"  # "shi" | "optimised"
@@ -132,7 +139,7 @@ class HarvestConfig:
                 f"look_back_m must be in [0, 5] and max_look_backs >= 0, got {self.look_back_m}, {self.max_look_backs}")
         for name in ("max_observation_range_m", "stereo_max_observation_range_m", "lift_tolerance_m",
                      "lift_timeout_s", "survey_timeout_s", "odom_timeout_s", "pick_timeout_s", "server_retry_s",
-                     "drive_timeout_margin_s"):
+                     "drive_timeout_margin_s", "late_array_timeout_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise PlanningConfigError(f"{name} must be finite and > 0, got {v}")
@@ -171,8 +178,19 @@ class _Survey:
     stage: str = "lift"  # per view: lift -> settle -> capture; after the last view: collect
     t_stage: float = 0.0
     fresh_after: float | None = None  # the first capture: arrays stamped before it are not this survey's
+    t_last_capture: float = math.inf  # end of the last view's capture hold: later frames may be moving
     got: dict[str, int] = field(default_factory=dict)  # arrays per source
     warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _SurveyRecord:
+    """A finished survey: arrays stamped within [t_from, t_to] are its views, taken at `pose` (map)."""
+
+    t_from: float
+    t_to: float
+    pose: Pose2D
+    got: dict[str, int]
 
 
 @dataclass
@@ -217,6 +235,11 @@ class HarvestManager:
         self._look_backs: dict[tuple[int, int], int] = {}  # (leg, stop s in cm) -> look-backs done
         self._deferred: set[str] = set()  # tracks left once for a stop that puts them at the box's rear
         self._survey: _Survey | None = None
+        self._past_surveys: list[_SurveyRecord] = []  # the last few, for arrays that come after the decision
+        # Cleared by the node when a camera has no capture service (a streaming camera): then every survey
+        # waits for its arrays, since the frame of the last view may come after the lift has moved on.
+        self.captures_on_demand = True
+        self.late_arrays = 0
         self._lift_command: float | None = None
         self._t_drive_start = 0.0
         self._drive_budget_s = math.inf
@@ -297,14 +320,20 @@ class HarvestManager:
         sv = self._survey
         if source not in SOURCES:
             raise PlanningError(f"unknown fruit source {source!r}")
-        if (self.phase != Phase.SURVEY or sv is None or sv.fresh_after is None
-                or source not in self.config.sources or stamp_s < sv.fresh_after or self._pose is None):
+        if source not in self.config.sources or self._pose is None:
             return 0
+        record: _SurveyRecord | None = None
+        if self.phase == Phase.SURVEY and sv is not None and sv.fresh_after is not None and stamp_s >= sv.fresh_after:
+            pose = self._pose  # the chassis stands still during a survey
+        else:
+            record = next((r for r in reversed(self._past_surveys) if r.t_from <= stamp_s <= r.t_to), None)
+            if record is None or t_s - record.t_to > self.config.late_array_timeout_s:
+                return 0
+            pose = record.pose
         p = np.asarray(positions, dtype=float).reshape(-1, 3)
         n = len(p)
         if not (len(stages) == len(ripeness) == len(confidence) == len(diameter) == n):
             raise PlanningError("fruit array fields have different lengths")
-        pose = self._pose
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         if in_map:
             p_map = p
@@ -326,9 +355,12 @@ class HarvestManager:
             obs.append(Observation(position=(float(p_map[i, 0]), float(p_map[i, 1]), float(p_map[i, 2])),
                                    stage=int(stages[i]), ripeness=float(ripeness[i]),
                                    confidence=float(confidence[i]), diameter=float(diameter[i]),
-                                   source=source, range_m=rng))
+                                   source=source, range_m=rng, ahead_m=float(ahead)))
         report = self.fruit_map.ingest(t_s, obs)
-        sv.got[source] = sv.got.get(source, 0) + 1
+        got = record.got if record is not None else sv.got if sv is not None else {}
+        got[source] = got.get(source, 0) + 1
+        if record is not None:
+            self.late_arrays += 1
         return len(report.created) + len(report.updated)
 
     def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str) -> None:
@@ -433,7 +465,7 @@ class HarvestManager:
     def _finish(self, t_s: float) -> None:
         for tr in self.fruit_map.tracks():
             if self.fruit_map.pickable(tr):
-                self.fruit_map.skip(tr.id, "never inside a pick window")
+                self.fruit_map.skip(tr.id, self._never_sent_reason(tr))
         self.phase = Phase.DONE
         self._target_s = None
         self.drive.halt(t_s)
@@ -547,14 +579,34 @@ class HarvestManager:
                 continue
             pr = leg.line.project(float(tr.position[0]), float(tr.position[1]))
             x, y, z = pr.s - s_robot - ax, pr.lateral - ay, float(tr.position[2]) - az
-            if not c.box.lateral_ok(y, c.lateral_slack_m):
+            if self._outside_pick_band(y, z):
                 continue
             if x < c.box.x_min - c.stop_tolerance_m or pr.s > leg.line.length + c.box.x_max:
                 continue  # passed, or beyond the aisle end
-            if lift_interval(z, c.box, c.lift_range) is None:
-                continue
             out.append(Candidate(tr.id, x, y, z))
         return out
+
+    def _outside_pick_band(self, y: float, z: float) -> str:
+        """Why a fruit at lateral y and height z above the arm base at lift 0 (m) can never be in a pick
+        window ('' when it can)."""
+        c = self.config
+        if not c.box.lateral_ok(y, c.lateral_slack_m):
+            return f"lateral {abs(y):.2f} m from the arm base: outside the pick box"
+        if lift_interval(z, c.box, c.lift_range) is None:
+            return f"height {z:.2f} m above the arm base at lift 0: outside the lift range"
+        return ""
+
+    def _never_sent_reason(self, tr: Track) -> str:
+        """At the end of the harvest, why a pickable track was never sent."""
+        ax, ay, az = self.config.arm_base_in_base_link
+        aisles = [leg for leg in self.legs if leg.aisle is not None]
+        if aisles:
+            pr = min((leg.line.project(float(tr.position[0]), float(tr.position[1])) for leg in aisles),
+                     key=lambda p: abs(p.lateral))
+            why = self._outside_pick_band(pr.lateral - ay, float(tr.position[2]) - az)
+            if why:
+                return why
+        return "never inside a pick window"
 
     def _order(self, ids: list[str]) -> list[str]:
         if self.config.pick_order == "shi" or len(ids) < 2:
@@ -623,25 +675,44 @@ class HarvestManager:
                 self._lift_command = sv.heights[sv.index]
                 return False
             sv.stage, sv.t_stage = "collect", t_s
+            sv.t_last_capture = t_s
+            if self._may_decide_before_arrays():
+                return self._end_survey(t_s, sv, early=True)
         # collect: one array per view and source, or what came within survey_timeout_s of the last capture
         views = len(sv.heights)
         if all(sv.got.get(src, 0) >= views for src in c.sources) or t_s - sv.t_stage > c.survey_timeout_s:
             short = [f"{src} {sv.got.get(src, 0)}/{views}" for src in c.sources if sv.got.get(src, 0) < views]
             if short:
                 sv.warnings.append(f"arrays missing: {', '.join(short)}")
-            self._survey = None
-            if not sv.got:
-                # Perception silent: do not drive blind; survey again (the status says why).
-                self._start_survey(t_s)
-                self.message = f"no fruit arrays from {', '.join(c.sources)}: surveying again"
-                return False
-            leg = self.current_leg
-            assert leg is not None and self._pose is not None
-            self._last_survey_s = leg.line.project(self._pose.x, self._pose.y).s
-            self.message = "survey done" + (f" ({'; '.join(sv.warnings)})" if sv.warnings else "")
-            self._decide(t_s)
-            return True
+            return self._end_survey(t_s, sv, early=False)
         return False
+
+    def _may_decide_before_arrays(self) -> bool:
+        c = self.config
+        if not (c.decide_before_arrays and self.captures_on_demand and self._past_surveys):
+            return False
+        prev = self._past_surveys[-1]
+        return all(prev.got.get(src, 0) > 0 for src in c.sources)
+
+    def _end_survey(self, t_s: float, sv: _Survey, early: bool) -> bool:
+        """The survey is over (all arrays in, timed out, or, early, its last view captured): decide."""
+        c = self.config
+        if sv.fresh_after is not None and self._pose is not None:
+            self._past_surveys.append(_SurveyRecord(sv.fresh_after, sv.t_last_capture, self._pose, sv.got))
+            del self._past_surveys[:-4]
+        self._survey = None
+        if not sv.got and not early:
+            # Perception silent: do not drive blind; survey again (the status says why).
+            self._start_survey(t_s)
+            self.message = f"no fruit arrays from {', '.join(c.sources)}: surveying again"
+            return False
+        leg = self.current_leg
+        assert leg is not None and self._pose is not None
+        self._last_survey_s = leg.line.project(self._pose.x, self._pose.y).s
+        done = "survey captured (arrays still coming)" if early else "survey done"
+        self.message = done + (f" ({'; '.join(sv.warnings)})" if sv.warnings else "")
+        self._decide(t_s)
+        return True
 
     # ------------------------------------------------------------------ picking
     def _base_position(self, tr: Track) -> NDArray[np.float64]:
@@ -718,6 +789,7 @@ class HarvestManager:
             "queue": list(self._queue),
             "stops": self.stops,
             "surveys": self.surveys,
+            "late_arrays": self.late_arrays,
             "tracks": counts["tracks"],
             "ripe_seen": counts["ripe_seen"],
             "unripe_seen": counts["unripe_seen"],
