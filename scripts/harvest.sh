@@ -2,8 +2,12 @@
 # The main job: harvest a seeded scenario end to end, record it, write the report, print a summary.
 # Usage: scripts/harvest.sh [--scenario greenhouse_tomato|citrus_tree|lab_hanger|lab_box] [--seed N]
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
-#          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--timeout S] [--no-record] [--run NAME]
+#          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--param NODE:NAME=VALUE]...
+#          [--timeout S] [--no-record] [--run NAME]
 #   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger.
+#   --param sets a ROS parameter of one node, e.g. --param chassis_planner:survey_lifts=[0.5,1.15] or
+#   --param arm_servo:gains=k_shoulder=0.5 (NODE: sim_bridge, stereo_ripeness, fixed_depth, gripper,
+#   arm_servo, chassis_planner).
 #   --rtf 1 (default) paces the simulator to real time; --rtf 0 free-runs it (all nodes follow /clock, but
 #   a simulator faster than real time outruns the controllers: more sim seconds per fruit).
 #   --timeout S: wall seconds for the harvest (default 1800).
@@ -14,6 +18,7 @@ cd "$ROOT"
 die() { echo "harvest.sh: $*" >&2; exit 2; }
 SCENARIO=greenhouse_tomato; SEED=0; CONTROLLER=""; GLOBAL=""; RTF=1; RECORD=1; RUN=""; TIMEOUT=1800
 AISLES=""; AISLE_LEN=""; SET=()
+declare -A NODE_PARAMS=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
@@ -26,9 +31,12 @@ while [ $# -gt 0 ]; do
     --timeout) TIMEOUT="${2:?}"; shift 2 ;;
     --set) [[ "${2:-}" =~ ^[a-z_]+=[^=]+$ ]] || die "--set needs KEY=VALUE (a scenario param), got '${2:-}'"
            SET+=("${2/=/: }"); shift 2 ;;
+    --param) [[ "${2:-}" =~ ^(sim_bridge|stereo_ripeness|fixed_depth|gripper|arm_servo|chassis_planner):[a-z_][a-z0-9_.]*=.+$ ]] \
+               || die "--param needs NODE:NAME=VALUE with NODE a node of the graph, got '${2:-}'"
+             NODE_PARAMS[${2%%:*}]+="${2#*:}"$'\n'; shift 2 ;;
     --no-record) RECORD=0; shift ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
@@ -60,6 +68,21 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo; echo "harvest.sh: interrupted, stopping the graph"; exit 130' INT TERM
 
+# -p NAME:=VALUE arguments of the --param options given for node $1.
+node_params() {
+  local line out=()
+  while IFS= read -r line; do
+    [ -n "$line" ] && out+=(-p "${line%%=*}:=${line#*=}")
+  done <<< "${NODE_PARAMS[$1]:-}"
+  [ ${#out[@]} -eq 0 ] || printf '%s\n' "${out[@]}"
+}
+run_node() {  # NODE ARGS...: start_node.sh with the node's --param options appended
+  local node="$1"; shift
+  local extra=()
+  mapfile -t extra < <(node_params "$node")
+  ./scripts/start_node.sh "$node" "$@" "${extra[@]+"${extra[@]}"}" > /dev/null
+}
+
 OVR=""
 [ -n "$AISLES" ] && OVR="aisles: $AISLES"
 [ -n "$AISLE_LEN" ] && OVR="${OVR:+$OVR, }aisle_length: $AISLE_LEN"
@@ -71,7 +94,7 @@ read -r -a MAP_ARGS <<< "$MAP"
 SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF" -p "global_cameras_on_demand:=true")
 [ -n "$OVR" ] && SIM_ARGS+=(-p "scenario_overrides:='$OVR'")
 echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLLER, global $GLOBAL, rtf $RTF, domain $ROS_DOMAIN_ID)"
-./scripts/start_node.sh sim_bridge "${SIM_ARGS[@]}" > /dev/null
+run_node sim_bridge "${SIM_ARGS[@]}"
 if [ "$RECORD" = 1 ]; then
   ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
 fi
@@ -79,14 +102,14 @@ fi
 FIXED_ARGS=()
 [ "$SCENARIO" = citrus_tree ] && FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
 case "$GLOBAL" in
-  stereo) ./scripts/start_node.sh stereo_ripeness -p use_sim_time:=true > /dev/null ;;
-  fixed) ./scripts/start_node.sh fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null ;;
-  both) ./scripts/start_node.sh stereo_ripeness -p use_sim_time:=true > /dev/null
-        ./scripts/start_node.sh fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null ;;
+  stereo) run_node stereo_ripeness -p use_sim_time:=true ;;
+  fixed) run_node fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" ;;
+  both) run_node stereo_ripeness -p use_sim_time:=true
+        run_node fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" ;;
 esac
-./scripts/start_node.sh gripper -p use_sim_time:=true > /dev/null
-./scripts/start_node.sh arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
-./scripts/start_node.sh chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" > /dev/null
+run_node gripper -p use_sim_time:=true
+run_node arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER"
+run_node chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}"
 
 set +e
 python -m picker_tools.harvest_run --run "$RUN" --logdir "$LOGDIR" --timeout "$TIMEOUT" \

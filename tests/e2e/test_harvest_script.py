@@ -59,7 +59,8 @@ def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     # benchmark's hard case (some runs detect none of it), not a pipeline check. Real time (--rtf 1): free-run
     # on a fast machine lets the simulator outrun the controllers (seen here once: RTF 3.3, a drive timeout).
     cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", "lab_hanger", "--seed", "3", "--rtf", "1",
-           "--set", "arrangement=1", "--run", run, "--timeout", "420"]
+           "--set", "arrangement=1", "--run", run, "--timeout", "420",
+           "--param", "chassis_planner:late_array_timeout_s=14.0", "--param", "arm_servo:gains=k_waist=0.8"]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-4000:]
@@ -86,3 +87,21 @@ def test_harvest_sh_short_run_records_and_reports(tmp_path: Path) -> None:
     # Every process the run started is gone, and the pid files with them.
     assert _pids_alive(ROOT / "log" / run) == []
     assert _processes_with_env(f"PICKER_RUN={run}") == []
+
+
+@pytest.mark.timeout(180)
+def test_harvest_sh_names_an_unknown_node_parameter_and_stops_everything() -> None:
+    run = f"e2e_bad_{os.getpid()}"
+    env = ros_env(claim_domain(221, 232))
+    env["PICKER_KEEP_DOMAIN"] = "1"
+    cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", "lab_hanger", "--seed", "3", "--no-record",
+           "--run", run, "--timeout", "60", "--param", "chassis_planner:survey_lift=[0.5]"]
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=170)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0, out[-3000:]
+    assert "'survey_lift': not a parameter of node 'chassis_planner'" in out, out[-3000:]
+    assert _pids_alive(ROOT / "log" / run) == []
+    assert _processes_with_env(f"PICKER_RUN={run}") == []
+    bad = subprocess.run([*cmd[:-2], "--param", "no_such_node:x=1"], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "--param needs NODE:NAME=VALUE" in bad.stderr, bad.stderr

@@ -83,7 +83,8 @@ def test_tf_crosses_processes_with_genuine_type(node, run_script) -> None:
 
 @pytest.mark.parametrize(
     "override, name",
-    [("rate_hz:=500.0", "rate_hz"), ("retries:=9", "retries"), ("mode:=lidar", "mode")],
+    [("rate_hz:=500.0", "rate_hz"), ("retries:=9", "retries"), ("mode:=lidar", "mode"),
+     ("rate_hzz:=50.0", "rate_hzz")],  # a name the node never declares: a typo ROS would ignore silently
 )
 def test_out_of_range_parameter_exits_naming_it(run_script, tmp_path: Path, override: str, name: str) -> None:
     key, value = override.split(":=")

@@ -35,7 +35,7 @@ from picker_common.params import ParameterError, declare_params, param
 from picker_core.camera import PinholeCamera
 from picker_core.kinematics import JOINT_NAMES, ArmGeometry, KinematicsError, UnreachableError
 from picker_core.servo.features import HandFeatureParams, expected_radius_px, hand_features
-from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller
+from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller, parse_gain_overrides
 from picker_core.servo.loop import LoopParams
 from picker_core.servo.pick import PickParams, side_of
 from picker_core.servo.pick_fsm import (
@@ -122,28 +122,18 @@ def _default_robot_yaml() -> Path:
     raise ParameterError("parameter 'robot_config': empty and $PICKER_ROOT is not set")
 
 
-def _gain_overrides(text: str) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for item in filter(None, (s.strip() for s in text.split(","))):
-        name, sep, value = item.partition("=")
-        try:
-            if not sep:
-                raise ValueError("missing '='")
-            out[name.strip()] = float(value)
-        except ValueError as exc:
-            raise ParameterError(f"parameter 'gains': bad entry {item!r} ({exc})") from exc
-    return out
-
-
 class ArmServoNode(Node):
     def __init__(self) -> None:
         super().__init__("arm_servo")
         self.cfg = declare_params(self, ArmServoParams)
         try:
             self.geom = ArmGeometry.from_yaml(self.cfg.robot_config or _default_robot_yaml())
-            self.gains = gains_with(self.cfg.controller, _gain_overrides(self.cfg.gains))
-        except (KinematicsError, ServoError) as exc:
-            raise ParameterError(str(exc)) from exc
+        except KinematicsError as exc:
+            raise ParameterError(f"parameter 'robot_config': {exc}") from exc
+        try:
+            self.gains = gains_with(self.cfg.controller, parse_gain_overrides(self.cfg.gains))
+        except ServoError as exc:
+            raise ParameterError(f"parameter 'gains': {exc}") from exc
         self.period = 1.0 / self.cfg.control_rate_hz
         self.seq_params = SequencerParams(
             pick=PickParams(

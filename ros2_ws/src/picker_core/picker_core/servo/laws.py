@@ -303,6 +303,20 @@ class MehtaTsmc:
 GAIN_TYPES: dict[str, type] = {"shi_p": ShiGains, "mehta_exp": MehtaExpGains, "mehta_tsmc": MehtaTsmcGains}
 
 
+def parse_gain_overrides(text: str) -> dict[str, float]:
+    """'name=value,name=value' -> {name: value}; a malformed entry raises ServoError naming it."""
+    out: dict[str, float] = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError("missing '='")
+            out[name.strip()] = float(value)
+        except ValueError as exc:
+            raise ServoError(f"bad gain entry {item!r} ({exc})") from exc
+    return out
+
+
 def gains_with(name: str, overrides: dict[str, Any] | None = None) -> Any:
     """Default gains of controller `name` with `overrides` (unknown keys raise ServoError)."""
     if name not in GAIN_TYPES:

@@ -34,6 +34,8 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     m = json.loads(metrics_path.read_text())
     h = m.get("harvest", m)
     out.update({k: h.get(k) for k in KEYS})
+    missed = m.get("missed") or {}
+    out["missed_by_reason"] = missed.get("by_reason") if missed.get("available") else None
     try:
         summary = json.loads((ROOT / "log" / run_name / "summary.json").read_text())
         out["rtf"] = summary.get("rtf")
@@ -53,13 +55,17 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
         extra += ["--aisle-length", str(args.aisle_length)]
     for kv in args.set:
         extra += ["--set", kv]
+    node_params = [a for spec in args.param for a in ("--param", spec)]
+    extra += node_params
     res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller, "rtf_target": args.rtf}
+    if args.param:
+        res["params"] = list(args.param)
     if not args.lab_hanger_only:
         res.update(_harvest(args.scenario, args.seed, args, extra))
     if args.lab_hanger or args.lab_hanger_only:
         per = []
         for k in range(5):
-            r = _harvest("lab_hanger", args.seed + k, args, ["--set", f"arrangement={k}"])
+            r = _harvest("lab_hanger", args.seed + k, args, ["--set", f"arrangement={k}", *node_params])
             r["arrangement"] = k
             per.append(r)
         res["lab_hanger"] = per
@@ -75,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--aisle-length", type=float, default=None)
     p.add_argument("--set", action="append", default=[], metavar="PARAM=VALUE",
                    help="scenario parameter override, as harvest.sh --set (repeatable)")
+    p.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
+                   help="a node's ROS parameter, as harvest.sh --param (repeatable)")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
     p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")

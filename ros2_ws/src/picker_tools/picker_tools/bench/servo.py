@@ -34,10 +34,11 @@ from picker_core.camera import StereoCamera
 from picker_core.kinematics import ArmGeometry, UnreachableError, forward
 from picker_core.segmentation import RIPE, SegmentationParams
 from picker_core.servo.features import HandFeatureParams, expected_radius_px, hand_features
-from picker_core.servo.laws import CONTROLLERS, make_controller
+from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller, parse_gain_overrides
 from picker_core.servo.loop import TERMINAL, LoopParams, Phase, ServoLoop
 from picker_core.servo.paper_sim import bound_monte_carlo
 from picker_core.servo.pick import PickParams, home_configuration, plan_for_target, side_of
+from picker_core.servo.types import ServoError
 from picker_core.stereo import StereoMatchParams, StereoRipenessRanger
 
 from picker_tools.bench.common import ROOT, BenchError, parser, run
@@ -85,7 +86,8 @@ def _noisy(rgb: NDArray[np.uint8], rng: np.random.Generator, sigma: float) -> ND
 
 
 class Bench:
-    def __init__(self, seed: int, pixel_noise: float, estimate_jitter_m: float = 0.0) -> None:
+    def __init__(self, seed: int, pixel_noise: float, estimate_jitter_m: float = 0.0,
+                 gain_overrides: dict[str, dict[str, float]] | None = None) -> None:
         wm = _world_module()
         # depth_sweep: one attached fruit without a stem prop (lab_box's stems stay where the fruit was hung).
         self.world = wm.World("depth_sweep", seed)
@@ -99,6 +101,7 @@ class Bench:
         self.pick = PickParams()
         self.pixel_noise = pixel_noise
         self.estimate_jitter_m = estimate_jitter_m
+        self.gain_overrides = gain_overrides or {}  # controller -> {gain: value}
         self.substeps = max(1, round(1.0 / (CONTROL_HZ * self.world.time_step)))
         self.dt = self.substeps * self.world.time_step
 
@@ -190,7 +193,7 @@ class Bench:
             w.step(self.substeps)
             if float(np.max(np.abs(w.joint_positions() - q_pre))) < 2e-3:
                 break
-        law = make_controller(controller, self.hand)
+        law = make_controller(controller, self.hand, gains_with(controller, self.gain_overrides.get(controller)))
         loop = ServoLoop(self.geom, self.hand, law, est, LoopParams(servo_timeout_s=MAX_SERVO_S))
         t0 = w.time_s
         loop.start(t0)
@@ -350,7 +353,17 @@ def body(args: argparse.Namespace) -> dict[str, Any]:
     for n in names:
         if n not in CONTROLLERS:
             raise BenchError(f"unknown controller {n!r} (known: {', '.join(CONTROLLERS)})")
-    bench = Bench(args.seed, args.pixel_noise, args.estimate_jitter_mm / 1000.0)
+    overrides: dict[str, dict[str, float]] = {}
+    for spec in args.gains:
+        law, sep, text = spec.partition(":")
+        if not sep or law not in CONTROLLERS:
+            raise BenchError(f"--gains {spec!r}: expected LAW:NAME=V with LAW one of {', '.join(CONTROLLERS)}")
+        try:
+            overrides[law] = {**overrides.get(law, {}), **parse_gain_overrides(text)}
+            gains_with(law, overrides[law])
+        except ServoError as exc:
+            raise BenchError(f"--gains {spec!r}: {exc}") from None
+    bench = Bench(args.seed, args.pixel_noise, args.estimate_jitter_mm / 1000.0, overrides)
     rng = np.random.default_rng(args.seed)
     positions = bench.sample_positions(rng, args.trials)
     repeat_fruit = positions[0]
@@ -408,6 +421,13 @@ def main(argv: list[str] | None = None) -> int:
         help="stress test: Gaussian error (mm per axis) added to the stereo estimate (default 0)",
     )
     p.add_argument("--paper-runs", type=int, default=100, help="numerical TSMC bound runs (default 100)")
+    p.add_argument(
+        "--gains",
+        action="append",
+        default=[],
+        metavar="LAW:NAME=V[,NAME=V]",
+        help="gain overrides of one law, e.g. shi_p:k_shoulder=0.6 (repeatable; as arm_servo's 'gains')",
+    )
     return run("servo", body, p, argv)
 
 
