@@ -208,6 +208,7 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
                 events.append((t + dur, "fruit_in_bin", fid))
                 state[fid] = 4
             t += dur
+    events.append((19.0, "fruit_unloaded", "t0"))  # the bin emptied into a crate: not arm time
     for t_e, kind, fid in events:
         b.add(
             "/sim/events",

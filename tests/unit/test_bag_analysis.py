@@ -72,6 +72,10 @@ def test_cycle_times(metrics: dict, run_bag: tuple[Path, SyntheticFacts]) -> Non
     c = metrics["cycle_times"]
     assert c["cycles_s"] == pytest.approx(list(run_bag[1].cycles_s), abs=1e-6)
     assert c["mean_s"] == pytest.approx(sum(run_bag[1].cycles_s) / 2)
+    # Arm time per pick: its first to last action phase (3.8 s of phases, sampled at 30 Hz), not up to the
+    # fruit's later `fruit_unloaded` event.
+    arm = c["arm_time_per_pick_s"]
+    assert arm["n"] == 2 and arm["max"] == pytest.approx(3.8 - 1 / 30, abs=1e-6)
 
 
 def test_ranging_against_truth_goes_through_tf(metrics: dict, run_bag: tuple[Path, SyntheticFacts]) -> None:

@@ -556,7 +556,10 @@ def cycle_times(data: RunData, timelines: dict[str, dict[str, Any]]) -> dict[str
     starts = [t0, *in_bin[:-1]]
     cycles = [b - a for a, b in zip(starts, in_bin)]
     picked = [tl for tl in timelines.values() if tl["outcome"] == "picked"]
-    servo_s = [tl["end_s"] - tl["start_s"] for tl in picked if math.isfinite(tl["end_s"] - tl["start_s"])]
+    # Arm time: the pick's first to last action phase (the fruit's own timeline also holds later events,
+    # e.g. `fruit_unloaded` when the bin is emptied into a crate).
+    servo_s = [tl["phases"][-1]["end_s"] - tl["phases"][0]["start_s"] for tl in picked if tl.get("phases")]
+    servo_s = [v for v in servo_s if math.isfinite(v)]
     return {
         "n": len(cycles),
         "mean_s": float(np.mean(cycles)),
