@@ -215,7 +215,7 @@ class ArmServoNode(Node):
             callback_group=ReentrantCallbackGroup(),
         )
         self.get_logger().info(
-            f"arm_servo ready: controller {self.cfg.controller} at {self.cfg.control_rate_hz} Hz"
+            f"arm_servo ready: controller {self.cfg.controller} at {self.cfg.control_rate_hz} Hz, gains {self.gains}"
         )
 
     # ------------------------------------------------------------------------------------------ inputs
