@@ -245,13 +245,16 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
         duration,
         b.t("std_msgs/msg/String")(data=json.dumps(status)),
     )
-    # The planner's last track table: t2's track failed (dropped twice); the only track near t3 is 25 cm
-    # above it (t3 counts as never detected).
+    # The planner's last track table: t2's track (fixed camera only, 8 cm off: inside that source's 10 cm
+    # gate) failed (dropped twice); the tracks near t3 are a stereo one 8 cm off (outside the 6 cm stereo
+    # gate) and one 25 cm above it: t3 counts as never detected.
     tracks = {"stamp": duration, "revision": 9, "frame": "map", "tracks": [
         {"id": "fruit_0001", "xyz": [1.0, -0.4, 0.8], "status": "picked", "why_not": "picked: OK",
-         "reasons": ["OK: picked and stored"], "n_obs": 3},
-        {"id": "fruit_0003", "xyz": [1.61, -0.42, 0.9], "status": "failed", "n_obs": 3,
+         "reasons": ["OK: picked and stored"], "n_obs": 3, "sources": ["stereo"]},
+        {"id": "fruit_0003", "xyz": [1.68, -0.42, 0.9], "status": "failed", "n_obs": 3, "sources": ["fixed"],
          "why_not": "failed: DROPPED: lost", "reasons": ["DROPPED: lost", "DROPPED: lost"]},
+        {"id": "fruit_0007", "xyz": [1.9, -0.30, 0.95], "status": "pending", "n_obs": 1, "sources": ["stereo"],
+         "why_not": "stage unripe (ripe vote 0.00)", "reasons": []},
         {"id": "fruit_0004", "xyz": [1.605, -0.42, 0.9], "status": "merged", "merged_into": "fruit_0003"},
         {"id": "fruit_0009", "xyz": [1.9, -0.38, 1.2], "status": "pending", "why_not": "1 of 2 views",
          "reasons": [], "n_obs": 1},

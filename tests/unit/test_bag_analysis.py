@@ -45,7 +45,8 @@ def test_missed_fruit_get_the_reason_of_their_planner_track(metrics: dict) -> No
     rows = {r["id"]: r for r in m["fruit"]}
     assert set(rows) == {"t2", "t3"}  # the ripe reachable fruit not in the bin
     assert rows["t2"]["track"] == "fruit_0003" and rows["t2"]["category"] == "failed DROPPED"
-    assert rows["t3"]["category"] == "not detected" and rows["t3"]["nearest_track_m"] == pytest.approx(0.25)
+    assert rows["t2"]["track_error_m"] == pytest.approx(0.08)  # a fixed-camera track: 10 cm gate
+    assert rows["t3"]["category"] == "not detected" and rows["t3"]["nearest_track_m"] == pytest.approx(0.08)
     assert m["by_reason"] == {"failed DROPPED": 1, "not detected": 1}
 
 

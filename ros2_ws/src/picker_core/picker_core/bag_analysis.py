@@ -633,7 +633,10 @@ def harvest_summary(
     }
 
 
-MISS_GATE_M = 0.06  # a planner track within this of a missed fruit is taken as its track
+# A planner track within this of a missed fruit is taken as its track: 6 cm for stereo tracks (errors
+# 0.2-0.8 cm), 10 cm for fixed-camera-only ones (size-prior depth: p90 7.7 cm in the citrus canopy).
+MISS_GATE_M = 0.06
+MISS_GATE_FIXED_M = 0.10
 
 
 def _miss_category(track: dict[str, Any]) -> str:
@@ -669,13 +672,16 @@ def missed_fruit(data: RunData) -> dict[str, Any]:
     tracks = [t for t in doc.get("tracks", []) if t.get("status") != "merged" and t.get("xyz") is not None]
     same_frame = str(doc.get("frame", "map")) in (data.truth_frame, "map", "odom")
     xyz = np.asarray([t["xyz"] for t in tracks], dtype=float).reshape(-1, 3)
+    gates = np.asarray([MISS_GATE_FIXED_M if set(t.get("sources") or ()) == {"fixed"} else MISS_GATE_M
+                        for t in tracks], dtype=float)
     rows: list[dict[str, Any]] = []
     by_reason: dict[str, int] = defaultdict(int)
     for f in missed:
         d = np.linalg.norm(xyz - f.position, axis=1) if len(xyz) and same_frame else np.zeros(0)
-        k = int(np.argmin(d)) if len(d) else -1
+        k = int(np.argmin(np.where(d <= gates, d, np.inf))) if len(d) else -1
         row: dict[str, Any]
-        if k < 0 or d[k] > MISS_GATE_M:
+        if k < 0 or d[k] > gates[k]:
+            k = int(np.argmin(d)) if len(d) else -1
             category = "not detected"
             row = {"id": f.id, "category": category, "track": None,
                    "nearest_track_m": round(float(d[k]), 3) if k >= 0 else None}
