@@ -43,3 +43,14 @@ def test_size_gate_picks_the_near_target_over_a_small_fruit_nearer_the_anchor() 
 def test_size_gate_rejects_everything_of_the_wrong_size() -> None:
     obs = hand_features(scene(), HAND, HandFeatureParams(), (205.0, 110.0), 0.07, expected_radius_px=200.0)
     assert obs.features is None and obs.n_blobs == 2
+
+
+def test_a_wider_acquisition_gate_finds_a_target_far_from_a_fixed_camera_estimate() -> None:
+    """arm_servo acquires with a 220 px gate when the estimate is the fixed camera's only (citrus: 6.5 cm off
+    put the orange 150-190 px from where it projected and the 130 px gate lost it); tracking keeps 130 px."""
+    img = np.full((240, 320, 3), (70, 110, 60), np.uint8)
+    cv2.circle(img, (270, 110), 55, (200, 30, 30), -1)
+    anchor = (100.0, 120.0)  # 170 px away
+    assert hand_features(img, HAND, HandFeatureParams(), anchor, 0.07, expected_radius_px=50.0).features is None
+    wide = hand_features(img, HAND, HandFeatureParams(gate_px=220.0), anchor, 0.07, expected_radius_px=50.0)
+    assert wide.features is not None and math.hypot(wide.features.u - 270, wide.features.v - 110) < 5

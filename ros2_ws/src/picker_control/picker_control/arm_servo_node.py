@@ -22,7 +22,7 @@ import math
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +86,14 @@ class ArmServoParams:
     )
     servo_timeout_s: float = field(
         default=20.0, metadata=param("servo stage time limit (s)", range=(1.0, 120.0))
+    )
+    acquire_gate_fixed_px: float = field(
+        default=220.0,
+        metadata=param(
+            "hand-camera gate (px) while acquiring a target whose global estimate is the fixed camera's only "
+            "(its size-prior depth is off by up to 8 cm in a canopy; stereo targets keep the 130 px gate)",
+            range=(20.0, 400.0),
+        ),
     )
     pre_standoff_m: float = field(
         default=0.10,
@@ -152,6 +160,7 @@ class ArmServoNode(Node):
             control_period_s=self.period,
         )
         self.features_params = HandFeatureParams()
+        self._acquire_params = self.features_params
 
         self._lock = threading.Lock()  # guards the latest inputs and outputs
         self._step_lock = threading.Lock()  # one control step (tick + publish) or a cancel at a time
@@ -245,7 +254,7 @@ class ArmServoNode(Node):
         t = self._now()
         with self._lock:
             cam, anchor, seq, diameter = self._camera, self._anchor, self._seq, self._diameter
-            radius = self._anchor_radius
+            radius, acquire_params = self._anchor_radius, self._acquire_params
             q = self._q
             self._last_image_t = t
             servoing = self._out is not None and self._out.phase in (PickPhase.ROTATION, PickPhase.SERVO)
@@ -263,8 +272,11 @@ class ArmServoNode(Node):
         if anchor is None and seq is not None and q is not None:
             anchor = seq.loop.predicted_uv(q)
             radius = expected_radius_px(cam, seq.loop.estimate_cam(q), diameter) if cam is not None else math.nan
+            params = acquire_params  # no blob tracked yet: the estimate's projection, gated by its source
+        else:
+            params = self.features_params
         w0 = time.perf_counter()
-        obs = hand_features(rgb, cam, self.features_params, anchor, diameter, t, radius)
+        obs = hand_features(rgb, cam, params, anchor, diameter, t, radius)
         self.get_logger().debug(
             f"hand image t={t:.3f}: {obs.n_blobs} blob(s) in {1e3 * (time.perf_counter() - w0):.1f} ms wall, "
             f"anchor {anchor}, features {obs.features}",
@@ -342,6 +354,12 @@ class ArmServoNode(Node):
             self._anchor_radius = math.nan
             self._features, self._fills_view, self._last_image_t = None, False, None
             self._diameter = float(goal.target.diameter) if goal.target.diameter > 0 else math.nan
+            fixed_only = goal.target.source == "fixed"  # the planner joins a track's sources with '+'
+            self._acquire_params = (
+                replace(self.features_params, gate_px=self.cfg.acquire_gate_fixed_px)
+                if fixed_only
+                else self.features_params
+            )
             self._out = None
 
         last_phase = ""
