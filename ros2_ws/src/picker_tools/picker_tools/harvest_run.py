@@ -18,12 +18,25 @@ from typing import Any
 DONE_STATES = {"done", "finished", "complete", "completed"}
 
 
+def _pid_alive(pid: int) -> bool:
+    """Running (a zombie is not: a node that exited stays one until its parent, which may be a subreaper
+    that never reaps, collects it, and signal 0 still reaches it)."""
+    try:
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True  # no /proc (not Linux): signal 0 is all there is
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+
+
 def _alive_nodes(logdir: Path) -> dict[str, bool]:
     out = {}
     for pid_file in sorted(logdir.glob("*.pid")):
         try:
-            os.kill(int(pid_file.read_text().strip()), 0)
-            out[pid_file.stem] = True
+            out[pid_file.stem] = _pid_alive(int(pid_file.read_text().strip()))
         except (OSError, ValueError):
             out[pid_file.stem] = False
     return out
