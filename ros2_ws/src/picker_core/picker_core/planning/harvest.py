@@ -315,8 +315,9 @@ class HarvestManager:
     def on_fruits(self, t_s: float, source: str, stamp_s: float, in_map: bool,
                   positions: NDArray[np.float64], stages: Sequence[int], ripeness: Sequence[float],
                   confidence: Sequence[float], diameter: Sequence[float]) -> int:
-        """One FruitArray. Used only during the capture stage of a survey and when taken after the lift
-        settled (stamp >= fresh_after); returns how many detections were ingested."""
+        """One FruitArray: used during a survey when taken after its first view settled (stamp >=
+        fresh_after), and afterwards when stamped within a finished survey's capture window (placed with
+        that survey's pose, up to late_array_timeout_s later); returns how many detections were ingested."""
         sv = self._survey
         if source not in SOURCES:
             raise PlanningError(f"unknown fruit source {source!r}")
