@@ -18,6 +18,14 @@ from typing import Any
 DONE_STATES = {"done", "finished", "complete", "completed"}
 
 
+def _proc_stat(pid: int) -> list[str] | None:
+    """/proc/PID/stat after "pid (comm)": [state, ppid, ...] (utime and stime at 11 and 12); None if unread."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+
+
 def _pid_alive(pid: int) -> bool:
     """Running (a zombie is not: a node that exited stays one until its parent, which may be a subreaper
     that never reaps, collects it, and signal 0 still reaches it)."""
@@ -25,11 +33,8 @@ def _pid_alive(pid: int) -> bool:
         os.kill(pid, 0)
     except OSError:
         return False
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return True  # no /proc (not Linux): signal 0 is all there is
-    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    fields = _proc_stat(pid)
+    return fields is None or fields[0] not in ("Z", "X")  # no /proc (not Linux): signal 0 is all there is
 
 
 def _alive_nodes(logdir: Path) -> dict[str, bool]:
@@ -50,10 +55,11 @@ def process_stats(logdir: Path) -> dict[str, dict[str, float]]:
         try:
             pid = int(pid_file.read_text().strip())
             status = Path(f"/proc/{pid}/status").read_text()
-            stat = Path(f"/proc/{pid}/stat").read_text()
         except (OSError, ValueError):
             continue
-        fields = stat.rsplit(")", 1)[1].split()  # after "pid (comm)": state is field 3, utime 14, stime 15
+        fields = _proc_stat(pid)
+        if fields is None:
+            continue
         hwm_kb = next((int(line.split()[1]) for line in status.splitlines() if line.startswith("VmHWM:")), 0)
         out[pid_file.stem] = {
             "peak_rss_mib": round(hwm_kb / 1024.0, 1),

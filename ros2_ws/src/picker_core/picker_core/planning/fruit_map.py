@@ -301,9 +301,8 @@ class FruitMap:
         return False, c.min_observations, c.max_attempts
 
     def pickable(self, tr: Track) -> bool:
-        _, need, attempts = self._limits(tr)
-        return (tr.status == TrackStatus.PENDING and tr.stage == RIPE
-                and tr.n_obs >= need and tr.attempts < attempts)
+        """Pending, ripe by vote, with the views it needs and an attempt left: nothing blocks it."""
+        return not self.blocker(tr)
 
     def record_attempt(self, track_id: str, success: bool, reason: str,
                        retryable: bool = True) -> TrackStatus:

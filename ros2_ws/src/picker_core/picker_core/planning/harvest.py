@@ -323,14 +323,14 @@ class HarvestManager:
             raise PlanningError(f"unknown fruit source {source!r}")
         if source not in self.config.sources or self._pose is None:
             return 0
-        record: _SurveyRecord | None = None
+        late = False
         if self.phase == Phase.SURVEY and sv is not None and sv.fresh_after is not None and stamp_s >= sv.fresh_after:
-            pose = self._pose  # the chassis stands still during a survey
+            pose, got = self._pose, sv.got  # the chassis stands still during a survey
         else:
             record = next((r for r in reversed(self._past_surveys) if r.t_from <= stamp_s <= r.t_to), None)
             if record is None or t_s - record.t_to > self.config.late_array_timeout_s:
                 return 0
-            pose = record.pose
+            pose, got, late = record.pose, record.got, True
         p = np.asarray(positions, dtype=float).reshape(-1, 3)
         n = len(p)
         if not (len(stages) == len(ripeness) == len(confidence) == len(diameter) == n):
@@ -358,10 +358,8 @@ class HarvestManager:
                                    confidence=float(confidence[i]), diameter=float(diameter[i]),
                                    source=source, range_m=rng, ahead_m=float(ahead)))
         report = self.fruit_map.ingest(t_s, obs)
-        got = record.got if record is not None else sv.got if sv is not None else {}
         got[source] = got.get(source, 0) + 1
-        if record is not None:
-            self.late_arrays += 1
+        self.late_arrays += int(late)
         return len(report.created) + len(report.updated)
 
     def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str) -> None:
