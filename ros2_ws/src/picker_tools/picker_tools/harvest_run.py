@@ -182,8 +182,14 @@ def monitor(args: argparse.Namespace) -> int:
         # The planner's own action client may match the arm server a moment after ours: retry briefly.
         for attempt in range(60):
             fut = start.call_async(Trigger.Request())
-            while not fut.done():
+            t_call = time.monotonic()
+            while not fut.done():  # bounded: a node that dies after offering the service never answers
                 rclpy.spin_once(node, timeout_sec=0.1)
+                dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
+                if dead:
+                    raise RuntimeError(f"node {dead[0]} exited during start-up:\n{_tail(logdir / (dead[0] + '.log'))}")
+                if time.monotonic() - t_call > 10.0:
+                    raise RuntimeError("planner/start did not answer within 10 s")
             if fut.result().success:
                 break
             if attempt == 59 or "not available" not in fut.result().message:
