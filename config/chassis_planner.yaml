@@ -34,6 +34,9 @@
     lateral_slack_m: 0.06
     lift_tolerance_m: 0.01
     lift_settle_s: 0.1            # the lift stops without oscillation (kinematic in the simulator)
+    # The middle survey view is captured as the lift passes it (the simulator renders at the request's tick and
+    # perception looks /tf up at the image stamp). A real camera that blurs or is not synchronised: false.
+    capture_while_lifting: true
     lift_timeout_s: 6.0
     survey_timeout_s: 4.0
     # Decide as soon as a survey's last view is captured (the cameras render on request); its arrays are fused
@@ -47,8 +50,12 @@
     max_attempts: 2
     retry_codes: [LOST_TARGET, TIMEOUT, GRIP_FAILED, DROPPED]
     pick_timeout_s: 120.0
-    max_speed: 0.5                # <= robot.yaml chassis.max_linear_speed
-    max_accel: 0.7                # <= robot.yaml chassis.max_linear_accel (0.8; the planner brakes at 0.8 x this)
+    # The robot's limits (robot.yaml chassis: 0.6 m/s, 0.8 m/s^2; the planner brakes at 0.8 x max_accel). In a
+    # point-mass model with 0.1 s latency, 0.05-0.75 m legs take 10.2 s in all at 0.6/0.8 with k_stop 5, against
+    # 12.9 s at 0.5/0.7 with k_stop 3 (the last centimetres dominated: speed = k_stop x distance).
+    max_speed: 0.6
+    max_accel: 0.8
+    k_stop: 5.0
     max_yaw_rate: 0.8
     max_yaw_accel: 2.0
     gate_m: [0.05, 0.035, 0.035]  # association gate (map x = aisle / depth direction, y, z)
@@ -65,6 +72,12 @@
     fixed_sigma_1m: 0.02
     min_confidence: 0.05
     min_observations: 1            # one capture per survey view: 2 would need a fruit seen from two stops
+    # arm_servo ends a pick once the fruit is over the bin and stows the arm itself (stow_after_pick): the lift
+    # moves only once the arm says "idle"; a drive may start while it stows after a successful pick.
+    wait_for_arm_idle: true
+    drive_while_stowing: true
+    arm_idle_timeout_s: 6.0
+    premove_lift: true              # drive to planned picks with the lift already at the first one's height
     reach_check: true
     control_rate_hz: 20.0
     status_rate_hz: 2.0

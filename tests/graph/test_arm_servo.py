@@ -139,15 +139,25 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
     # have turned the waist by ~0.4 rad in that second).
     assert np.max(np.abs(c.q() - q_stop)) < 0.05
 
-    # 3. A full pick: pre-position, servo on pixels, grasp on the beam, detach, store, retreat.
+    # 3. A full pick: pre-position, servo on pixels, grasp on the beam, detach, store, release; then the node
+    # stows the arm by itself (stow_after_pick): servo_state "retreat" without a fruit id, then "idle" at home.
     c.feedback.clear()
     c.states.clear()
     c.events.clear()
     handle = c.send(c.goal(fruit + ESTIMATE_OFFSET))
     res = c.result(handle, 150.0)
     assert res.success and res.code == Pick.Goal.OK, f"{res.code}: {res.message}; phases {set(c.feedback)}"
-    for phase in ("pre_position", "servo", "grasp", "detach", "store", "retreat"):
+    for phase in ("pre_position", "servo", "grasp", "detach", "store", "release"):
         assert phase in c.feedback, f"no {phase} feedback in {sorted(set(c.feedback))}"
+    assert "retreat" not in c.feedback  # the retreat is no longer part of the Pick
+    n_at_result = len(c.states)
+    wait_for(lambda: any(s.phase == "idle" for s in c.states[n_at_result:]), 30.0, node, "servo_state idle")
+    after = [(s.phase, s.fruit_id) for s in c.states[n_at_result:]]
+    first_idle = next(i for i, (ph, _f) in enumerate(after) if ph == "idle")
+    assert ("retreat", "") in after[:first_idle], f"no stow before idle: {after[:first_idle + 1][-5:]}"
+    home = c.q()
+    assert abs(home[2] - math.radians(120.0)) < 0.02 and abs(home[3] + math.radians(120.0)) < 0.02, home
+    assert abs(abs(home[1]) - math.pi / 2) < 0.02, home
     servo = [s for s in c.states if s.phase in ("servo", "rotation", "blind_approach")]
     assert len(servo) >= 10
     stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in servo]

@@ -65,6 +65,9 @@ def test_replayed_stereo_reproduces_recorded_detections(node, launch) -> None:
     )
     params = str(ROOT / "config" / "stereo_ripeness.yaml")
     stereo = launch("picker_perception", "stereo_ripeness", "--params-file", params, "-p", "use_sim_time:=true")
+    # The node's arrays are volatile: start the replay only once this test's subscription sees the publisher,
+    # else the first pairs' arrays can go out before discovery matched them (1 run in ~4 lost one that way).
+    wait_for(lambda: node.count_publishers("/global/stereo/fruits") > 0, 60.0, node, "stereo_ripeness publisher")
     player = launch("picker_tools", "player", "-p", f"bag:={BAG}", "-p", f"wait_for:={','.join(INPUTS)}",
                     "-p", f"topics:={','.join(INPUTS)}")  # fmt: skip
     wait_for(lambda: set(recorded) <= set(got) or not player.alive(), info.duration_ns / 1e9 + 90.0, node,

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from picker_core.planning.cruise import Pose2D, aisles_from_layout, cruise_legs, wrap_angle
 from picker_core.planning.errors import PlanningConfigError, PlanningError
-from picker_core.planning.fruit_map import RIPE, UNRIPE, TrackStatus
+from picker_core.planning.fruit_map import RIPE, UNRIPE, Observation, TrackStatus
 from picker_core.planning.harvest import Command, HarvestConfig, HarvestManager, Phase
 
 DT = 0.05
@@ -147,7 +147,11 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
     survey_times: list[float] = []
     t_survey: float | None = None
     odom_silent_cmds: list[tuple[float, float]] = []
+    captures: list[tuple[float, float]] = []  # (t, lift) of every capture request
     while t < t_max and mgr.phase != Phase.DONE:
+        world.t = t
+        if isinstance(world, StowingStandIn):
+            mgr.on_arm_phase(t, world.arm_phase())
         silent = odom_gap is not None and odom_gap[0] <= t < odom_gap[1]
         if not silent:
             mgr.on_odom(t, world.pose())
@@ -176,6 +180,8 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
         if cmd.pick is not None:
             assert world.pending is None, "two goals at once"
             world.arm(t, cmd.pick)
+        if cmd.capture:
+            captures.append((t, world.lift))
         if capture_latency_s is not None and "stereo" in cmd.capture:
             in_flight.append((t + capture_latency_s, t, world.detections()))
         if mgr.phase == Phase.SURVEY and t_survey is None:
@@ -189,7 +195,8 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
         prev_phase = mgr.phase
         world.step(cmd)
         t += DT
-    return {"t": t, "arrivals": arrivals, "odom_silent_cmds": odom_silent_cmds, "survey_times": survey_times}
+    return {"t": t, "arrivals": arrivals, "odom_silent_cmds": odom_silent_cmds, "survey_times": survey_times,
+            "captures": captures}
 
 
 def single_aisle(**cfg) -> tuple[HarvestManager, list]:  # noqa: ANN003
@@ -244,6 +251,23 @@ def test_survey_views_do_not_wait_for_each_others_detections() -> None:
     later = out["survey_times"][1:]
     assert later and max(later) <= lift_travel + views * per_view + latency + 2 * DT, out["survey_times"]
     assert max(later) < views * latency + lift_travel  # what waiting per view would at least cost
+
+
+def test_middle_views_are_captured_while_the_lift_passes_them() -> None:
+    """capture_while_lifting: one continuous lift move per survey after its first view, each middle view
+    captured within a control step of its height; surveys are shorter than stopping at every height, and the
+    harvest is the same."""
+    times = {}
+    for moving in (True, False):
+        mgr, out, _ = harvest_with_latency(0.3, capture_while_lifting=moving)
+        heights = mgr.config.survey_lifts
+        caps = out["captures"]
+        assert len(caps) == len(heights) * mgr.surveys
+        for _t, lift in caps:  # every capture at one of the heights (0.5 m/s x 50 ms steps + tolerance)
+            assert min(abs(lift - h) for h in heights) <= 0.025 + mgr.config.lift_tolerance_m, (lift, heights)
+        times[moving] = sorted(out["survey_times"][1:])[len(out["survey_times"][1:]) // 2]
+    settle_hold = mgr.config.lift_settle_s + mgr.config.capture_hold_s
+    assert times[True] <= times[False] - settle_hold, times
 
 
 def test_surveys_decide_on_capture_and_fuse_late_arrays_with_their_pose() -> None:
@@ -524,6 +548,24 @@ def test_optimised_order_harvests_too_and_is_no_slower_in_joint_space() -> None:
     assert not any(f.picked for f in fruits if not f.ripe)
 
 
+def test_optimised_order_starts_on_the_side_the_arm_is_on() -> None:
+    """Two fruit at a stop, one per side, equally far: the tour starts where the arm's waist points (a side
+    switch is ~3 s of waist travel), not at the fixed arm_start."""
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    firsts = []
+    for waist in (1.5, -1.5):
+        mgr = HarvestManager(legs, HarvestConfig(pick_order="optimised"), joint_map=_fake_joint_map)
+        mgr.on_odom(0.0, Pose2D(0.0, 0.0, 0.0))
+        mgr.on_lift(0.0, 0.4, waist)
+        mgr.fruit_map.ingest(0.0, [Observation((0.05, y, 0.85), RIPE, 0.9, 0.9, 0.07, "stereo", 1.2)
+                                    for y in (0.40, -0.40)])
+        ids = [tr.id for tr in mgr.fruit_map.tracks()]
+        assert len(ids) == 2
+        order = mgr._order(ids)
+        firsts.append(mgr.fruit_map[order[0]].position[1])
+    assert firsts[0] > 0 > firsts[1], firsts
+
+
 def test_robot_inside_the_first_aisle_backs_up_to_its_start_without_turning() -> None:
     fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True)]
     mgr, legs = single_aisle()
@@ -597,3 +639,114 @@ def test_every_track_says_why_it_was_not_sent() -> None:
     assert by_truth["green"]["status"] == "pending" and by_truth["green"]["why_not"].startswith("stage unripe")
     rev = mgr.fruit_map.revision
     assert rev > 0 and mgr.fruit_map.snapshot() == rows  # a snapshot changes nothing
+
+
+class StowingStandIn(StandIn):
+    """An arm that ends each pick over the bin and stows for `stow_s` afterwards (arm/servo_state "retreat",
+    then "idle"; `stuck`: it never says idle again). Records every command that breaks the arm rules."""
+
+    def __init__(self, *args, stow_s: float = 1.5, stuck: bool = False, **kwargs) -> None:  # noqa: ANN002, ANN003
+        super().__init__(*args, **kwargs)
+        self.t = 0.0
+        self.stow_s = stow_s
+        self.stuck = stuck
+        self.stow_until = -math.inf
+        self.last_ok = True
+        self.violations: list[tuple[float, str]] = []
+        self.drive_starts_while_stowing = 0
+        self.lift_at_send: list[tuple[float, np.ndarray]] = []  # (lift, base position) per goal sent
+        self.waist_commands: list[float] = []
+
+    def arm_phase(self) -> str:
+        if self.pending is not None:
+            return "servo"
+        if self.stuck and self.stow_until > -math.inf:
+            return "retreat"
+        return "retreat" if self.t < self.stow_until else "idle"
+
+    def arm(self, t: float, req) -> None:  # noqa: ANN001
+        self.lift_at_send.append((self.lift, np.asarray(req.position_base)))
+        super().arm(t, req)
+
+    def result(self) -> tuple[str, str, str]:
+        fid, code, msg = super().result()
+        self.stow_until = self.t + self.stow_s
+        self.last_ok = code == "OK"
+        return fid, code, msg
+
+    def step(self, cmd: Command) -> None:
+        phase = self.arm_phase()
+        if cmd.lift_target is not None and abs(cmd.lift_target - self.lift_target) > 1e-9 and phase != "idle":
+            self.violations.append((self.t, f"lift to {cmd.lift_target:.2f} while the arm is {phase}"))
+        if cmd.waist_target is not None:
+            self.waist_commands.append(cmd.waist_target)
+            if phase != "idle" or cmd.phase != Phase.DRIVE:
+                self.violations.append((self.t, f"waist pre-move in {cmd.phase.value} with the arm {phase}"))
+        moving = abs(cmd.v) > 1e-9 or abs(cmd.w) > 1e-9
+        if moving and phase == "retreat" and abs(self.cmd[0]) < 1e-9 and abs(self.cmd[1]) < 1e-9:
+            self.drive_starts_while_stowing += 1
+            if not self.last_ok:
+                self.violations.append((self.t, "drive started while the arm stows after a failed pick"))
+        if moving and phase == "servo":
+            self.violations.append((self.t, "drive during a pick"))
+        super().step(cmd)
+
+
+def _arm_lift(p_base: np.ndarray) -> float:
+    return float(np.clip(p_base[2] - 0.15 - 0.30, 0.0, 1.2))  # the stand-in arm's lift: fruit 0.30 m above its base
+
+
+def _arm_pre_pose(p_base: np.ndarray) -> np.ndarray:
+    """The stand-in arm's pre-position: its lift, and the waist facing the fruit."""
+    return np.array([_arm_lift(p_base), math.atan2(p_base[1], p_base[0]), 2.0, -1.7, 0.0])
+
+
+def test_an_arm_that_stows_after_the_pick_gates_the_lift_and_the_drive() -> None:
+    """Lift moves (surveys, pre-moves) only with the arm at rest; a drive starts during a stow only after a
+    successful pick; every ripe fruit is still harvested."""
+    fruits = make_fruits(1, 16, (0.1, 3.2), (-0.40, 0.40))
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(), arm_pre_pose=_arm_pre_pose)
+    world = StowingStandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=2, pick_fail=1, stow_s=1.5)
+    run(mgr, world, 900.0)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    assert all(f.picked for f in fruits if f.ripe)
+    assert world.violations == []
+    assert world.drive_starts_while_stowing >= 2  # the drive did overlap stows
+    assert mgr.arm_wait_timeouts == 0 and mgr.status()["arm_phase"] == "idle"
+
+
+def test_premoved_lift_is_at_the_first_picks_height_on_arrival() -> None:
+    fruits = make_fruits(1, 16, (0.1, 3.2), (-0.40, 0.40))
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+
+    def at_height(premove: bool) -> tuple[int, int]:
+        mgr = HarvestManager(legs, HarvestConfig(premove_lift=premove), arm_pre_pose=_arm_pre_pose)
+        world = StowingStandIn(fruits_copy(fruits), Pose2D(-1.2, 0.0, 0.0), seed=2)
+        run(mgr, world, 900.0)
+        assert mgr.phase == Phase.DONE and world.violations == []
+        hits = sum(abs(lift - _arm_lift(p)) < 0.01 for lift, p in world.lift_at_send)
+        if premove:  # the waist pre-moves face the side of the stop's first pick
+            assert world.waist_commands and all(abs(w) > 0.5 for w in world.waist_commands)
+        else:
+            assert world.waist_commands == []
+        return hits, len(world.lift_at_send)
+
+    on, n_on = at_height(True)
+    off, n_off = at_height(False)
+    assert n_on == n_off
+    assert on >= off + 3, (on, off, n_on)
+
+
+def fruits_copy(fruits: list[TrueFruit]) -> list[TrueFruit]:
+    return [TrueFruit(f.id, f.p.copy(), f.ripe) for f in fruits]
+
+
+def test_an_arm_that_never_says_idle_delays_by_the_timeout_only() -> None:
+    fruits = [TrueFruit("t0", np.array([1.0, -0.40, 0.8]), True), TrueFruit("t1", np.array([2.6, 0.40, 0.9]), True)]
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    mgr = HarvestManager(legs, HarvestConfig(arm_idle_timeout_s=2.0), arm_pre_pose=_arm_pre_pose)
+    world = StowingStandIn(fruits, Pose2D(-1.2, 0.0, 0.0), stuck=True)
+    run(mgr, world, 600.0)
+    assert mgr.phase == Phase.DONE and all(f.picked for f in fruits)
+    assert mgr.arm_wait_timeouts >= 1

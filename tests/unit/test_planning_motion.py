@@ -131,13 +131,15 @@ def test_rotates_in_place_first_then_follows_and_corrects_lateral_offset() -> No
     assert abs(robot.y) < 0.01 and abs(robot.yaw) < 0.05
 
 
+@pytest.mark.parametrize("limits", [(0.5, 0.5), (0.6, 0.8)])  # defaults; chassis_planner.yaml (robot.yaml's)
 @pytest.mark.parametrize("odom_period_s", [0.02, 0.1, 0.25])
-@pytest.mark.parametrize("distance", [0.3, 0.75, 2.0])
-def test_stops_without_overshoot_with_stale_odom(distance: float, odom_period_s: float) -> None:
+@pytest.mark.parametrize("distance", [0.05, 0.3, 0.75, 2.0])
+def test_stops_without_overshoot_with_stale_odom(distance: float, odom_period_s: float,
+                                                 limits: tuple[float, float]) -> None:
     """The graph's situation: odom arrives every 20 ms (100 ms on a loaded machine) and the controller
     runs at 20 Hz on whatever pose came last; the prediction from the odom age stops the robot without
     driving past the stop (past it = reversing = time lost; without the prediction, 0.25 s odom: 2-3 mm)."""
-    cfg = DriveConfig()
+    cfg = DriveConfig(max_speed=limits[0], max_accel=limits[1])
     ctrl = DriveController(cfg)
     robot = Unicycle(Pose2D(0.0, 0.0, 0.0))
     ctrl.set_goal(Polyline([[0.0, 0.0], [10.0, 0.0]]), distance)

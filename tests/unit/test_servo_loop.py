@@ -11,7 +11,7 @@ from picker_core.kinematics import UnreachableError
 from picker_core.servo.features import HandFeatureParams, hand_features
 from picker_core.servo.laws import make_controller
 from picker_core.servo.loop import LoopParams, Phase, ServoLoop
-from picker_core.servo.pick import PickParams, plan_for_target
+from picker_core.servo.pick import PickParams, home_configuration, plan_for_target
 from picker_core.servo.pick_fsm import (
     CANCELED,
     DROPPED,
@@ -25,6 +25,8 @@ from picker_core.servo.pick_fsm import (
     PickInputs,
     PickPhase,
     PickSequencer,
+    SequencerParams,
+    StowMove,
 )
 from picker_core.servo.rig import KinematicRig, render_sphere
 from picker_core.servo.types import ImageFeatures
@@ -197,6 +199,65 @@ def test_pick_sequence_runs_every_phase_to_ok() -> None:
     assert robot.arm_calls == [True] and robot.releases == 1
     assert len(robot.trajectories) == 4  # pre-position, detach, store, retreat
     np.testing.assert_allclose(robot.trajectories[0], seq.q_pre)
+
+
+def run_pick(seq: PickSequencer, robot: FakeRobot, t: float = 0.0) -> tuple[list[PickPhase], float]:
+    """Tick `seq` to its result on the fake robot (beam after 20 servo steps); (phases, end time)."""
+    phases: list[PickPhase] = []
+    for k in range(400):
+        out = seq.tick(t, inputs(robot, t, beam=seq.phase == PickPhase.SERVO and k > 20))
+        robot.apply(out)
+        if seq.phase == PickPhase.GRASP and robot.gripper == G_ARMED:
+            robot.gripper = G_HOLDING
+        if not phases or phases[-1] != out.phase:
+            phases.append(out.phase)
+        if out.result is not None:
+            return phases, t
+        t += DT
+    raise AssertionError(f"no result after 400 steps, phases {phases}")
+
+
+def test_without_retreat_the_pick_ends_over_the_bin_and_the_stow_goes_home() -> None:
+    params = SequencerParams(retreat=False)
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07, params)
+    robot = FakeRobot(GEOM.mid_configuration())
+    phases, t = run_pick(seq, robot)
+    assert seq.result is not None and seq.result[0] == OK
+    assert PickPhase.RETREAT not in phases and phases[-2:] == [PickPhase.RELEASE, PickPhase.DONE]
+    assert len(robot.trajectories) == 3 and robot.releases == 1  # pre-position, detach, store
+    q_bin = robot.q.copy()
+    # The caller's stow: one trajectory to the home pose on the fruit's side, at the lift where it is.
+    stow = StowMove(GEOM, seq.side, q_bin, params)
+    home = home_configuration(GEOM, seq.side, float(q_bin[0]), params.pick)
+    np.testing.assert_allclose(stow.target, home)
+    first = stow.tick(t, robot.q)
+    assert first is not None and first[1] >= params.min_move_time_s
+    np.testing.assert_allclose(first[0], home)
+    assert stow.finished is None
+    robot.q = first[0].copy()
+    assert stow.tick(t + DT, robot.q) is None and stow.finished == "home"
+    # The next pick starts from wherever the arm is (here over the bin, as when a goal comes during the stow).
+    robot2 = FakeRobot(q_bin)
+    seq2 = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07, params)
+    _phases2, _t2 = run_pick(seq2, robot2)
+    assert seq2.result is not None and seq2.result[0] == OK
+    np.testing.assert_allclose(robot2.trajectories[0], seq2.q_pre)
+
+
+def test_a_stow_that_never_arrives_times_out_after_resending() -> None:
+    params = SequencerParams(retreat=False)
+    q = GEOM.mid_configuration()
+    stow = StowMove(GEOM, -1.0, q, params)
+    sent = [stow.tick(0.0, q)]
+    t = 0.0
+    while stow.finished is None and t < 30.0:  # the joints never move
+        t += DT
+        sent.append(stow.tick(t, q))
+    assert stow.finished == "timeout"
+    assert sum(x is not None for x in sent) == 1 + params.max_resends
+    planned = sent[0][1] if sent[0] is not None else math.nan
+    assert planned + params.move_timeout_margin_s <= t <= planned + params.move_timeout_margin_s + 2 * DT
+    assert stow.tick(t + 1.0, None) is None
 
 
 def test_unreachable_goal_fails_before_any_motion() -> None:

@@ -7,7 +7,15 @@ import math
 
 import numpy as np
 import pytest
-from picker_core.transforms import StampedTransform, TransformBuffer, TransformError, make_transform, rpy_to_matrix
+from picker_core.transforms import (
+    ExtrapolationError,
+    HistoryGapError,
+    StampedTransform,
+    TransformBuffer,
+    TransformError,
+    make_transform,
+    rpy_to_matrix,
+)
 
 
 def _lift(z: float, t: float) -> StampedTransform:
@@ -39,10 +47,26 @@ def test_interpolates_between_samples(buf: TransformBuffer) -> None:
 def test_latest_and_short_extrapolation(buf: TransformBuffer) -> None:
     assert buf.lookup("base_link", "cam")[2, 3] == pytest.approx(0.4)
     assert buf.lookup("base_link", "cam", 0.43)[2, 3] == pytest.approx(0.4)  # newest sample, not extrapolated
-    with pytest.raises(TransformError, match="newest sample"):
+    with pytest.raises(ExtrapolationError, match="newest sample"):
         buf.lookup("base_link", "cam", 0.5)
-    with pytest.raises(TransformError, match="older than the buffer"):
+    with pytest.raises(HistoryGapError, match="older than the buffer"):
         buf.lookup("base_link", "cam", -0.1)
+
+
+def test_no_interpolation_across_lost_samples(buf: TransformBuffer) -> None:
+    """The lift rose 0.4 m -> 1.2 m and stopped while a busy subscriber lost /tf: the stretch between the two
+    samples it kept is refused, not interpolated (that gave a stereo pair ranged 10.7 cm low)."""
+    buf.set(_lift(1.2, 1.4))  # the next sample kept is 1.0 s after the last one
+    with pytest.raises(HistoryGapError, match="no samples between 0.400 s and 1.400 s"):
+        buf.lookup("base_link", "cam", 1.3)
+    assert issubclass(HistoryGapError, TransformError) and issubclass(ExtrapolationError, TransformError)
+    assert buf.lookup("base_link", "cam", 1.4)[2, 3] == pytest.approx(1.2)  # at a sample: fine
+    wide = TransformBuffer(max_gap_s=2.0)
+    wide.set(_lift(0.4, 0.4))
+    wide.set(_lift(1.2, 1.4))
+    assert wide.lookup("base_link", "lift_link", 0.9)[2, 3] == pytest.approx(0.8)
+    with pytest.raises(ValueError, match="max_gap_s"):
+        TransformBuffer(max_gap_s=0.0)
 
 
 def test_history_is_bounded_and_time_going_back_restarts(buf: TransformBuffer) -> None:

@@ -25,3 +25,8 @@ CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reliabi
 # /tf as tf2_ros publishes it.
 TF = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                 durability=DurabilityPolicy.VOLATILE)
+# /tf as a listener takes it: a deep queue, so that a node busy for seconds in one callback (a stereo pair on
+# a loaded CPU: up to 3.6 s measured) still gets every sample of that stretch afterwards (80 Hz x 12 s). With
+# tf2_ros' 100 the stretch was lost and lookups inside it interpolated over the gap.
+TF_LISTENER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)

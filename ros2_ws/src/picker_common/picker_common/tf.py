@@ -67,12 +67,14 @@ class TfPublisher:
 
 
 class TfListener:
-    """Buffers every edge seen on /tf (with history) and /tf_static."""
+    """Buffers every edge seen on /tf (with history) and /tf_static. /tf is taken with a deep queue
+    (qos.TF_LISTENER), so a node busy for seconds loses no samples; lookups into a stretch whose samples
+    were lost anyway raise HistoryGapError rather than interpolate across it."""
 
     def __init__(self, node: Node, buffer: TransformBuffer | None = None) -> None:
         self.buffer = buffer if buffer is not None else TransformBuffer()
         self._log = node.get_logger()
-        node.create_subscription(TFMessage, "/tf", lambda m: self._on(m, False), qos.TF)
+        node.create_subscription(TFMessage, "/tf", lambda m: self._on(m, False), qos.TF_LISTENER)
         node.create_subscription(TFMessage, "/tf_static", lambda m: self._on(m, True), qos.LATCHED)
 
     def _on(self, msg: TFMessage, static: bool) -> None:

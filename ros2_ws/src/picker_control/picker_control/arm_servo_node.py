@@ -11,6 +11,12 @@ arm_controller/commands (Float64MultiArray, 5 joint velocities: lift, waist, sho
 arm_controller/joint_trajectory (JointTrajectory), arm/servo_state (ServoState, every control step).
 Clients of gripper/arm (SetBool), gripper/release (Trigger) and, when available, hand_camera/enable
 (SetBool: the camera runs during picks only).
+With `stow_after_pick` (default) a pick ends once the fruit is released over the bin; the node then
+stows the arm (home pose) by itself, publishing servo_state phase "retreat" (fruit_id empty), and "idle"
+at 5 Hz once home and no pick runs: the client may drive off during the stow (the arm moves above the
+robot) and must wait for "idle" before moving the lift; a goal that comes during the stow starts its
+pre-position move from where the arm is. After a failed pick the arm is stowed the same way (not after a
+cancel: a cancel holds the arm where it is).
 Goals: position in header.frame_id, which must be base_link (or empty); others are rejected. A target the
 IK cannot reach is accepted and finished at once with code UNREACHABLE before anything moves (so the
 client gets the code); a goal while another pick runs is rejected. Cancel works in every phase.
@@ -46,6 +52,7 @@ from picker_core.servo.pick_fsm import (
     PickPhase,
     PickSequencer,
     SequencerParams,
+    StowMove,
 )
 from picker_core.servo.types import ImageFeatures, ServoError
 from picker_interfaces.action import Pick
@@ -59,6 +66,9 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 FEEDBACK_PERIOD_S = 0.2  # action feedback at most 5 Hz (plus every phase change)
+IDLE_PERIOD_S = 0.2  # servo_state "idle" at 5 Hz while no pick or stow runs
+PHASE_STOW = "retreat"  # servo_state phase of the stow after a pick (the Pick's own retreat phase name)
+PHASE_IDLE = "idle"
 
 
 @dataclass(frozen=True)
@@ -115,6 +125,13 @@ class ArmServoParams:
     grasp_timeout_s: float = field(
         default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0))
     )
+    stow_after_pick: bool = field(
+        default=True,
+        metadata=param(
+            "end a pick once the fruit is released over the bin and stow the arm outside the Pick (servo_state "
+            "'retreat', then 'idle'); false: the Pick retreats home itself"
+        ),
+    )
     bin_x: float = field(default=-0.21, metadata=param("bin centre x in base_link (m)", range=(-1.0, 1.0)))
     bin_y: float = field(default=0.0, metadata=param("bin centre y in base_link (m)", range=(-1.0, 1.0)))
     base_frame: str = field(default="base_link", metadata=param("frame of the arm kinematics"))
@@ -158,6 +175,7 @@ class ArmServoNode(Node):
             trajectory_speed_fraction=self.cfg.trajectory_speed_fraction,
             grasp_timeout_s=self.cfg.grasp_timeout_s,
             control_period_s=self.period,
+            retreat=not self.cfg.stow_after_pick,
         )
         self.features_params = HandFeatureParams()
         self._acquire_params = self.features_params
@@ -178,6 +196,8 @@ class ArmServoNode(Node):
         self._anchor_radius = math.nan  # the tracked blob's radius (px), NaN when not tracking
         self._diameter = math.nan
         self._out: PickOutputs | None = None
+        self._stow: StowMove | None = None
+        self._t_idle_published = -math.inf
         self._stored = {1.0: 0, -1.0: 0}  # fruit stored per side: the next bin release slot
 
         sensors = ReentrantCallbackGroup()
@@ -350,6 +370,8 @@ class ArmServoNode(Node):
             return result
         self._camera_enable(True)
         with self._lock:
+            # A running stow is dropped: the pre-position trajectory replaces it, from where the arm is.
+            self._stow = None
             self._seq, self._fruit_id, self._anchor = seq, goal.target.id, None
             self._anchor_radius = math.nan
             self._features, self._fills_view, self._last_image_t = None, False, None
@@ -439,16 +461,22 @@ class ArmServoNode(Node):
     def _on_timer(self) -> None:
         with self._lock:
             seq = self._seq
-            if seq is None or seq.result is not None:
+            if seq is None:
+                stow, q = self._stow, self._q
+            elif seq.result is not None:
                 return
-            inp = PickInputs(
-                q=self._q,
-                features=self._features,
-                last_image_t=self._last_image_t,
-                fills_view=self._fills_view,
-                beam_blocked=self._beam_blocked,
-                gripper_state=self._gripper_state,
-            )
+            else:
+                inp = PickInputs(
+                    q=self._q,
+                    features=self._features,
+                    last_image_t=self._last_image_t,
+                    fills_view=self._fills_view,
+                    beam_blocked=self._beam_blocked,
+                    gripper_state=self._gripper_state,
+                )
+        if seq is None:
+            self._idle_step(stow, q)
+            return
         with self._step_lock:
             w0 = time.perf_counter()
             try:
@@ -456,36 +484,64 @@ class ArmServoNode(Node):
             except (ServoError, KinematicsError) as exc:
                 self.get_logger().error(f"servo step failed: {exc}")
                 out = seq.cancel()
+            stow_phase = stow_id = None
+            if out.result is not None and self.cfg.stow_after_pick and out.result[0] != CANCELED and inp.q is not None:
+                # Start the stow in this step, so that no "done" state is published before it.
+                with self._lock:
+                    self._stow = StowMove(self.geom, seq.side, inp.q, self.seq_params)
+                stow_phase, stow_id = PHASE_STOW, ""  # the pick's own timeline ends with its last phase
             with self._lock:
                 self._out = out
-            self._apply(out)
+            self._apply(out, phase=stow_phase, fruit_id=stow_id)
             self.get_logger().debug(
                 f"control step {out.phase.value}: {1e3 * (time.perf_counter() - w0):.1f} ms wall",
                 throttle_duration_sec=0.5,
             )
 
-    def _apply(self, out: PickOutputs) -> None:
+    def _idle_step(self, stow: StowMove | None, q: np.ndarray | None) -> None:
+        """No pick runs: advance the stow, or say "idle" now and then."""
+        now = self._now()
+        if stow is not None:
+            traj = stow.tick(now, q)
+            if traj is not None:
+                self._send_trajectory(*traj)
+            if stow.finished is None:
+                self._publish_state(None, phase=PHASE_STOW, fruit_id="")
+                return
+            if stow.finished != "home":
+                self.get_logger().warn("stow: the arm did not reach the home pose in time")
+            with self._lock:
+                if self._stow is stow:
+                    self._stow = None
+        if now - self._t_idle_published >= IDLE_PERIOD_S or stow is not None:
+            self._t_idle_published = now
+            self._publish_state(None, phase=PHASE_IDLE, fruit_id="")
+
+    def _apply(self, out: PickOutputs, phase: str | None = None, fruit_id: str | None = None) -> None:
+        """Publish a control step's commands; `phase`/`fruit_id` override the published servo_state's."""
         if out.stop_motion:
             # An empty trajectory cancels a running one; on the same topic, so it cannot overtake it.
             self.pub_traj.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
         if out.trajectory is not None:
-            target, duration = out.trajectory
-            msg = JointTrajectory()
-            msg.header.stamp = self.get_clock().now().to_msg()
-            msg.joint_names = list(JOINT_NAMES)
-            pt = JointTrajectoryPoint()
-            pt.positions = [float(v) for v in target]
-            sec = int(duration)
-            pt.time_from_start = Duration(sec=sec, nanosec=int((duration - sec) * 1e9))
-            msg.points = [pt]
-            self.pub_traj.publish(msg)
+            self._send_trajectory(*out.trajectory)
         if out.joint_velocity is not None:
             self._publish_velocity(out.joint_velocity)
         if out.arm_gripper is not None:
             self._call(self.cli_arm, SetBool.Request(data=bool(out.arm_gripper)), "gripper/arm")
         if out.release_gripper:
             self._call(self.cli_release, Trigger.Request(), "gripper/release")
-        self._publish_state(out)
+        self._publish_state(out, phase=phase, fruit_id=fruit_id)
+
+    def _send_trajectory(self, target: np.ndarray, duration: float) -> None:
+        msg = JointTrajectory()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.joint_names = list(JOINT_NAMES)
+        pt = JointTrajectoryPoint()
+        pt.positions = [float(v) for v in target]
+        sec = int(duration)
+        pt.time_from_start = Duration(sec=sec, nanosec=int((duration - sec) * 1e9))
+        msg.points = [pt]
+        self.pub_traj.publish(msg)
 
     def _publish_velocity(self, qd: np.ndarray) -> None:
         self.pub_cmd.publish(Float64MultiArray(data=[float(v) for v in qd]))
@@ -502,17 +558,23 @@ class ArmServoNode(Node):
         if res is not None and not res.success:
             self.get_logger().warn(f"{name} refused: {res.message}")
 
-    def _publish_state(self, out: PickOutputs) -> None:
+    def _publish_state(
+        self, out: PickOutputs | None, phase: str | None = None, fruit_id: str | None = None
+    ) -> None:
         msg = ServoState()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = "hand_camera_optical_frame"
         msg.controller = self.cfg.controller
-        msg.phase = out.phase.value if out.servo is None else out.servo.phase.value
-        msg.fruit_id = self._fruit_id
+        if phase is not None:
+            msg.phase = phase
+        else:
+            assert out is not None
+            msg.phase = out.phase.value if out.servo is None else out.servo.phase.value
+        msg.fruit_id = self._fruit_id if fruit_id is None else fruit_id
         msg.depth_estimate = math.nan
         msg.pixel_error = math.nan
         msg.time_bound = math.nan
-        step = out.servo
+        step = out.servo if out is not None else None
         if step is not None and step.command is not None:
             c = step.command
             msg.e_omega = [float(v) for v in c.e_omega]
@@ -520,7 +582,7 @@ class ArmServoNode(Node):
             msg.pixel_error = float(c.pixel_error)
             msg.depth_estimate = float(c.depth_estimate)
             msg.time_bound = float(step.time_bound)
-        qd = out.joint_velocity if out.joint_velocity is not None else np.zeros(5)
+        qd = out.joint_velocity if out is not None and out.joint_velocity is not None else np.zeros(5)
         msg.joint_velocity = [float(v) for v in qd]
         self.pub_state.publish(msg)
 

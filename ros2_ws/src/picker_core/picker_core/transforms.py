@@ -22,6 +22,15 @@ class TransformError(LookupError):
     """A frame is unknown or two frames are not connected."""
 
 
+class ExtrapolationError(TransformError):
+    """The requested time is newer than an edge's newest sample (its /tf may still be on its way)."""
+
+
+class HistoryGapError(TransformError):
+    """The requested time falls between two samples too far apart to interpolate (samples were lost, e.g. a
+    subscriber's queue overflowed while its node was busy), or before the buffer's history."""
+
+
 def rot_x(a: float) -> NDArray[np.float64]:
     c, s = np.cos(a), np.sin(a)
     return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
@@ -194,16 +203,21 @@ def interpolate_transform(a: Matrix4, b: Matrix4, f: float) -> Matrix4:
 class TransformBuffer:
     """Transforms with history (like tf2's buffer): each moving edge keeps its last `history` samples and is
     interpolated at the requested time; static edges hold one value. A time newer than an edge's newest
-    sample by at most `max_extrapolation_s` uses that sample (no extrapolation); older than its oldest or
-    newer beyond the tolerance raises TransformError."""
+    sample by at most `max_extrapolation_s` uses that sample (no extrapolation), newer beyond it raises
+    ExtrapolationError; older than its oldest sample, or between two samples more than `max_gap_s` apart,
+    raises HistoryGapError: interpolating across lost samples of a joint that moved in between gives a
+    wrong pose (seen: a stereo pair ranged 10.7 cm low, the lift interpolated over 4 s of lost /tf)."""
 
     RESET_JUMP_S = 1.0  # a sample this much older than the newest means time restarted
 
-    def __init__(self, history: int = 400, max_extrapolation_s: float = 0.05) -> None:
+    def __init__(self, history: int = 400, max_extrapolation_s: float = 0.05, max_gap_s: float = 0.5) -> None:
         if history < 2:
             raise ValueError(f"history must be >= 2 samples, got {history}")
+        if not max_gap_s > 0:
+            raise ValueError(f"max_gap_s must be > 0, got {max_gap_s}")
         self.history = history
         self.max_extrapolation_s = max_extrapolation_s
+        self.max_gap_s = max_gap_s
         self._static: dict[str, StampedTransform] = {}
         self._moving: dict[str, list[StampedTransform]] = {}
         self.latest = TransformTree()
@@ -233,17 +247,21 @@ class TransformBuffer:
         samples = self._moving[child]
         if t_s >= samples[-1].stamp_s:
             if t_s - samples[-1].stamp_s > self.max_extrapolation_s:
-                raise TransformError(
+                raise ExtrapolationError(
                     f"{samples[-1].parent!r} -> {child!r} at {t_s:.3f} s: newest sample {samples[-1].stamp_s:.3f} s"
                 )
             return samples[-1]
         if t_s < samples[0].stamp_s:
-            raise TransformError(
+            raise HistoryGapError(
                 f"{samples[0].parent!r} -> {child!r} at {t_s:.3f} s: older than the buffer ({samples[0].stamp_s:.3f} s)"
             )
         times = [s.stamp_s for s in samples]
         i = bisect.bisect_right(times, t_s)  # samples[i-1].stamp <= t < samples[i].stamp
         a, b = samples[i - 1], samples[i]
+        if b.stamp_s - a.stamp_s > self.max_gap_s:
+            raise HistoryGapError(
+                f"{a.parent!r} -> {child!r} at {t_s:.3f} s: no samples between {a.stamp_s:.3f} s and {b.stamp_s:.3f} s"
+            )
         f = (t_s - a.stamp_s) / (b.stamp_s - a.stamp_s)
         return StampedTransform(a.parent, child, interpolate_transform(a.parent_T_child, b.parent_T_child, f),
                                 t_s, False)

@@ -33,7 +33,7 @@ from picker_core.stereo import (
     StereoResult,
     StereoRipenessRanger,
 )
-from picker_core.transforms import TransformError
+from picker_core.transforms import HistoryGapError, TransformError
 from picker_interfaces.msg import FruitArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -249,9 +249,14 @@ class StereoRipenessNode(Node):
             return
         try:
             base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id, _stamp_ns(left_msg) * 1e-9)
+        except HistoryGapError as exc:
+            # Lost /tf samples around the stamp (or older than the history): the latest transform could be
+            # from after the robot or the lift moved on, so the pair is dropped rather than misplaced.
+            log.warning(f"stereo pair dropped: {exc}", throttle_duration_sec=THROTTLE_S)
+            return
         except (TransformError, LookupError) as exc:
             if self._wait_for_retry(left_msg, right_msg, first_try_s):
-                return  # /tf of this stamp may still be on its way
+                return  # /tf of this stamp (or the first of an edge) may still be on its way
             try:  # exact while the robot stands still (survey captures); better than losing the pair
                 base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id)
             except (TransformError, LookupError):

@@ -4,11 +4,13 @@ All decisions live in picker_core.planning.harvest.HarvestManager; this node con
 publishes what the manager commands.
 
 Subscribes: odom (nav_msgs/Odometry; the odom frame is taken as the map frame), joint_states (lift_joint),
+            arm/servo_state (its phase: the arm at rest or stowing, see wait_for_arm_idle),
             global/stereo/fruits and/or global/fixed/fruits (FruitArray in base_link, or in map/odom),
             chosen by `global_source` (stereo | fixed | both).
 Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_controller/joint_trajectory (lift
-            only, during surveys), planner/path (nav_msgs/Path, latched), planner/stop_point (PoseStamped,
-            latched), planner/status (std_msgs/String with one JSON object, see HarvestManager.status()),
+            during surveys; lift and waist of the folded arm at rest while driving to planned picks), planner/path
+            (nav_msgs/Path, latched), planner/stop_point (PoseStamped, latched), planner/status
+            (std_msgs/String with one JSON object, see HarvestManager.status()),
             planner/tracks (std_msgs/String, latched: a JSON object {stamp, revision, tracks: [...]} with
             every fruit track and why it is not sent, see FruitMap.snapshot(); published when it changes,
             at most at status_rate_hz).
@@ -49,7 +51,7 @@ from picker_core.planning.harvest import (
 from picker_core.planning.stop_rule import PickBox
 from picker_core.servo.pick import PickParams, plan_for_target
 from picker_interfaces.action import Pick
-from picker_interfaces.msg import Fruit, FruitArray
+from picker_interfaces.msg import Fruit, FruitArray, ServoState
 from rclpy.action import ActionClient
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -95,6 +97,9 @@ class PlannerParams:
         "survey lift height reached (m)", range=(0.001, 0.1)))
     lift_settle_s: float = field(default=0.3, metadata=param(
         "wait after the lift arrives (s)", range=(0.0, 5.0)))
+    capture_while_lifting: bool = field(default=True, metadata=param(
+        "capture a survey's middle views as the lift passes them, without stopping (false: stop, settle, "
+        "capture at every height: a camera that blurs or is not synchronised with /tf)"))
     lift_timeout_s: float = field(default=6.0, metadata=param(
         "give up on a lift move (s)", range=(0.1, 60.0)))
     survey_timeout_s: float = field(default=4.0, metadata=param(
@@ -116,6 +121,8 @@ class PlannerParams:
     max_speed: float = field(default=0.5, metadata=param("chassis speed limit (m/s)", range=(0.01, 5.0)))
     max_accel: float = field(default=0.5, metadata=param(
         "chassis acceleration limit (m/s^2)", range=(0.01, 10.0)))
+    k_stop: float = field(default=5.0, metadata=param(
+        "final approach gain (1/s): speed = k_stop x distance near the stop", range=(0.5, 20.0)))
     max_yaw_rate: float = field(default=0.8, metadata=param("yaw rate limit (rad/s)", range=(0.01, 5.0)))
     max_yaw_accel: float = field(default=2.0, metadata=param("yaw acceleration limit (rad/s^2)",
                                                              range=(0.01, 20.0)))
@@ -139,6 +146,14 @@ class PlannerParams:
     min_confidence: float = field(default=0.05, metadata=param("ignore detections below", range=(0.0, 1.0)))
     min_observations: int = field(default=1, metadata=param("observations before a fruit is sent",
                                                             range=(1, 20)))
+    wait_for_arm_idle: bool = field(default=True, metadata=param(
+        "move the lift or start a drive only once arm/servo_state says the arm is at rest ('idle'/'done')"))
+    drive_while_stowing: bool = field(default=True, metadata=param(
+        "a drive may start while the arm stows after a successful pick (phase 'retreat': above the robot)"))
+    arm_idle_timeout_s: float = field(default=6.0, metadata=param(
+        "after a pick result, wait at most this long for the arm to be at rest (s)", range=(0.1, 60.0)))
+    premove_lift: bool = field(default=True, metadata=param(
+        "while driving to planned picks, move the lift to the first pick's height (arm at rest)"))
     reach_check: bool = field(default=True, metadata=param(
         "check every goal with the arm IK before sending it (UNREACHABLE otherwise)"))
     control_rate_hz: float = field(default=20.0, metadata=param("control step rate (Hz)", range=(1.0, 200.0)))
@@ -192,11 +207,14 @@ class ChassisPlannerNode(Node):
                 look_back_m=p.look_back_m, max_look_backs=p.max_look_backs,
                 lateral_slack_m=p.lateral_slack_m, window_margin_m=p.window_margin_m,
                 lift_tolerance_m=p.lift_tolerance_m, lift_settle_s=p.lift_settle_s,
+                capture_while_lifting=p.capture_while_lifting,
                 lift_timeout_s=p.lift_timeout_s, survey_timeout_s=p.survey_timeout_s,
                 decide_before_arrays=p.decide_before_arrays, late_array_timeout_s=p.late_array_timeout_s,
                 odom_timeout_s=p.odom_timeout_s, stop_tolerance_m=p.stop_tolerance_m, pick_order=p.pick_order,
                 retry_codes=p.retry_codes, pick_timeout_s=p.pick_timeout_s,
-                joint_max_speed=geom.max_speed,
+                joint_max_speed=geom.max_speed, wait_for_arm_idle=p.wait_for_arm_idle,
+                drive_while_stowing=p.drive_while_stowing, arm_idle_timeout_s=p.arm_idle_timeout_s,
+                premove_lift=p.premove_lift,
             )
             fusion = FusionConfig(gate_m=(p.gate_m[0], p.gate_m[1], p.gate_m[2]),
                                   sigma_at_1m=(("stereo", p.stereo_sigma_1m), ("fixed", p.fixed_sigma_1m)),
@@ -205,17 +223,20 @@ class ChassisPlannerNode(Node):
                                   duplicate_fraction=p.duplicate_fraction, far_range_m=p.far_range_m,
                                   far_min_observations=p.far_min_observations,
                                   far_max_attempts=p.far_max_attempts)
-            drive = DriveConfig(max_speed=p.max_speed, max_accel=p.max_accel, max_yaw_rate=p.max_yaw_rate,
+            drive = DriveConfig(max_speed=p.max_speed, max_accel=p.max_accel, k_stop=p.k_stop,
+                                max_yaw_rate=p.max_yaw_rate,
                                 max_yaw_accel=p.max_yaw_accel, position_tolerance=0.4 * p.stop_tolerance_m)
             self.manager = HarvestManager(legs, cfg, fusion, drive, joint_map=self._joint_map,
-                                          reach_check=self._reach_check if p.reach_check else None)
+                                          reach_check=self._reach_check if p.reach_check else None,
+                                          arm_pre_pose=self._arm_pre_pose)
         except PlanningError as exc:
             raise ParameterError(f"planner configuration: {exc}") from exc
         self._check_robot_limits(p)
         self._last_phase = self.manager.phase
         self._last_stop: Pose2D | None = None
-        self._last_lift_sent: float | None = None
+        self._last_lift_sent: tuple[float, float | None] | None = None
         self._lift_now: float | None = None
+        self._waist_now: float | None = None
         self._goal_handle = None
         self._goal_fruit: str | None = None
         self._cancel_on_accept = False
@@ -229,6 +250,7 @@ class ChassisPlannerNode(Node):
         self._tracks_revision = -1
         self.create_subscription(Odometry, "odom", self._on_odom, qos.STATE)
         self.create_subscription(JointState, "joint_states", self._on_joints, qos.STATE)
+        self.create_subscription(ServoState, "arm/servo_state", self._on_servo_state, qos.STATE)
         for src in sources:
             self.create_subscription(FruitArray, SOURCE_TOPICS[src], self._fruit_callback(src), qos.STATE)
         self.pick_client = ActionClient(self, Pick, "arm/pick")
@@ -265,6 +287,13 @@ class ChassisPlannerNode(Node):
         except KinematicsError:
             return None
 
+    def _arm_pre_pose(self, p_base: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The pre-position arm_servo will move to for this target (its default standoffs), None if unreachable."""
+        try:
+            return np.asarray(plan_for_target(self.geom, p_base, math.nan, PickParams()).solutions[0].q, dtype=float)
+        except KinematicsError:
+            return None
+
     def _reach_check(self, p_base: NDArray[np.float64]) -> str | None:
         """The arm's own test (arm_servo's default pre-positions and the contact pose at one lift)."""
         try:
@@ -286,9 +315,16 @@ class ChassisPlannerNode(Node):
             self.get_logger().warn(f"odom dropped: {exc}", throttle_duration_sec=2.0)
 
     def _on_joints(self, msg: JointState) -> None:
-        if "lift_joint" in msg.name and len(msg.position) == len(msg.name):
+        if len(msg.position) != len(msg.name):
+            return
+        if "waist_joint" in msg.name:
+            self._waist_now = float(msg.position[msg.name.index("waist_joint")])
+        if "lift_joint" in msg.name:
             self._lift_now = float(msg.position[msg.name.index("lift_joint")])
-            self.manager.on_lift(self._now(), self._lift_now)
+            self.manager.on_lift(self._now(), self._lift_now, self._waist_now)
+
+    def _on_servo_state(self, msg: ServoState) -> None:
+        self.manager.on_arm_phase(self._now(), str(msg.phase))
 
     def _fruit_callback(self, source: str) -> Callable[[FruitArray], None]:
         return lambda msg: self._on_fruits(source, msg)
@@ -333,7 +369,7 @@ class ChassisPlannerNode(Node):
         if cmd.phase in ACTIVE or self._last_phase in ACTIVE:
             self._publish_twist(cmd)  # while running, and one zero when it stops
         if cmd.lift_target is not None:
-            self._send_lift(cmd.lift_target)
+            self._send_lift(cmd.lift_target, cmd.waist_target)
         else:
             self._last_lift_sent = None
         if cmd.cancel_pick:
@@ -365,16 +401,26 @@ class ChassisPlannerNode(Node):
         msg.twist.angular.z = float(cmd.w)
         self.pub_cmd.publish(msg)
 
-    def _send_lift(self, target: float) -> None:
-        if self._last_lift_sent is not None and abs(self._last_lift_sent - target) < 1e-4:
+    def _send_lift(self, target: float, waist: float | None = None) -> None:
+        """Lift (m) alone, or lift and waist (rad) of the folded arm (a pre-move); the other joints hold."""
+        sent = (target, waist)
+        if self._last_lift_sent is not None and abs(self._last_lift_sent[0] - target) < 1e-4 \
+                and (waist is None) == (self._last_lift_sent[1] is None) \
+                and (waist is None or abs(self._last_lift_sent[1] - waist) < 1e-4):
             return
-        self._last_lift_sent = target
+        self._last_lift_sent = sent
         travel = abs(target - self._lift_now) if self._lift_now is not None else 1.0
         duration = max(0.1, 1.1 * travel / self.geom.max_speed[0])
-        point = JointTrajectoryPoint(positions=[float(target)],
+        names, positions = ["lift_joint"], [float(target)]
+        if waist is not None:
+            turn = abs(waist - self._waist_now) if self._waist_now is not None else math.pi
+            duration = max(duration, 1.1 * turn / self.geom.max_speed[1])
+            names.append("waist_joint")
+            positions.append(float(waist))
+        point = JointTrajectoryPoint(positions=positions,
                                      time_from_start=Duration(sec=int(duration),
                                                               nanosec=int((duration % 1.0) * 1e9)))
-        msg = JointTrajectory(joint_names=["lift_joint"], points=[point])
+        msg = JointTrajectory(joint_names=names, points=[point])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_traj.publish(msg)
 

@@ -30,7 +30,7 @@ class DriveConfig:
     max_yaw_rate: float = 0.8  # rad/s
     max_yaw_accel: float = 2.0  # rad/s^2
     brake_fraction: float = 0.8  # plan braking at this fraction of max_accel (margin for latency)
-    k_stop: float = 3.0  # 1/s, final approach gain
+    k_stop: float = 5.0  # 1/s, final approach gain (3: the last 5 cm took 0.9 s; 8 overshoots with 0.1 s latency)
     min_speed: float = 0.03  # m/s, floor so the robot creeps the last millimetres
     k_lateral: float = 2.0  # rad/m: heading correction per metre of cross-track error
     k_heading: float = 2.0  # 1/s

@@ -158,6 +158,9 @@ class FruitMap:
     def __len__(self) -> int:
         return len(self._tracks)
 
+    def __contains__(self, track_id: object) -> bool:
+        return track_id in self._tracks
+
     def __getitem__(self, track_id: str) -> Track:
         try:
             return self._tracks[track_id]

@@ -8,7 +8,11 @@ transfer leg to the next aisle; after the last aisle DONE.
 
 Inputs (times `t_s` in seconds of one clock, e.g. ROS time): `on_odom` (base_link pose in map; the odom
 frame is taken as the map frame), `on_lift` (lift joint, m), `on_fruits` (one FruitArray, positions in
-base_link or map), `on_pick_result`, `start`, `stop`. Output: `step(t_s) -> Command` at the control rate.
+base_link or map), `on_pick_result`, `on_arm_phase` (arm/servo_state phase), `start`, `stop`. Output:
+`step(t_s) -> Command` at the control rate.
+The arm may end a pick over the bin and stow itself afterwards (arm_servo `stow_after_pick`): the lift is
+moved (survey, pre-move) only once it says "idle"; a drive may start while it stows after a successful pick
+(the arm moves above the robot), not after a failed one (the arm may still be in the canopy).
 Perception estimates are the only fruit input; no simulator truth enters here.
 """
 
@@ -48,6 +52,11 @@ MAX_DECISIONS_PER_STEP = 8  # decide() chains (survey done -> plan -> drive) wit
 ON_LINE_M = 0.05  # a robot this close to the first aisle's line, heading along it, backs up to its start
 
 ReachCheck = Callable[[NDArray[np.float64]], "str | None"]
+# base_link target -> the joint vector the arm will pre-position to (lift, waist, ...), None if unreachable
+ArmPrePose = Callable[[NDArray[np.float64]], "NDArray[np.float64] | None"]
+ARM_IDLE_PHASES = ("idle", "done")  # arm/servo_state phases of an arm at rest (done: an arm that retreats itself)
+ARM_STOW_PHASE = "retreat"
+ARM_STOWED_PHASE = "idle"
 
 
 class Phase(Enum):
@@ -86,6 +95,11 @@ class HarvestConfig:
     # simulator renders at its next tick; perception ranges each frame with /tf at its stamp, so the
     # detections do not have to be back before the lift moves: they are collected after the last view).
     capture_hold_s: float = 0.1
+    # Views between a survey's first and last are captured as the lift passes them, without stopping (one
+    # continuous move to the last height): the cameras render at the request's tick and perception looks /tf up
+    # at the image stamp, so the view is placed right. For a camera that blurs or whose frames are not
+    # synchronised with /tf, set it false (stop, settle, capture at every height).
+    capture_while_lifting: bool = True
     # Decide as soon as the last view is captured (on-demand cameras), not when its arrays are back: the
     # next stop's window was seen by the surveys before (in the greenhouse runs no picked fruit was first
     # seen by the survey just before its pick); arrays that come later are fused with the pose of the survey
@@ -104,6 +118,15 @@ class HarvestConfig:
     arm_start: tuple[float, ...] = (0.4, 0.0, 2.2, -2.2, 0.0)  # joint vector the tour starts from
     arm_via: tuple[float, ...] = ()  # e.g. over the bin (NaN = keep), empty = direct moves
     joint_max_speed: tuple[float, ...] = (0.5, 1.5, 1.2, 1.5, 2.0)
+    # Wait for the arm to be at rest (arm_phase in ARM_IDLE_PHASES) before moving the lift or driving, at
+    # most arm_idle_timeout_s after a pick result (then go on and count it in the status).
+    wait_for_arm_idle: bool = True
+    drive_while_stowing: bool = True  # a drive may start while the arm stows after a successful pick
+    arm_idle_timeout_s: float = 6.0
+    # While driving to a stop with picks planned, move the lift and the waist of the folded arm to the first
+    # pick's pre-position (arm at rest): the pick then only unfolds the arm. Folded (home), the palm stays
+    # within 0.26 m of the waist axis whatever the waist angle, inside the robot's footprint but for 4 cm.
+    premove_lift: bool = True
 
     @property
     def planning_box(self) -> PickBox:
@@ -139,7 +162,7 @@ class HarvestConfig:
                 f"look_back_m must be in [0, 5] and max_look_backs >= 0, got {self.look_back_m}, {self.max_look_backs}")
         for name in ("max_observation_range_m", "stereo_max_observation_range_m", "lift_tolerance_m",
                      "lift_timeout_s", "survey_timeout_s", "odom_timeout_s", "pick_timeout_s", "server_retry_s",
-                     "drive_timeout_margin_s", "late_array_timeout_s"):
+                     "drive_timeout_margin_s", "late_array_timeout_s", "arm_idle_timeout_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise PlanningConfigError(f"{name} must be finite and > 0, got {v}")
@@ -164,7 +187,8 @@ class Command:
     phase: Phase
     v: float = 0.0  # m/s
     w: float = 0.0  # rad/s
-    lift_target: float | None = None  # m, for a survey; None = leave the lift alone
+    lift_target: float | None = None  # m, for a survey or a pre-move; None = leave the lift alone
+    waist_target: float | None = None  # rad, with lift_target during a pre-move (folded arm); None = leave it
     pick: PickRequest | None = None  # send this goal now (emitted once)
     cancel_pick: bool = False  # cancel the outstanding goal now (emitted once)
     stop_point: Pose2D | None = None  # current drive target (map)
@@ -204,7 +228,8 @@ class _Pending:
 class HarvestManager:
     def __init__(self, legs: Sequence[Leg], config: HarvestConfig | None = None,
                  fusion: FusionConfig | None = None, drive: DriveConfig | None = None,
-                 joint_map: JointMap | None = None, reach_check: ReachCheck | None = None) -> None:
+                 joint_map: JointMap | None = None, reach_check: ReachCheck | None = None,
+                 arm_pre_pose: ArmPrePose | None = None) -> None:
         if not any(leg.aisle is not None for leg in legs):
             raise PlanningConfigError("the cruise path has no aisle leg")
         self.config = config if config is not None else HarvestConfig()
@@ -215,6 +240,14 @@ class HarvestManager:
         self.drive = DriveController(drive)
         self._joint_map = joint_map
         self._reach_check = reach_check
+        self._arm_pre_pose = arm_pre_pose
+        self._arm_phase: str | None = None  # latest arm/servo_state phase (None: never heard)
+        self._t_result: float | None = None  # latest pick result, and whether it was OK
+        self._result_ok = False
+        self._arm_wait_timed_out = False
+        self.arm_wait_timeouts = 0
+        self._drive_released = True  # the drive may move (the arm allowed it)
+        self._premove: tuple[float, float] | None = None  # (lift m, waist rad) while driving to planned picks
         self.phase = Phase.IDLE
         self._leg = -1  # index into legs; -1 = the drive from wherever the robot is to the first leg
         self._start_leg: Leg | None = None
@@ -222,6 +255,7 @@ class HarvestManager:
         self._t_odom: float | None = None
         self._t_pose = 0.0  # when the latest pose was measured (odom stamp)
         self._lift: float | None = None
+        self._waist: float | None = None
         self._t_last: float | None = None
         self._last_survey_s: float | None = None
         self._target_s: float | None = None
@@ -308,9 +342,12 @@ class HarvestManager:
         self._t_odom = t_s
         self._t_pose = t_s if stamp_s is None or not math.isfinite(stamp_s) else stamp_s
 
-    def on_lift(self, t_s: float, lift_m: float) -> None:
+    def on_lift(self, t_s: float, lift_m: float, waist_rad: float | None = None) -> None:
+        """Lift joint (m) and, when known, the arm's waist (rad): the pick tour starts from them."""
         if math.isfinite(lift_m):
             self._lift = float(lift_m)
+        if waist_rad is not None and math.isfinite(waist_rad):
+            self._waist = float(waist_rad)
 
     def on_fruits(self, t_s: float, source: str, stamp_s: float, in_map: bool,
                   positions: NDArray[np.float64], stages: Sequence[int], ripeness: Sequence[float],
@@ -362,6 +399,24 @@ class HarvestManager:
         self.late_arrays += int(late)
         return len(report.created) + len(report.updated)
 
+    def on_arm_phase(self, t_s: float, phase: str) -> None:
+        """The arm's latest arm/servo_state phase."""
+        self._arm_phase = phase
+
+    def arm_ready(self, t_s: float, driving: bool = False) -> bool:
+        """May the lift move (driving False) or the chassis start a drive (driving True)?"""
+        c = self.config
+        if not c.wait_for_arm_idle or self._arm_phase is None or self._arm_phase in ARM_IDLE_PHASES:
+            return True
+        if driving and c.drive_while_stowing and self._result_ok and self._arm_phase == ARM_STOW_PHASE:
+            return True
+        if self._t_result is not None and t_s - self._t_result > c.arm_idle_timeout_s:
+            if not self._arm_wait_timed_out:
+                self._arm_wait_timed_out = True
+                self.arm_wait_timeouts += 1
+            return True
+        return False
+
     def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str) -> None:
         """Result of the goal for `fruit_id`: a Pick result code name, or one of NOT_AN_ATTEMPT."""
         pend = self._pending
@@ -369,6 +424,7 @@ class HarvestManager:
             raise PlanningError(f"pick result for {fruit_id!r} but the outstanding goal is "
                                 f"{None if pend is None else pend.fruit_id!r}")
         self._pending = None
+        self._t_result, self._result_ok, self._arm_wait_timed_out = t_s, code == "OK", False
         if code == "CANCELED" and pend.cancel_reason:
             code = pend.cancel_reason
         if code in NOT_AN_ATTEMPT:
@@ -428,8 +484,15 @@ class HarvestManager:
             break
         pick, self._emit_pick = self._emit_pick, None
         capture, self._emit_capture = self._emit_capture, ()
-        lift = self._lift_command if self.phase == Phase.SURVEY else None
-        return Command(self.phase, v, w, lift, pick, cancel, self._stop_pose(), capture)
+        lift = waist = None
+        if self.phase == Phase.SURVEY:
+            lift = self._lift_command
+        elif self.phase == Phase.DRIVE and self._premove is not None and self._drive_released \
+                and self._arm_phase == ARM_STOWED_PHASE:
+            # Only an arm that says it is folded at home ("idle") is moved: not "done" (an arm that retreats
+            # itself, or one a cancel left where it stopped, perhaps in the canopy).
+            lift, waist = self._premove
+        return Command(self.phase, v, w, lift, waist, pick, cancel, self._stop_pose(), capture)
 
     # ------------------------------------------------------------------ phases
     def _begin(self, t_s: float) -> None:
@@ -480,11 +543,38 @@ class HarvestManager:
         v_max = self.drive.config.max_speed
         self._drive_budget_s = abs(target_s - s_now) / v_max + self.config.drive_timeout_margin_s
         self._t_drive_start = t_s
+        self._drive_released = False
+        self._premove = self._premove_lift(leg, target_s) if picks and self.config.premove_lift else None
         self.phase = Phase.DRIVE
         self.message = f"driving to s={target_s:.3f} m on {leg.name}"
 
+    def _premove_lift(self, leg: Leg, target_s: float) -> tuple[float, float] | None:
+        """(lift m, waist rad) of the first pick's pre-position at the stop at `target_s` (None: unknown)."""
+        if self._arm_pre_pose is None or not self._picks_on_arrival:
+            return None
+        x, y = leg.line.point_at(target_s)
+        at_stop = Pose2D(x, y, leg.line.heading_at(target_s))
+        ids = [f for f in self._picks_on_arrival if f in self.fruit_map]
+        if not ids:
+            return None
+        first = self._order(ids, at_stop)[0]
+        q = self._arm_pre_pose(self._base_position(self.fruit_map[first], at_stop))
+        if q is None or len(q) < 2 or not all(math.isfinite(float(v)) for v in q[:2]):
+            return None
+        lo, hi = self.config.lift_range
+        return min(hi, max(lo, float(q[0]))), float(q[1])
+
     def _drive_step(self, t_s: float) -> tuple[float, float, bool]:
         assert self._pose is not None
+        if not self._drive_released:
+            if not self.arm_ready(t_s, driving=True):
+                self._t_drive_start = t_s  # the drive's time budget starts when it may move
+                self.message = "waiting for the arm to stow before driving"
+                return 0.0, 0.0, False
+            self._drive_released = True
+            goal = self.drive.goal
+            if goal is not None:
+                self.drive.set_goal(goal[0], goal[1], t_s)  # the limiter's clock restarts now
         if t_s - self._t_drive_start > self._drive_budget_s:
             self.drive.halt(t_s)
             self.phase = Phase.STOPPED
@@ -607,7 +697,8 @@ class HarvestManager:
                 return why
         return "never inside a pick window"
 
-    def _order(self, ids: list[str]) -> list[str]:
+    def _order(self, ids: list[str], pose: Pose2D | None = None) -> list[str]:
+        """Pick order of `ids` from `pose` (default: where the robot is)."""
         if self.config.pick_order == "shi" or len(ids) < 2:
             return ids
         assert self._joint_map is not None and self._pose is not None
@@ -615,15 +706,19 @@ class HarvestManager:
         reachable: list[str] = []
         unreachable: list[str] = []
         for fid in ids:
-            q = self._joint_map(self._base_position(self.fruit_map[fid]))
+            q = self._joint_map(self._base_position(self.fruit_map[fid], pose))
             if q is None:
                 unreachable.append(fid)
             else:
                 reachable.append(fid)
                 configs.append(np.asarray(q, dtype=float))
         via = np.asarray(self.config.arm_via, dtype=float) if self.config.arm_via else None
-        idx = optimised_order(configs, np.asarray(self.config.arm_start),
-                              np.asarray(self.config.joint_max_speed), via)
+        start = np.asarray(self.config.arm_start, dtype=float)
+        if self._lift is not None:
+            start[0] = self._lift  # the tour starts where the arm is: a side switch costs ~3 s of waist travel
+        if self._waist is not None:
+            start[1] = self._waist
+        idx = optimised_order(configs, start, np.asarray(self.config.joint_max_speed), via)
         # Unreachable ones go last: the reach check before sending records why.
         return [reachable[i] for i in idx] + unreachable
 
@@ -638,7 +733,7 @@ class HarvestManager:
         else:
             hs = [None]
         self._survey = _Survey(hs, t_stage=t_s)
-        self._lift_command = hs[0]
+        self._lift_command = hs[0] if self.arm_ready(t_s) else None
         self.phase = Phase.SURVEY
         self._picked_since_survey = False
         self.surveys += 1
@@ -651,6 +746,23 @@ class HarvestManager:
         assert sv is not None
         h = sv.heights[sv.index] if sv.index < len(sv.heights) else None
         if sv.stage == "lift":
+            if not self.arm_ready(t_s):
+                # The arm still stows: the lift (which carries it) must not move, and it would be in view.
+                self._lift_command = None
+                sv.t_stage = t_s
+                return False
+            last = sv.heights[-1]
+            if c.capture_while_lifting and h is not None and last is not None and 0 < sv.index < len(sv.heights) - 1:
+                self._lift_command = last  # keep moving: capture as the lift passes h
+                up = 1.0 if last >= h else -1.0
+                passed = self._lift is not None and (self._lift - h) * up >= -c.lift_tolerance_m
+                if passed or t_s - sv.t_stage > c.lift_timeout_s:
+                    if not passed:
+                        sv.warnings.append(f"lift did not pass {h:.2f} m (at {self._lift})")
+                    self._emit_capture = tuple(c.sources)
+                    sv.index += 1
+                    sv.t_stage = t_s
+                return False
             self._lift_command = h
             if h is None or (self._lift is not None and abs(self._lift - h) <= c.lift_tolerance_m):
                 sv.stage, sv.t_stage = "settle", t_s
@@ -714,9 +826,10 @@ class HarvestManager:
         return True
 
     # ------------------------------------------------------------------ picking
-    def _base_position(self, tr: Track) -> NDArray[np.float64]:
-        assert self._pose is not None
-        p = self._pose
+    def _base_position(self, tr: Track, pose: Pose2D | None = None) -> NDArray[np.float64]:
+        """The track in base_link of `pose` (default: where the robot is)."""
+        p = pose if pose is not None else self._pose
+        assert p is not None
         dx, dy = float(tr.position[0]) - p.x, float(tr.position[1]) - p.y
         c, s = math.cos(p.yaw), math.sin(p.yaw)
         return np.array([c * dx + s * dy, -s * dx + c * dy, float(tr.position[2])])
@@ -789,6 +902,8 @@ class HarvestManager:
             "stops": self.stops,
             "surveys": self.surveys,
             "late_arrays": self.late_arrays,
+            "arm_phase": self._arm_phase,
+            "arm_wait_timeouts": self.arm_wait_timeouts,
             "tracks": counts["tracks"],
             "ripe_seen": counts["ripe_seen"],
             "unripe_seen": counts["unripe_seen"],

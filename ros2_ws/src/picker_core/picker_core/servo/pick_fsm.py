@@ -1,6 +1,9 @@
 """The whole Pick action as a clock-free state machine (pure, no rclpy); arm_servo_node only does I/O.
 
     PRE_POSITION -> (ROTATION) -> SERVO -> GRASP -> DETACH -> STORE -> RELEASE -> RETREAT -> DONE
+With `SequencerParams.retreat` false the pick ends at RELEASE (the fruit is in the bin) and the caller
+either starts the next pick from there (its pre-position move goes straight from over the bin) or stows
+the arm with `StowMove` while the chassis drives on: the retreat no longer adds to every pick.
 Every `tick(t, inputs)` returns the commands of that control step: a joint trajectory to send (once, on
 entering a move phase), joint velocities (servo phases; zeros while holding), gripper requests, and the
 result once finished. Failure codes are the Pick.action constants:
@@ -71,6 +74,8 @@ class SequencerParams:
     grasp_timeout_s: float = 3.0
     release_timeout_s: float = 2.0
     max_reruns: int = 1
+    # False: finish with OK once the fruit is released over the bin (the caller stows: StowMove).
+    retreat: bool = True
     stall_resend_s: float = 0.4  # joints still for this long during a move -> send the trajectory again
     max_resends: int = 2
     control_period_s: float = 1.0 / 30.0
@@ -98,6 +103,79 @@ class PickOutputs:
     stop_motion: bool = False  # cancel any running trajectory (sent with the result)
 
 
+class JointMove:
+    """One joint-space move: the trajectory once, then wait until the joints are there.
+
+    A command can be lost or overtaken by a late one on another topic: if the joints have not moved for
+    `stall_resend_s`, the remaining trajectory is sent again (at most `max_resends` times)."""
+
+    def __init__(self, geom: ArmGeometry, params: SequencerParams) -> None:
+        self.geom = geom
+        self.params = params
+        self.target: FloatArray | None = None
+        self._deadline = math.nan
+        self._resends = 0
+        self._last_progress: tuple[float, FloatArray] = (math.nan, np.zeros(5))
+
+    def duration(self, q_from: FloatArray, q_to: FloatArray) -> float:
+        """Planned time (s): the slowest joint at `trajectory_speed_fraction` of its speed limit."""
+        speeds = self.params.trajectory_speed_fraction * self.geom.max_speed_array
+        return max(self.params.min_move_time_s, float(np.max(np.abs(q_to - q_from) / speeds)))
+
+    def start(self, t: float, q: FloatArray, target: FloatArray) -> tuple[FloatArray, float]:
+        """Begin the move at time t (s); returns the trajectory to send: (joint targets, duration s)."""
+        dur = self.duration(q, target)
+        self.target = target.copy()
+        self._deadline = t + dur + self.params.move_timeout_margin_s
+        self._resends = 0
+        self._last_progress = (t, q.copy())
+        return target.copy(), dur
+
+    def update(self, t: float, q: FloatArray) -> tuple[str, tuple[FloatArray, float] | None]:
+        """("arrived" | "timeout" | "moving", trajectory to send again or None)."""
+        assert self.target is not None, "JointMove.update before start"
+        if float(np.max(np.abs(q - self.target))) <= self.params.position_tolerance:
+            return "arrived", None
+        if t > self._deadline:
+            return "timeout", None
+        t_seen, q_seen = self._last_progress
+        if float(np.max(np.abs(q - q_seen))) > 1e-3:
+            self._last_progress = (t, q.copy())
+        elif t - t_seen > self.params.stall_resend_s and self._resends < self.params.max_resends:
+            self._resends += 1
+            self._last_progress = (t, q.copy())
+            return "moving", (self.target.copy(), self.duration(q, self.target))
+        return "moving", None
+
+
+class StowMove:
+    """The retreat after a pick that ended at release (SequencerParams.retreat false), run by the caller
+    outside the Pick: to the tucked home pose on the picked fruit's side, the lift where it is."""
+
+    def __init__(self, geom: ArmGeometry, side: float, q_now: ArrayLike, params: SequencerParams) -> None:
+        self.side = side
+        q = as_joint_vector(q_now)
+        self.target = home_configuration(geom, side, float(q[0]), params.pick)
+        self._move = JointMove(geom, params)
+        self._started = False
+        self.finished: str | None = None  # "home" | "timeout"
+
+    def tick(self, t: float, q: ArrayLike | None) -> tuple[FloatArray, float] | None:
+        """One control step; returns a trajectory to send (once, or again after a stall) or None."""
+        if self.finished is not None or q is None:
+            return None
+        qv = as_joint_vector(q)
+        if not self._started:
+            self._started = True
+            return self._move.start(t, qv, self.target)
+        state, traj = self._move.update(t, qv)
+        if state == "arrived":
+            self.finished = "home"
+        elif state == "timeout":
+            self.finished = "timeout"
+        return traj
+
+
 class PickSequencer:
     def __init__(
         self,
@@ -121,10 +199,7 @@ class PickSequencer:
         self.phase = PickPhase.PRE_POSITION
         self._entered = False
         self._t_phase = math.nan
-        self._move_target: FloatArray | None = None
-        self._move_deadline = math.nan
-        self._resends = 0
-        self._last_progress: tuple[float, FloatArray] = (math.nan, np.zeros(5))
+        self._joint_move = JointMove(geom, self.params)
         self._armed_requested = False
         self._release_requested = False
         self._contact_q: FloatArray | None = None
@@ -135,10 +210,6 @@ class PickSequencer:
         return np.asarray(self.plan.solutions[0].q, dtype=float)
 
     # -------------------------------------------------------------------------------------- helpers
-
-    def _move_time(self, q_from: FloatArray, q_to: FloatArray) -> float:
-        speeds = self.params.trajectory_speed_fraction * self.geom.max_speed_array
-        return max(self.params.min_move_time_s, float(np.max(np.abs(q_to - q_from) / speeds)))
 
     def _finish(self, code: int, message: str) -> PickOutputs:
         self.result = (code, message)
@@ -159,35 +230,17 @@ class PickSequencer:
     def _move(
         self, t: float, q: FloatArray, target_fn: Callable[[], FloatArray], nxt: PickPhase
     ) -> PickOutputs:
-        """Send the trajectory on entry (target computed once), then wait until the joints are there.
-
-        A command can be lost or overtaken by a late one on another topic: if the joints have not moved for
-        `stall_resend_s`, the remaining trajectory is sent again (at most `max_resends` times)."""
+        """Send the trajectory on entry (target computed once), then wait until the joints are there."""
         if not self._entered:
             self._entered = True
-            target = target_fn()
-            dur = self._move_time(q, target)
-            self._move_target = target
-            self._move_deadline = t + dur + self.params.move_timeout_margin_s
-            self._resends = 0
-            self._last_progress = (t, q.copy())
-            return PickOutputs(self.phase, trajectory=(target.copy(), dur))
-        assert self._move_target is not None
-        if float(np.max(np.abs(q - self._move_target))) <= self.params.position_tolerance:
+            return PickOutputs(self.phase, trajectory=self._joint_move.start(t, q, target_fn()))
+        state, again = self._joint_move.update(t, q)
+        if state == "arrived":
             self._goto(nxt, t)
             return PickOutputs(self.phase)
-        if t > self._move_deadline:
+        if state == "timeout":
             return self._finish(TIMEOUT, f"{self.phase.value}: joints did not reach the target in time")
-        t_seen, q_seen = self._last_progress
-        if float(np.max(np.abs(q - q_seen))) > 1e-3:
-            self._last_progress = (t, q.copy())
-        elif t - t_seen > self.params.stall_resend_s and self._resends < self.params.max_resends:
-            self._resends += 1
-            self._last_progress = (t, q.copy())
-            return PickOutputs(
-                self.phase, trajectory=(self._move_target.copy(), self._move_time(q, self._move_target))
-            )
-        return PickOutputs(self.phase)
+        return PickOutputs(self.phase, trajectory=again)
 
     # -------------------------------------------------------------------------------------- public
 
@@ -239,6 +292,8 @@ class PickSequencer:
                 self._release_requested = True
                 return PickOutputs(self.phase, release_gripper=True)
             if inp.gripper_state == G_OPEN or t - self._t_phase > self.params.release_timeout_s:
+                if not self.params.retreat:
+                    return self._finish(OK, "picked and stored (arm over the bin)")
                 self._goto(PickPhase.RETREAT, t)
             return PickOutputs(self.phase)
         if ph == PickPhase.RETREAT:
