@@ -750,3 +750,16 @@ def test_an_arm_that_never_says_idle_delays_by_the_timeout_only() -> None:
     run(mgr, world, 600.0)
     assert mgr.phase == Phase.DONE and all(f.picked for f in fruits)
     assert mgr.arm_wait_timeouts >= 1
+
+
+def test_the_fixed_camera_keeps_its_own_survey_spacing() -> None:
+    assert HarvestConfig(survey_spacing_m=1.1).spacing_m == 1.1
+    assert HarvestConfig(survey_spacing_m=1.1, sources=("fixed",)).spacing_m == 0.75
+    assert HarvestConfig(survey_spacing_m=1.1, sources=("stereo", "fixed"), fixed_survey_spacing_m=0.9).spacing_m == 0.9
+    assert HarvestConfig(survey_spacing_m=0.5, sources=("fixed",)).spacing_m == 0.5
+    with pytest.raises(PlanningConfigError, match="fixed_survey_spacing_m"):
+        HarvestConfig(fixed_survey_spacing_m=0.0)
+    # In a closed loop: no fruit, stereo at 1.1 m spacing surveys every 1.1 m.
+    mgr, legs = single_aisle(survey_spacing_m=1.1)
+    run(mgr, StandIn([], Pose2D(-1.2, 0.0, 0.0)), 300.0)
+    assert mgr.phase == Phase.DONE and mgr.surveys == math.ceil(legs[0].line.length / 1.1)  # none at the end

@@ -82,6 +82,8 @@ class PlannerParams:
     look_back_m: float = field(default=0.0, metadata=param(
         "after picks at a stop, drive back this far and survey again (hidden fruit); 0 = never", range=(0.0, 5.0)))
     max_look_backs: int = field(default=1, metadata=param("look-backs per stop", range=(0, 10)))
+    fixed_survey_spacing_m: float = field(default=0.75, metadata=param(
+        "maximum travel between two surveys when the fixed camera is a source (m)", range=(0.05, 5.0)))
     survey_spacing_m: float = field(default=0.75, metadata=param(
         "maximum travel between two surveys (m)", range=(0.05, 5.0)))
     max_observation_range_m: float = field(default=2.2, metadata=param(
@@ -202,7 +204,8 @@ class ChassisPlannerNode(Node):
             cfg = HarvestConfig(
                 box=PickBox(), lift_range=(geom.lower[0], geom.upper[0]), arm_base_in_base_link=arm_base,
                 survey_lifts=p.survey_lifts, sources=sources, lift_sources=("stereo",),
-                survey_spacing_m=p.survey_spacing_m, max_observation_range_m=p.max_observation_range_m,
+                survey_spacing_m=p.survey_spacing_m, fixed_survey_spacing_m=p.fixed_survey_spacing_m,
+                max_observation_range_m=p.max_observation_range_m,
                 stereo_max_observation_range_m=p.stereo_max_observation_range_m or p.max_observation_range_m,
                 look_back_m=p.look_back_m, max_look_backs=p.max_look_backs,
                 lateral_slack_m=p.lateral_slack_m, window_margin_m=p.window_margin_m,

@@ -77,6 +77,9 @@ class HarvestConfig:
     sources: tuple[str, ...] = ("stereo",)  # global sources to wait for (global_source)
     lift_sources: tuple[str, ...] = ("stereo",)  # sources whose camera rides on the lift platform
     survey_spacing_m: float = 0.75  # max travel between two surveys
+    # ... when the fixed camera is a source: one view per survey, size-prior depth, so its fruit need more views
+    # (citrus seed 0, 2026-12-17: 0.733 at 1.1 m, 0.80 at 0.75 m, one run each).
+    fixed_survey_spacing_m: float = 0.75
     # After fruit were picked at a stop, drive back this far and survey again: the forward-looking camera
     # could not see fruit hidden behind the picked ones (0 = never). At most max_look_backs per stop.
     look_back_m: float = 0.0
@@ -129,6 +132,13 @@ class HarvestConfig:
     premove_lift: bool = True
 
     @property
+    def spacing_m(self) -> float:
+        """The survey spacing in effect for these sources (m)."""
+        if "fixed" in self.sources:
+            return min(self.survey_spacing_m, self.fixed_survey_spacing_m)
+        return self.survey_spacing_m
+
+    @property
     def planning_box(self) -> PickBox:
         """The pick box with x shrunk by window_margin_m: the window Shi's rule is applied to."""
         b, m = self.box, self.window_margin_m
@@ -155,8 +165,8 @@ class HarvestConfig:
         if not 0.0 <= self.window_margin_m < 0.5 * (self.box.x_max - self.box.x_min):
             raise PlanningConfigError(
                 f"window_margin_m {self.window_margin_m} must be >= 0 and leave a window")
-        if not self.survey_spacing_m > self.stop_tolerance_m:
-            raise PlanningConfigError("survey_spacing_m must exceed stop_tolerance_m")
+        if not min(self.survey_spacing_m, self.fixed_survey_spacing_m) > self.stop_tolerance_m:
+            raise PlanningConfigError("survey_spacing_m and fixed_survey_spacing_m must exceed stop_tolerance_m")
         if not (math.isfinite(self.look_back_m) and 0.0 <= self.look_back_m <= 5.0) or self.max_look_backs < 0:
             raise PlanningConfigError(
                 f"look_back_m must be in [0, 5] and max_look_backs >= 0, got {self.look_back_m}, {self.max_look_backs}")
@@ -617,13 +627,13 @@ class HarvestManager:
                 self._start_drive(t_s, back, [])
                 self.message = f"looking back {s - back:.2f} m for fruit the picked ones hid"
                 return
-        if self._last_survey_s is None or s >= self._last_survey_s + c.survey_spacing_m - c.stop_tolerance_m:
+        if self._last_survey_s is None or s >= self._last_survey_s + c.spacing_m - c.stop_tolerance_m:
             self._start_survey(t_s)
             return
         cands = self.candidates(leg, s)
         box = c.planning_box
         plan = plan_next_stop(cands, box)
-        survey_limit = self._last_survey_s + c.survey_spacing_m
+        survey_limit = self._last_survey_s + c.spacing_m
         if plan is not None:
             stop_abs = s + plan.stop_x
             window = plan
@@ -651,7 +661,7 @@ class HarvestManager:
             self._target_s = None
             self._enter_leg(t_s, self._leg + 1)
             return
-        target = min(s + c.survey_spacing_m, survey_limit, end)
+        target = min(s + c.spacing_m, survey_limit, end)
         if target > s + c.stop_tolerance_m:
             self._start_drive(t_s, target, [])
         else:
