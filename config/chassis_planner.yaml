@@ -15,13 +15,12 @@
     # Survey: the stereo camera rides on the lift (z = 0.15 + lift) and sees +-16.7 deg vertically; these
     # three heights cover fruit at 0.30-1.60 m from 1.05 m to 1.8 m ahead of the arm base.
     survey_lifts: [0.35, 0.80, 1.20]
-    # Max travel between surveys. 0.75 m = the depth of that band; 1.1 m leaves the fruit 1.8-2.15 m ahead to one
-    # view from there (stereo detections up to 3.2 m ahead matched a fruit within 5 cm). Greenhouse 2026-12-17
-    # (one run each): seed 0 0.941 (16/17), 9.6 s per fruit vs 1.0, 10.8 s at 0.75 (the miss: a fruit at the
-    # aisle start seen by one view of the first survey in both runs); seed 1 0.90, 10.3 s vs 0.90, 11.0 s.
-    survey_spacing_m: 1.1
+    # Max travel between surveys: the depth of that band. Tried 1.1 m (2026-12-17, night): seed 0 0.941 (16/17),
+    # 9.6 s and 0.824 (14/17), 11.1 s (fruit near the aisle start and high ones never detected) against 1.0,
+    # 10.8 s at 0.75; seed 1 0.90, 10.3 s vs 0.90, 11.0 s. Not kept: the views matter more than the seconds.
+    survey_spacing_m: 0.75
     # With the fixed camera as a source (one view per survey, size-prior depth): citrus seed 0 gave 0.733 at
-    # 1.1 m and 0.80 at 0.75 m (2026-12-17, one run each).
+    # 1.1 m and 0.80 at 0.75 m (2026-12-17, one run each); used when it is smaller than survey_spacing_m.
     fixed_survey_spacing_m: 0.75
     # After picks at a stop, survey again from look_back_m back (fruit hidden behind the picked ones). Off:
     # on Shi's hanger 0.75 m raised the harvest from 15/20 to 19/20 red fruit, on the greenhouse (seed 0) it

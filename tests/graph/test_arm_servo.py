@@ -138,6 +138,10 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
     # The arm stays where it stopped (the joints settle onto their held setpoints; the trajectory would
     # have turned the waist by ~0.4 rad in that second).
     assert np.max(np.abs(c.q() - q_stop)) < 0.05
+    # At rest but not home: the node says "done", never "idle" (a client must not swing a held arm).
+    n = len(c.states)
+    wait_for(lambda: any(s.phase == "done" and not s.fruit_id for s in c.states[n:]), 10.0, node, "rest state")
+    assert not any(s.phase == "idle" for s in c.states[n:])
 
     # 3. A full pick: pre-position, servo on pixels, grasp on the beam, detach, store, release; then the node
     # stows the arm by itself (stow_after_pick): servo_state "retreat" without a fruit id, then "idle" at home.

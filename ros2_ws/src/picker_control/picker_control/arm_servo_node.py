@@ -12,11 +12,11 @@ arm_controller/joint_trajectory (JointTrajectory), arm/servo_state (ServoState, 
 Clients of gripper/arm (SetBool), gripper/release (Trigger) and, when available, hand_camera/enable
 (SetBool: the camera runs during picks only).
 With `stow_after_pick` (default) a pick ends once the fruit is released over the bin; the node then
-stows the arm (home pose) by itself, publishing servo_state phase "retreat" (fruit_id empty), and "idle"
-at 5 Hz once home and no pick runs: the client may drive off during the stow (the arm moves above the
+stows the arm (home pose) by itself, publishing servo_state phase "retreat" (fruit_id empty), then, at
+5 Hz while no pick runs, "idle" (at rest, home) or "done" (at rest elsewhere: a cancel holds the arm where
+it stopped, and a stow may time out). The client may drive off during the stow (the arm moves above the
 robot) and must wait for "idle" before moving the lift; a goal that comes during the stow starts its
-pre-position move from where the arm is. After a failed pick the arm is stowed the same way (not after a
-cancel: a cancel holds the arm where it is).
+pre-position move from where the arm is. After a failed pick the arm is stowed the same way.
 Goals: position in header.frame_id, which must be base_link (or empty); others are rejected. A target the
 IK cannot reach is accepted and finished at once with code UNREACHABLE before anything moves (so the
 client gets the code); a goal while another pick runs is rejected. Cancel works in every phase.
@@ -68,7 +68,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 FEEDBACK_PERIOD_S = 0.2  # action feedback at most 5 Hz (plus every phase change)
 IDLE_PERIOD_S = 0.2  # servo_state "idle" at 5 Hz while no pick or stow runs
 PHASE_STOW = "retreat"  # servo_state phase of the stow after a pick (the Pick's own retreat phase name)
-PHASE_IDLE = "idle"
+PHASE_IDLE = "idle"  # at rest in the home (travel) pose
+PHASE_REST = "done"  # at rest elsewhere: a cancel or a failed stow left the arm where it stopped
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,7 @@ class ArmServoNode(Node):
         self._diameter = math.nan
         self._out: PickOutputs | None = None
         self._stow: StowMove | None = None
+        self._stowed = True  # folded at home (the simulator and a parked robot start folded)
         self._t_idle_published = -math.inf
         self._stored = {1.0: 0, -1.0: 0}  # fruit stored per side: the next bin release slot
 
@@ -453,6 +455,7 @@ class ArmServoNode(Node):
             with self._lock:
                 out = seq.cancel()
                 self._out = out
+                self._stowed = False  # held where it stopped
             self._apply(out)
         return out
 
@@ -485,11 +488,16 @@ class ArmServoNode(Node):
                 self.get_logger().error(f"servo step failed: {exc}")
                 out = seq.cancel()
             stow_phase = stow_id = None
-            if out.result is not None and self.cfg.stow_after_pick and out.result[0] != CANCELED and inp.q is not None:
-                # Start the stow in this step, so that no "done" state is published before it.
+            if out.result is not None:
+                stow = self.cfg.stow_after_pick and out.result[0] != CANCELED and inp.q is not None
                 with self._lock:
-                    self._stow = StowMove(self.geom, seq.side, inp.q, self.seq_params)
-                stow_phase, stow_id = PHASE_STOW, ""  # the pick's own timeline ends with its last phase
+                    if stow:
+                        # Start the stow in this step, so that no "done" state is published before it.
+                        self._stow = StowMove(self.geom, seq.side, inp.q, self.seq_params)
+                    # Without the stow the arm is home only if the Pick itself retreated (OK).
+                    self._stowed = False if stow else (out.result[0] == 0 and not self.cfg.stow_after_pick)
+                if stow:
+                    stow_phase, stow_id = PHASE_STOW, ""  # the pick's own timeline ends with its last phase
             with self._lock:
                 self._out = out
             self._apply(out, phase=stow_phase, fruit_id=stow_id)
@@ -513,9 +521,12 @@ class ArmServoNode(Node):
             with self._lock:
                 if self._stow is stow:
                     self._stow = None
+                    self._stowed = stow.finished == "home"
         if now - self._t_idle_published >= IDLE_PERIOD_S or stow is not None:
             self._t_idle_published = now
-            self._publish_state(None, phase=PHASE_IDLE, fruit_id="")
+            with self._lock:
+                stowed = self._stowed
+            self._publish_state(None, phase=PHASE_IDLE if stowed else PHASE_REST, fruit_id="")
 
     def _apply(self, out: PickOutputs, phase: str | None = None, fruit_id: str | None = None) -> None:
         """Publish a control step's commands; `phase`/`fruit_id` override the published servo_state's."""
