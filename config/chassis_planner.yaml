@@ -79,11 +79,14 @@
     min_confidence: 0.05
     min_observations: 1            # one capture per survey view: 2 would need a fruit seen from two stops
     # arm_servo ends a pick once the fruit is over the bin and stows the arm itself (stow_after_pick): the lift
-    # moves only once the arm says "idle"; a drive may start while it stows after a successful pick.
+    # moves only once the arm is at rest ("idle" at home, or "done"); a drive may start while it stows after a
+    # successful pick, not after a failed one.
     wait_for_arm_idle: true
     drive_while_stowing: true
     arm_idle_timeout_s: 6.0
-    premove_lift: true              # drive to planned picks with the lift already at the first one's height
+    # Drive to planned picks with the folded arm's lift and waist already at the first pick's pre-position (only
+    # when the arm says "idle": folded at home).
+    premove_lift: true
     reach_check: true
     control_rate_hz: 20.0
     status_rate_hz: 2.0
