@@ -86,7 +86,7 @@
     arm_idle_timeout_s: 6.0
     # Drive to planned picks with the folded arm's lift and waist already at the first pick's pre-position (only
     # when the arm says "idle": folded at home).
-    premove_lift: true
+    premove_arm: true
     reach_check: true
     control_rate_hz: 20.0
     status_rate_hz: 2.0

@@ -721,7 +721,7 @@ def test_premoved_lift_is_at_the_first_picks_height_on_arrival() -> None:
     legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
 
     def at_height(premove: bool) -> tuple[int, int]:
-        mgr = HarvestManager(legs, HarvestConfig(premove_lift=premove), arm_pre_pose=_arm_pre_pose)
+        mgr = HarvestManager(legs, HarvestConfig(premove_arm=premove), arm_pre_pose=_arm_pre_pose)
         world = StowingStandIn(fruits_copy(fruits), Pose2D(-1.2, 0.0, 0.0), seed=2)
         run(mgr, world, 900.0)
         assert mgr.phase == Phase.DONE and world.violations == []

@@ -45,6 +45,9 @@ from picker_core.servo.laws import CONTROLLERS, gains_with, make_controller, par
 from picker_core.servo.loop import LoopParams
 from picker_core.servo.pick import PickParams, side_of
 from picker_core.servo.pick_fsm import (
+    ARM_AT_REST,
+    ARM_HOME,
+    ARM_STOWING,
     CANCELED,
     UNREACHABLE,
     PickInputs,
@@ -67,9 +70,6 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 FEEDBACK_PERIOD_S = 0.2  # action feedback at most 5 Hz (plus every phase change)
 IDLE_PERIOD_S = 0.2  # servo_state "idle" at 5 Hz while no pick or stow runs
-PHASE_STOW = "retreat"  # servo_state phase of the stow after a pick (the Pick's own retreat phase name)
-PHASE_IDLE = "idle"  # at rest in the home (travel) pose
-PHASE_REST = "done"  # at rest elsewhere: a cancel or a failed stow left the arm where it stopped
 
 
 @dataclass(frozen=True)
@@ -497,7 +497,7 @@ class ArmServoNode(Node):
                     # Without the stow the arm is home only if the Pick itself retreated (OK).
                     self._stowed = False if stow else (out.result[0] == 0 and not self.cfg.stow_after_pick)
                 if stow:
-                    stow_phase, stow_id = PHASE_STOW, ""  # the pick's own timeline ends with its last phase
+                    stow_phase, stow_id = ARM_STOWING, ""  # the pick's own timeline ends with its last phase
             with self._lock:
                 self._out = out
             self._apply(out, phase=stow_phase, fruit_id=stow_id)
@@ -514,7 +514,7 @@ class ArmServoNode(Node):
             if traj is not None:
                 self._send_trajectory(*traj)
             if stow.finished is None:
-                self._publish_state(None, phase=PHASE_STOW, fruit_id="")
+                self._publish_state(None, phase=ARM_STOWING, fruit_id="")
                 return
             if stow.finished != "home":
                 self.get_logger().warn("stow: the arm did not reach the home pose in time")
@@ -526,7 +526,7 @@ class ArmServoNode(Node):
             self._t_idle_published = now
             with self._lock:
                 stowed = self._stowed
-            self._publish_state(None, phase=PHASE_IDLE if stowed else PHASE_REST, fruit_id="")
+            self._publish_state(None, phase=ARM_HOME if stowed else ARM_AT_REST, fruit_id="")
 
     def _apply(self, out: PickOutputs, phase: str | None = None, fruit_id: str | None = None) -> None:
         """Publish a control step's commands; `phase`/`fruit_id` override the published servo_state's."""

@@ -154,8 +154,9 @@ class PlannerParams:
         "a drive may start while the arm stows after a successful pick (phase 'retreat': above the robot)"))
     arm_idle_timeout_s: float = field(default=6.0, metadata=param(
         "after a pick result, wait at most this long for the arm to be at rest (s)", range=(0.1, 60.0)))
-    premove_lift: bool = field(default=True, metadata=param(
-        "while driving to planned picks, move the lift to the first pick's height (arm at rest)"))
+    premove_arm: bool = field(default=True, metadata=param(
+        "while driving to planned picks, turn the folded arm's lift and waist to the first pick's pre-position "
+        "(only when arm/servo_state says 'idle')"))
     reach_check: bool = field(default=True, metadata=param(
         "check every goal with the arm IK before sending it (UNREACHABLE otherwise)"))
     control_rate_hz: float = field(default=20.0, metadata=param("control step rate (Hz)", range=(1.0, 200.0)))
@@ -217,7 +218,7 @@ class ChassisPlannerNode(Node):
                 retry_codes=p.retry_codes, pick_timeout_s=p.pick_timeout_s,
                 joint_max_speed=geom.max_speed, wait_for_arm_idle=p.wait_for_arm_idle,
                 drive_while_stowing=p.drive_while_stowing, arm_idle_timeout_s=p.arm_idle_timeout_s,
-                premove_lift=p.premove_lift,
+                premove_arm=p.premove_arm,
             )
             fusion = FusionConfig(gate_m=(p.gate_m[0], p.gate_m[1], p.gate_m[2]),
                                   sigma_at_1m=(("stereo", p.stereo_sigma_1m), ("fixed", p.fixed_sigma_1m)),
@@ -406,10 +407,8 @@ class ChassisPlannerNode(Node):
 
     def _send_lift(self, target: float, waist: float | None = None) -> None:
         """Lift (m) alone, or lift and waist (rad) of the folded arm (a pre-move); the other joints hold."""
-        sent = (target, waist)
-        if self._last_lift_sent is not None and abs(self._last_lift_sent[0] - target) < 1e-4 \
-                and (waist is None) == (self._last_lift_sent[1] is None) \
-                and (waist is None or abs(self._last_lift_sent[1] - waist) < 1e-4):
+        sent = (round(target, 4), None if waist is None else round(waist, 4))  # 0.1 mm / 0.1 mrad
+        if sent == self._last_lift_sent:
             return
         self._last_lift_sent = sent
         travel = abs(target - self._lift_now) if self._lift_now is not None else 1.0

@@ -40,6 +40,7 @@ from picker_core.planning.stop_rule import (
     plan_next_stop,
     window_at,
 )
+from picker_core.servo.pick_fsm import ARM_AT_REST, ARM_HOME, ARM_STOWING
 
 SOURCES = ("stereo", "fixed")
 PICK_CODES = ("OK", "UNREACHABLE", "LOST_TARGET", "TIMEOUT", "GRIP_FAILED", "DROPPED", "CANCELED", "REJECTED")
@@ -54,9 +55,8 @@ ON_LINE_M = 0.05  # a robot this close to the first aisle's line, heading along 
 ReachCheck = Callable[[NDArray[np.float64]], "str | None"]
 # base_link target -> the joint vector the arm will pre-position to (lift, waist, ...), None if unreachable
 ArmPrePose = Callable[[NDArray[np.float64]], "NDArray[np.float64] | None"]
-ARM_IDLE_PHASES = ("idle", "done")  # arm/servo_state phases of an arm at rest (done: an arm that retreats itself)
-ARM_STOW_PHASE = "retreat"
-ARM_STOWED_PHASE = "idle"
+ARM_IDLE_PHASES = (ARM_HOME, ARM_AT_REST)  # arm/servo_state phases of an arm at rest (done: also an arm
+# that retreats inside its Pick)
 
 
 class Phase(Enum):
@@ -129,7 +129,7 @@ class HarvestConfig:
     # While driving to a stop with picks planned, move the lift and the waist of the folded arm to the first
     # pick's pre-position (arm at rest): the pick then only unfolds the arm. Folded (home), the palm stays
     # within 0.26 m of the waist axis whatever the waist angle, inside the robot's footprint but for 4 cm.
-    premove_lift: bool = True
+    premove_arm: bool = True
 
     @property
     def spacing_m(self) -> float:
@@ -418,7 +418,7 @@ class HarvestManager:
         c = self.config
         if not c.wait_for_arm_idle or self._arm_phase is None or self._arm_phase in ARM_IDLE_PHASES:
             return True
-        if driving and c.drive_while_stowing and self._result_ok and self._arm_phase == ARM_STOW_PHASE:
+        if driving and c.drive_while_stowing and self._result_ok and self._arm_phase == ARM_STOWING:
             return True
         if self._t_result is not None and t_s - self._t_result > c.arm_idle_timeout_s:
             if not self._arm_wait_timed_out:
@@ -498,7 +498,7 @@ class HarvestManager:
         if self.phase == Phase.SURVEY:
             lift = self._lift_command
         elif self.phase == Phase.DRIVE and self._premove is not None and self._drive_released \
-                and self._arm_phase == ARM_STOWED_PHASE:
+                and self._arm_phase == ARM_HOME:
             # Only an arm that says it is folded at home ("idle") is moved: not "done" (an arm that retreats
             # itself, or one a cancel left where it stopped, perhaps in the canopy).
             lift, waist = self._premove
@@ -554,17 +554,17 @@ class HarvestManager:
         self._drive_budget_s = abs(target_s - s_now) / v_max + self.config.drive_timeout_margin_s
         self._t_drive_start = t_s
         self._drive_released = False
-        self._premove = self._premove_lift(leg, target_s) if picks and self.config.premove_lift else None
+        self._premove = self._premove_target(leg, target_s, picks) if picks and self.config.premove_arm else None
         self.phase = Phase.DRIVE
         self.message = f"driving to s={target_s:.3f} m on {leg.name}"
 
-    def _premove_lift(self, leg: Leg, target_s: float) -> tuple[float, float] | None:
+    def _premove_target(self, leg: Leg, target_s: float, picks: list[str]) -> tuple[float, float] | None:
         """(lift m, waist rad) of the first pick's pre-position at the stop at `target_s` (None: unknown)."""
-        if self._arm_pre_pose is None or not self._picks_on_arrival:
+        if self._arm_pre_pose is None:
             return None
         x, y = leg.line.point_at(target_s)
         at_stop = Pose2D(x, y, leg.line.heading_at(target_s))
-        ids = [f for f in self._picks_on_arrival if f in self.fruit_map]
+        ids = [f for f in picks if f in self.fruit_map]
         if not ids:
             return None
         first = self._order(ids, at_stop)[0]

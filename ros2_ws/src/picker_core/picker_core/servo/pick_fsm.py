@@ -60,6 +60,11 @@ class PickPhase(str, Enum):
 
 MOVE_PHASES = (PickPhase.PRE_POSITION, PickPhase.DETACH, PickPhase.STORE, PickPhase.RETREAT)
 
+# arm/servo_state phases outside a Pick (arm_servo publishes them, chassis_planner reads them).
+ARM_STOWING = PickPhase.RETREAT.value  # the stow after a pick that ended at release
+ARM_HOME = "idle"  # at rest, folded in the home (travel) pose
+ARM_AT_REST = PickPhase.DONE.value  # at rest elsewhere: a cancel held it, or a stow timed out
+
 
 @dataclass(frozen=True)
 class SequencerParams:
@@ -153,7 +158,6 @@ class StowMove:
     outside the Pick: to the tucked home pose on the picked fruit's side, the lift where it is."""
 
     def __init__(self, geom: ArmGeometry, side: float, q_now: ArrayLike, params: SequencerParams) -> None:
-        self.side = side
         q = as_joint_vector(q_now)
         self.target = home_configuration(geom, side, float(q[0]), params.pick)
         self._move = JointMove(geom, params)
