@@ -4,8 +4,10 @@ node list, param get/set, run — in the genuine CLI's output format."""
 from __future__ import annotations
 
 import re
+import select
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -63,11 +65,28 @@ def test_topic_list_echo_info(env: dict[str, str], talker) -> None:  # noqa: ANN
 def test_topic_hz(env: dict[str, str], talker) -> None:  # noqa: ANN001
     proc = subprocess.Popen([str(ROS2), "topic", "hz", "/global/stereo/fruits"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    # Read until two rate reports came (the first window may be partial), at most 40 s: the verb's start-up
+    # and discovery took more than 7 s once on a loaded machine.
+    lines: list[str] = []
+    deadline = time.monotonic() + 40.0
     try:
-        out, _ = proc.communicate(timeout=7.0)
-    except subprocess.TimeoutExpired:
+        assert proc.stdout is not None
+        while time.monotonic() < deadline and sum(ln.startswith("average rate:") for ln in lines) < 2:
+            ready, _, _ = select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                break
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line.rstrip("\n"))
+    finally:
         proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=10.0)
+        try:
+            proc.communicate(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+    out = "\n".join(lines)
     rates = [float(r) for r in re.findall(r"^average rate: ([0-9.]+)$", out, flags=re.M)]
     assert rates, out
     # fruit_talker's timer asks for 10 Hz; on a loaded 2-core machine it delivers 8-9 Hz (measured), so this
