@@ -27,6 +27,12 @@
     # doubled the time per fruit (38.9 s vs 22.3 s) without a better success rate in that run.
     look_back_m: 0.0
     max_look_backs: 1
+    # A fruit the arm cannot reach from its stop (low fruit close to the row: elbow limit with the horizontal
+    # approach inside the box) and that no later stop puts at the box's rear edge gets a stop of its own, up to
+    # reposition_max_m along the aisle, where the reach check passes reposition_margin_m deep (seed 1,
+    # 2026-12-17: tomato_040 at x = -0.18 m, reachable from x <= -0.24 m, had been failed UNREACHABLE).
+    reposition_max_m: 0.30
+    reposition_margin_m: 0.02
     # Detections farther ahead of the arm base are ignored. Stereo: in the greenhouse runs of 2026-12-17 (seeds
     # 0/1) every detection up to 3.2 m ahead matched a fruit within 5 cm with the right stage (median error
     # 0.2-0.8 cm), and fruit hidden from the 1.05-1.8 m band were seen only from 2.3-2.4 m; beyond 3.4 m

@@ -44,6 +44,7 @@ class StandIn:
         self._grasped: TrueFruit | None = None  # leaves the plant when the pick completes
         self.sent: list[tuple[str, tuple[float, float, float]]] = []
         self.pick_fail = pick_fail  # fail the first N picks with GRIP_FAILED
+        self.reach_x = 0.21  # |x| in base_link the arm picks at
         self.max_v = 0.0
         self.max_a = 0.0
         self._v_prev = 0.0
@@ -82,7 +83,7 @@ class StandIn:
         code, msg = "LOST_TARGET", "no fruit there"
         if best is not None and np.linalg.norm(best.p - p_map) < 0.03:
             b = self.base_T(best.p)
-            if -0.21 <= b[0] <= 0.21 and 0.29 <= abs(b[1]) <= 0.51:
+            if abs(b[0]) <= self.reach_x and 0.29 <= abs(b[1]) <= 0.51:
                 if self.pick_fail > 0:
                     self.pick_fail -= 1
                     code, msg = "GRIP_FAILED", "slipped"
@@ -510,6 +511,52 @@ def test_fruit_unreachable_mid_window_is_left_for_the_stop_that_puts_it_at_the_r
     assert all(f.picked for f in fruits), [f.id for f in fruits if not f.picked]
     assert mgr.failed_by_reason == {} and len(world.sent) == 2
     assert any(x > -0.12 for x in checked)  # b was refused once, from the first stop
+
+
+def _low_fruit_reach(p: np.ndarray) -> str | None:
+    """As the real arm for a low fruit close to the row: out of reach within 0.23 m of the arm base in x."""
+    return None if abs(p[0]) >= 0.23 else "elbow limit (test)"
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_fruit_unreachable_at_the_rear_edge_gets_a_stop_of_its_own(enabled: bool) -> None:
+    """Seed 1 (tomato_040): a low fruit that Shi's rule puts at the box's rear edge is out of the arm's reach
+    there and at every stop after; the planner moves on until the reach check passes with the margin to spare
+    (x <= -0.25 m) and picks it. With reposition_max_m = 0 it is failed UNREACHABLE without being sent."""
+    fruits = [TrueFruit("low", np.array([1.0, -0.40, 0.8]), True)]
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    cfg = HarvestConfig(reposition_max_m=0.30 if enabled else 0.0)
+    mgr = HarvestManager(legs, cfg, reach_check=_low_fruit_reach)
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0))
+    world.reach_x = 0.31  # the real arm reaches low fruit 0.24 m behind its base
+    run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE
+    if enabled:
+        assert fruits[0].picked and mgr.failed_by_reason == {}
+        assert len(world.sent) == 1
+        x_sent = world.sent[0][1][0]
+        assert -0.27 <= x_sent <= -0.245, x_sent  # 2 cm past the reach boundary, within the stop tolerance
+    else:
+        assert not fruits[0].picked and world.sent == []
+        assert mgr.failed_by_reason == {"UNREACHABLE": 1}
+
+
+def test_reposition_is_bounded_and_tried_once() -> None:
+    """A fruit no stop within reposition_max_m can reach is failed after one search, not chased."""
+    fruits = [TrueFruit("low", np.array([1.0, -0.40, 0.8]), True)]
+    legs = cruise_legs(aisles_from_layout([0.0], -1.2, 3.6))
+    calls: list[float] = []
+
+    def reach(p: np.ndarray) -> str | None:
+        calls.append(float(p[0]))
+        return None if abs(p[0]) >= 0.60 else "elbow limit (test)"
+
+    mgr = HarvestManager(legs, HarvestConfig(reposition_max_m=0.30), reach_check=reach)
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0))
+    run(mgr, world, 400.0)
+    assert mgr.phase == Phase.DONE and world.sent == []
+    assert mgr.failed_by_reason == {"UNREACHABLE": 1}
+    assert len(calls) <= 2 + 2 * 2 * 30  # the checks at the stops + one search of 30 steps each way
 
 
 def test_rejected_goal_is_final_and_server_unavailable_is_retried() -> None:

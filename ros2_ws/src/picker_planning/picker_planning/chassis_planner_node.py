@@ -82,6 +82,11 @@ class PlannerParams:
     look_back_m: float = field(default=0.0, metadata=param(
         "after picks at a stop, drive back this far and survey again (hidden fruit); 0 = never", range=(0.0, 5.0)))
     max_look_backs: int = field(default=1, metadata=param("look-backs per stop", range=(0, 10)))
+    reposition_max_m: float = field(default=0.30, metadata=param(
+        "a fruit out of the arm's reach from its stop gets a stop of its own at most this far along the aisle "
+        "(m), where the reach check passes; 0 = fail it as UNREACHABLE", range=(0.0, 1.0)))
+    reposition_margin_m: float = field(default=0.02, metadata=param(
+        "that stop is this much further into the reachable side (stop and estimate error, m)", range=(0.0, 0.1)))
     fixed_survey_spacing_m: float = field(default=0.75, metadata=param(
         "maximum travel between two surveys when the fixed camera is a source (m)", range=(0.05, 5.0)))
     survey_spacing_m: float = field(default=0.75, metadata=param(
@@ -209,6 +214,7 @@ class ChassisPlannerNode(Node):
                 max_observation_range_m=p.max_observation_range_m,
                 stereo_max_observation_range_m=p.stereo_max_observation_range_m or p.max_observation_range_m,
                 look_back_m=p.look_back_m, max_look_backs=p.max_look_backs,
+                reposition_max_m=p.reposition_max_m, reposition_margin_m=p.reposition_margin_m,
                 lateral_slack_m=p.lateral_slack_m, window_margin_m=p.window_margin_m,
                 lift_tolerance_m=p.lift_tolerance_m, lift_settle_s=p.lift_settle_s,
                 capture_while_lifting=p.capture_while_lifting,

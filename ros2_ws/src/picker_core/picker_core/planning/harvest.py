@@ -84,6 +84,12 @@ class HarvestConfig:
     # could not see fruit hidden behind the picked ones (0 = never). At most max_look_backs per stop.
     look_back_m: float = 0.0
     max_look_backs: int = 1
+    # A fruit the arm cannot reach from its stop (and that no later stop brings to the box's rear edge) gets
+    # one stop of its own, at most this far along the aisle, where the reach check passes and still passes
+    # reposition_margin_m short of it: low fruit close to the row are out of reach inside the box (elbow limit
+    # with a horizontal approach) but reachable from 0.24 m behind or ahead of the arm base. 0 = off.
+    reposition_max_m: float = 0.30
+    reposition_margin_m: float = 0.02
     max_observation_range_m: float = 2.2  # ignore detections farther ahead of the arm base (m)
     stereo_max_observation_range_m: float = 3.0  # the same for the stereo pair (see chassis_planner.yaml)
     lateral_slack_m: float = 0.03  # accept fruit this far outside the box's |y| range (estimate error)
@@ -167,6 +173,11 @@ class HarvestConfig:
                 f"window_margin_m {self.window_margin_m} must be >= 0 and leave a window")
         if not min(self.survey_spacing_m, self.fixed_survey_spacing_m) > self.stop_tolerance_m:
             raise PlanningConfigError("survey_spacing_m and fixed_survey_spacing_m must exceed stop_tolerance_m")
+        if not (math.isfinite(self.reposition_max_m) and 0.0 <= self.reposition_max_m <= 1.0
+                and math.isfinite(self.reposition_margin_m) and 0.0 <= self.reposition_margin_m <= 0.1):
+            raise PlanningConfigError(
+                f"reposition_max_m must be in [0, 1] and reposition_margin_m in [0, 0.1], got "
+                f"{self.reposition_max_m}, {self.reposition_margin_m}")
         if not (math.isfinite(self.look_back_m) and 0.0 <= self.look_back_m <= 5.0) or self.max_look_backs < 0:
             raise PlanningConfigError(
                 f"look_back_m must be in [0, 5] and max_look_backs >= 0, got {self.look_back_m}, {self.max_look_backs}")
@@ -277,6 +288,7 @@ class HarvestManager:
         self._emit_capture: tuple[str, ...] = ()
         self._picked_since_survey = False
         self._look_backs: dict[tuple[int, int], int] = {}  # (leg, stop s in cm) -> look-backs done
+        self._repositioned: set[str] = set()  # tracks given a stop of their own once (reposition_max_m)
         self._deferred: set[str] = set()  # tracks left once for a stop that puts them at the box's rear
         self._survey: _Survey | None = None
         self._past_surveys: list[_SurveyRecord] = []  # the last few, for arrays that come after the decision
@@ -558,6 +570,17 @@ class HarvestManager:
         self.phase = Phase.DRIVE
         self.message = f"driving to s={target_s:.3f} m on {leg.name}"
 
+    def _lift_survey(self) -> bool:
+        """Does a survey sweep the lift (a source's camera rides on it)?"""
+        return any(src in self.config.lift_sources for src in self.config.sources)
+
+    def _survey_heights(self) -> list[float]:
+        """The survey's lift heights in sweep order: from the end nearer the lift (less travel)."""
+        heights = sorted(self.config.survey_lifts)
+        if self._lift is not None and abs(self._lift - heights[-1]) < abs(self._lift - heights[0]):
+            heights.reverse()
+        return heights
+
     def _premove_target(self, leg: Leg, target_s: float, picks: list[str]) -> tuple[float, float] | None:
         """(lift m, waist rad) of the first pick's pre-position at the stop at `target_s` (None: unknown)."""
         if self._arm_pre_pose is None:
@@ -734,12 +757,8 @@ class HarvestManager:
 
     # ------------------------------------------------------------------ survey
     def _start_survey(self, t_s: float) -> None:
-        c = self.config
-        if any(src in c.lift_sources for src in c.sources):
-            heights = sorted(c.survey_lifts)
-            if self._lift is not None and abs(self._lift - heights[-1]) < abs(self._lift - heights[0]):
-                heights.reverse()  # sweep from the nearer end: less lift travel
-            hs: list[float | None] = list(heights)
+        if self._lift_survey():
+            hs: list[float | None] = list(self._survey_heights())
         else:
             hs = [None]
         self._survey = _Survey(hs, t_stage=t_s)
@@ -869,6 +888,17 @@ class HarvestManager:
                         self._deferred.add(fid)
                         self.message = f"{fid}: not reachable from this stop ({why}); left for the next one"
                         continue
+                    shift = None if fid in self._repositioned else self._reach_shift(p_base)
+                    if shift is not None:
+                        leg = self.current_leg
+                        assert leg is not None and self._pose is not None
+                        self._repositioned.add(fid)
+                        s_now = leg.line.project(self._pose.x, self._pose.y).s
+                        rest = [f for f in self._queue if f != fid]
+                        self._queue = []
+                        self._start_drive(t_s, s_now + shift, [fid, *rest])
+                        self.message = f"{fid}: not reachable from this stop ({why}); moving {shift:+.2f} m to pick it"
+                        return False
                     self.fruit_map.record_attempt(fid, False, f"UNREACHABLE: {why}", retryable=False)
                     self.failed_by_reason["UNREACHABLE"] = self.failed_by_reason.get("UNREACHABLE", 0) + 1
                     self.attempts_log.append((t_s, fid, "UNREACHABLE", f"not sent: {why}"))
@@ -886,6 +916,28 @@ class HarvestManager:
             return False
         self._decide(t_s)
         return True
+
+    def _reach_shift(self, p_base: NDArray[np.float64]) -> float | None:
+        """The smallest move along the aisle (m, + = forward) within reposition_max_m, inside the aisle, from
+        which the reach check passes for a target at `p_base` (base_link, m), and still passes
+        reposition_margin_m short of it (a stop or estimate error back toward where it failed); None if there is
+        none."""
+        c = self.config
+        leg = self.current_leg
+        if self._reach_check is None or c.reposition_max_m <= 0 or leg is None or self._pose is None:
+            return None
+        s_now = leg.line.project(self._pose.x, self._pose.y).s
+        step = 0.01
+        n = int(round(c.reposition_max_m / step))
+        for k in range(1, n + 1):  # bounded: 2 n candidate stops, nearest first
+            for shift in (k * step, -k * step):
+                if not 0.0 <= s_now + shift <= leg.line.length:
+                    continue
+                short = shift - math.copysign(c.reposition_margin_m, shift)
+                # Moving the robot by +d along its heading moves the target by -d in base_link x.
+                if all(self._reach_check(p_base - np.array([d, 0.0, 0.0])) is None for d in (shift, short)):
+                    return shift
+        return None
 
     # ------------------------------------------------------------------ status
     def _stop_pose(self) -> Pose2D | None:

@@ -3,12 +3,16 @@
 Every figure comes from the run's own report (scripts/evaluate.sh on the bag), i.e. from what the nodes did in
 the simulator; the perception in the loop works from rendered pixels only.
 Default: greenhouse_tomato (one aisle, both sides). `--lab-hanger` adds Shi's Table 5 rig, 5 arrangements.
+`--seeds N` harvests seeds SEED .. SEED+N-1 and pools them (fruit in the bin over ripe reachable fruit of all
+runs; sim seconds over fruit picked), with every run's figures under `per_seed`: one run is one sample, and a
+fruit more or less moves a 17-fruit aisle's success rate by 0.06.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 from typing import Any
@@ -16,7 +20,45 @@ from typing import Any
 from picker_tools.bench.common import ROOT, BenchError, parser, run
 
 KEYS = ("success_rate", "unripe_picked", "mean_cycle_s", "fruits_ripe_reachable", "picked",
-        "failed_by_reason", "driving_share")
+        "picked_ripe_reachable", "failed_by_reason", "driving_share")
+
+
+def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The figures of several seeded runs together: success = fruit in the bin / ripe reachable fruit over
+    all runs, mean_cycle_s = picked-weighted (sim s per fruit over all runs), counts summed, plus the spread
+    of the per-run success rates and cycle times (min, median, max)."""
+    if not runs:
+        raise BenchError("no runs to pool")
+    reach = sum(int(r.get("fruits_ripe_reachable") or 0) for r in runs)
+    in_bin = sum(int(r.get("picked_ripe_reachable") or 0) for r in runs)
+    picked = sum(int(r.get("picked") or 0) for r in runs)
+    cycle_s = sum(float(r["mean_cycle_s"]) * int(r.get("picked") or 0) for r in runs
+                  if r.get("mean_cycle_s") is not None)
+    reasons: dict[str, int] = {}
+    for r in runs:
+        for k, v in (r.get("failed_by_reason") or {}).items():
+            reasons[k] = reasons.get(k, 0) + int(v)
+
+    def spread(key: str) -> dict[str, float] | None:
+        vals = sorted(float(r[key]) for r in runs if r.get(key) is not None)
+        if not vals:
+            return None
+        return {"min": vals[0], "median": statistics.median(vals), "max": vals[-1]}
+
+    return {
+        "runs": len(runs),
+        "seeds": [r.get("seed") for r in runs],
+        "success_rate": in_bin / reach if reach else None,
+        "unripe_picked": sum(int(r.get("unripe_picked") or 0) for r in runs),
+        "mean_cycle_s": cycle_s / picked if picked else None,
+        "fruits_ripe_reachable": reach,
+        "picked_ripe_reachable": in_bin,
+        "picked": picked,
+        "failed_by_reason": reasons,
+        "success_rate_per_run": spread("success_rate"),
+        "mean_cycle_s_per_run": spread("mean_cycle_s"),
+        "completed": all(bool(r.get("completed")) for r in runs),
+    }
 
 
 def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]:  # noqa: ANN001
@@ -27,7 +69,7 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     print(f"bench harvest: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=args.timeout + 600)
     metrics_path = ROOT / "bags" / run_name / "report" / "metrics.json"
-    out: dict[str, Any] = {"run": run_name, "exit_code": proc.returncode}
+    out: dict[str, Any] = {"run": run_name, "seed": seed, "exit_code": proc.returncode}
     if not metrics_path.is_file():
         tail = (proc.stderr.strip().splitlines() or proc.stdout.strip().splitlines() or ["no output"])[-1]
         raise BenchError(f"{scenario} seed {seed}: no report ({tail})")
@@ -50,6 +92,8 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
 
 
 def _body(args) -> dict[str, Any]:  # noqa: ANN001
+    if not 1 <= args.seeds <= 100:
+        raise BenchError(f"--seeds must be in [1, 100], got {args.seeds}")
     extra = [] if args.aisles is None else ["--aisles", str(args.aisles)]
     if args.aisle_length is not None:
         extra += ["--aisle-length", str(args.aisle_length)]
@@ -61,7 +105,12 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
     if args.param:
         res["params"] = list(args.param)
     if not args.lab_hanger_only:
-        res.update(_harvest(args.scenario, args.seed, args, extra))
+        if args.seeds == 1:
+            res.update(_harvest(args.scenario, args.seed, args, extra))
+        else:
+            per_seed = [_harvest(args.scenario, args.seed + k, args, extra) for k in range(args.seeds)]
+            res.update(pooled(per_seed))
+            res["per_seed"] = per_seed
     if args.lab_hanger or args.lab_hanger_only:
         per = []
         for k in range(5):
@@ -83,6 +132,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="scenario parameter override, as harvest.sh --set (repeatable)")
     p.add_argument("--param", action="append", default=[], metavar="NODE:NAME=VALUE",
                    help="a node's ROS parameter, as harvest.sh --param (repeatable)")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="harvest seeds SEED .. SEED+N-1 and pool them (default 1: one run)")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
     p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")
