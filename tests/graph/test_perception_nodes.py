@@ -89,7 +89,8 @@ class StereoFeeder:
         }
         self.sec = 100
 
-    def publish(self, left=None, right=None, encoding: str = "rgb8", info: bool = True) -> int:  # noqa: ANN001
+    def publish(self, left=None, right=None, encoding: str = "rgb8", info: bool = True,  # noqa: ANN001
+                frame_prefix: str = "stereo") -> int:
         """Publish one pair (default: the rendered one) with a fresh stamp; returns the stamp's seconds."""
         from builtin_interfaces.msg import Time
         from picker_common.images import camera_info_from, numpy_to_image
@@ -98,19 +99,16 @@ class StereoFeeder:
         stamp = Time(sec=self.sec, nanosec=0)
         for side, img in (("left", left), ("right", right)):
             frame = self.r[side]
+            optical = f"{frame_prefix}_{side}_optical_frame"
             arr = frame.rgb if img is None else img
             if encoding == "bgr8":
                 arr = np.ascontiguousarray(arr[:, :, ::-1])
             if info:
-                self.pubs[(side, "camera_info")].publish(
-                    camera_info_from(frame.model, f"stereo_{side}_optical_frame", stamp)
-                )
+                self.pubs[(side, "camera_info")].publish(camera_info_from(frame.model, optical, stamp))
             if encoding == "mono8":
-                msg = numpy_to_image(
-                    np.ascontiguousarray(arr[:, :, 0]), "mono8", stamp, f"stereo_{side}_optical_frame"
-                )
+                msg = numpy_to_image(np.ascontiguousarray(arr[:, :, 0]), "mono8", stamp, optical)
             else:
-                msg = numpy_to_image(arr, encoding, stamp, f"stereo_{side}_optical_frame")
+                msg = numpy_to_image(arr, encoding, stamp, optical)
             self.pubs[(side, "image_raw")].publish(msg)
         return self.sec
 
@@ -225,6 +223,66 @@ def test_stereo_node_skips_bad_input(node, launch, rendered: dict) -> None:
     _pump(node, lambda: good.append(feeder.publish()), lambda: bool(got), 20.0, "output for a good pair")
     assert {m.header.stamp.sec for m in got} <= set(good)
     assert "Traceback" not in proc.output()
+
+
+def test_stereo_pair_whose_tf_lags_its_stamp_is_dropped_not_misplaced(node, launch, rendered: dict) -> None:
+    """The cameras ride on a moving lift: a pair whose /tf has not caught up with its stamp after tf_wait_s is
+    dropped (the latest transform would place a view taken while the lift moved where the lift was before:
+    phantom fruit 0.20 m below real ones in a loaded harvest); once /tf covers a stamp the pair is ranged."""
+    from builtin_interfaces.msg import Time
+    from picker_common import qos
+    from picker_common.tf import TfPublisher, stamped
+    from picker_interfaces.msg import FruitArray
+
+    got: list[FruitArray] = []
+    node.create_subscription(FruitArray, "global/stereo/fruits", got.append, qos.STATE)
+    tfp = TfPublisher(node)
+    now = node.get_clock().now().to_msg()
+    tfp.send_static([stamped("lag_lift", f"lag_{side}_optical_frame", rendered[f"base_T_{side}"], now)
+                     for side in ("left", "right")])
+    lift_z = 0.25  # base_link -> lag_lift: the fruit come out this much higher than in the rendered frame
+
+    def lift_samples(t_from: float, t_to: float) -> None:
+        n = int(round((t_to - t_from) / 0.05)) + 1
+        tfp.send([stamped("base_link", "lag_lift", np.block([[np.eye(3), np.array([[0.0], [0.0], [lift_z]])],
+                                                             [np.zeros((1, 3)), np.ones((1, 1))]]),
+                          Time(sec=int(t), nanosec=int(round((t % 1.0) * 1e9))))
+                  for t in np.linspace(t_from, t_to, n)])
+
+    proc = launch("picker_perception", "stereo_ripeness", "--params-file", str(CONFIG / "stereo_ripeness.yaml"),
+                  "-p", "tf_wait_s:=0.5")
+    feeder = StereoFeeder(node, rendered)
+    feeder.sec = 200
+    # /tf only up to 0.45 s before the pair's stamp, and nothing newer while it waits (a node that lags its
+    # /tf queue while the lift moves). The first pairs may go out before the node subscribed: a few tries.
+    lagging: list[int] = []
+    dropped = "stereo pair dropped: no /tf at its stamp"
+    for _ in range(8):
+        lift_samples(feeder.sec + 1 - 1.0, feeder.sec + 1 - 0.45)
+        lagging.append(feeder.publish(frame_prefix="lag"))
+        try:
+            wait_for(lambda: dropped in proc.output(), 3.0, node, "the node dropping a pair whose /tf lags")
+            break
+        except AssertionError:
+            continue
+    assert dropped in proc.output(), proc.output()[-2000:]
+    assert not [m for m in got if m.header.stamp.sec in lagging], "a pair was ranged with an older transform"
+    # /tf that covers the stamp: ranged, with the lift's offset.
+    covered: list[int] = []
+
+    def publish_covered() -> None:
+        lift_samples(feeder.sec + 1 - 0.5, feeder.sec + 1 + 0.2)
+        covered.append(feeder.publish(frame_prefix="lag"))
+
+    _pump(node, publish_covered, lambda: any(m.header.stamp.sec in covered for m in got), 30.0,
+          "a pair whose /tf covers its stamp")
+    msg = next(m for m in got if m.header.stamp.sec in covered)
+    assert len(msg.fruits) == 2
+    for p_true, _stage in rendered["truth"].values():
+        err = min(np.linalg.norm([f.position.x - p_true[0], f.position.y - p_true[1],
+                                  f.position.z - (p_true[2] + lift_z)]) for f in msg.fruits)
+        assert err < 0.005, err
+    assert proc.alive() and "Traceback" not in proc.output()
 
 
 def test_stereo_node_rejects_out_of_range_parameter(launch) -> None:

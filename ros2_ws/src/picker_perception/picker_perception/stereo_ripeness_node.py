@@ -33,7 +33,7 @@ from picker_core.stereo import (
     StereoResult,
     StereoRipenessRanger,
 )
-from picker_core.transforms import HistoryGapError, TransformError
+from picker_core.transforms import ExtrapolationError, HistoryGapError, TransformError
 from picker_interfaces.msg import FruitArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -48,6 +48,7 @@ from picker_perception.perception_common import (
 )
 
 THROTTLE_S = 5.0
+MAX_TF_WAITING = 6  # pairs held for their /tf (two surveys' views)
 
 
 @dataclass(frozen=True)
@@ -58,10 +59,11 @@ class StereoRipenessParams(SegmentationNodeParams):
     )
     max_pending: int = field(default=4, metadata=param("unpaired images kept per side", range=(1, 30)))
     tf_wait_s: float = field(
-        default=0.5,
-        metadata=param("how long a pair may wait for /tf at its stamp (wall s; tf2 message-filter style), "
-                       "then the latest transform is used",
-                       range=(0.0, 5.0)),
+        default=2.0,
+        metadata=param("how long a pair may wait for /tf at its stamp (wall s; tf2 message-filter style): then "
+                       "a pair whose /tf is still behind its stamp is dropped (the lift or the robot may have "
+                       "moved since the newest sample); one with a frame not yet known uses the latest transform",
+                       range=(0.0, 10.0)),
     )
     max_rate_hz: float = field(
         default=10.0, metadata=param("process at most this many pairs per second (Hz)", range=(0.1, 100.0))
@@ -145,7 +147,9 @@ class StereoRipenessNode(Node):
         self._ranger_key: tuple | None = None
         self._pending: dict[str, dict[int, Image]] = {"left": {}, "right": {}}
         self._last_processed = -np.inf
-        self._tf_wait: tuple[Image, Image, float] | None = None  # the newest pair waiting for its /tf
+        # Pairs waiting for their /tf (oldest first; a busy node drains its /tf queue one message per executor
+        # turn, so the newest sample can lag the stamp of a pair taken while the lift moved).
+        self._tf_wait: list[tuple[Image, Image, float]] = []
         self.create_timer(0.02, self._retry_tf_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.processing = ProcessingReport(self, "pair")
         self.pub = self.create_publisher(FruitArray, "global/stereo/fruits", qos.STATE)
@@ -220,9 +224,8 @@ class StereoRipenessNode(Node):
     # ---- processing --------------------------------------------------------------------------------
 
     def _retry_tf_wait(self) -> None:
-        if self._tf_wait is not None:
-            left, right, first = self._tf_wait
-            self._tf_wait = None
+        waiting, self._tf_wait = self._tf_wait, []
+        for left, right, first in waiting:  # in stamp order; those still without /tf queue up again
             self._process(left, right, first)
 
     def _wait_for_retry(self, left_msg: Image, right_msg: Image, first_try_s: float | None) -> bool:
@@ -230,7 +233,12 @@ class StereoRipenessNode(Node):
         first = time.monotonic() if first_try_s is None else first_try_s
         if time.monotonic() - first >= self.cfg.tf_wait_s:
             return False
-        self._tf_wait = (left_msg, right_msg, first)
+        if len(self._tf_wait) >= MAX_TF_WAITING:
+            dropped = self._tf_wait.pop(0)
+            self.get_logger().warning(
+                f"stereo pair at {_stamp_ns(dropped[0]) * 1e-9:.3f} s dropped: {MAX_TF_WAITING} pairs wait for /tf",
+                throttle_duration_sec=THROTTLE_S)
+        self._tf_wait.append((left_msg, right_msg, first))
         return True
 
     def _process(self, left_msg: Image, right_msg: Image, first_try_s: float | None = None) -> None:
@@ -254,10 +262,19 @@ class StereoRipenessNode(Node):
             # from after the robot or the lift moved on, so the pair is dropped rather than misplaced.
             log.warning(f"stereo pair dropped: {exc}", throttle_duration_sec=THROTTLE_S)
             return
+        except ExtrapolationError as exc:
+            if self._wait_for_retry(left_msg, right_msg, first_try_s):
+                return  # /tf of this stamp may still be on its way
+            # The latest transform is older than the pair: a view captured while the lift moved would be placed
+            # where the lift was then (greenhouse seed 1, 2026-12-17: 0.45 s behind, five phantom tracks 0.20 m
+            # below real fruit). Dropped, as for a gap.
+            log.warning(f"stereo pair dropped: no /tf at its stamp within {self.cfg.tf_wait_s:.1f} s ({exc})",
+                        throttle_duration_sec=THROTTLE_S)
+            return
         except (TransformError, LookupError) as exc:
             if self._wait_for_retry(left_msg, right_msg, first_try_s):
-                return  # /tf of this stamp (or the first of an edge) may still be on its way
-            try:  # exact while the robot stands still (survey captures); better than losing the pair
+                return  # the first /tf of an edge may still be on its way
+            try:  # a frame never seen at a stamp (e.g. only latched): the latest is all there is
                 base_T_left = self.tf.lookup(self.cfg.base_frame, left_msg.header.frame_id)
             except (TransformError, LookupError):
                 log.warning(f"no transform for the stereo pair: {exc}", throttle_duration_sec=THROTTLE_S)
