@@ -531,6 +531,7 @@ def test_fruit_unreachable_at_the_rear_edge_gets_a_stop_of_its_own(enabled: bool
     world.reach_x = 0.31  # the real arm reaches low fruit 0.24 m behind its base
     run(mgr, world, 400.0)
     assert mgr.phase == Phase.DONE
+    assert mgr.status()["repositions"] == (1 if enabled else 0)
     if enabled:
         assert fruits[0].picked and mgr.failed_by_reason == {}
         assert len(world.sent) == 1

@@ -243,6 +243,7 @@ class ChassisPlannerNode(Node):
             raise ParameterError(f"planner configuration: {exc}") from exc
         self._check_robot_limits(p)
         self._last_phase = self.manager.phase
+        self._repositions_logged = 0
         self._last_stop: Pose2D | None = None
         self._last_lift_sent: tuple[float, float | None] | None = None
         self._lift_now: float | None = None
@@ -398,6 +399,9 @@ class ChassisPlannerNode(Node):
         if cmd.stop_point != self._last_stop and cmd.stop_point is not None:
             self._publish_stop(cmd.stop_point)
         self._last_stop = cmd.stop_point
+        if self.manager.repositions != self._repositions_logged:  # a drive -> drive decision: log it too
+            self._repositions_logged = self.manager.repositions
+            self.get_logger().info(self.manager.message)
         if cmd.phase != self._last_phase:
             self.get_logger().info(f"{self._last_phase.value} -> {cmd.phase.value}: {self.manager.message}")
             self._last_phase = cmd.phase

@@ -304,6 +304,7 @@ class HarvestManager:
         self.message = "waiting for start"
         self.stops = 0
         self.surveys = 0
+        self.repositions = 0  # stops of their own for fruit out of reach from theirs (reposition_max_m)
         self.phase_time_s: dict[str, float] = {p.value: 0.0 for p in Phase}
         self.failed_by_reason: dict[str, int] = {}
         self.attempts_log: list[tuple[float, str, str, str]] = []  # (t, fruit, code, message)
@@ -893,6 +894,7 @@ class HarvestManager:
                         leg = self.current_leg
                         assert leg is not None and self._pose is not None
                         self._repositioned.add(fid)
+                        self.repositions += 1
                         s_now = leg.line.project(self._pose.x, self._pose.y).s
                         rest = [f for f in self._queue if f != fid]
                         self._queue = []
@@ -963,6 +965,7 @@ class HarvestManager:
             "queue": list(self._queue),
             "stops": self.stops,
             "surveys": self.surveys,
+            "repositions": self.repositions,
             "late_arrays": self.late_arrays,
             "arm_phase": self._arm_phase,
             "arm_wait_timeouts": self.arm_wait_timeouts,
