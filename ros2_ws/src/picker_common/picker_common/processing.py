@@ -2,8 +2,8 @@
 
 The node calls `add(ms)` once per frame; `report()` (called from its callbacks) logs the median every
 LOG_PERIOD_S and publishes a DiagnosticStatus `<node>: processing` with the run's frame count, median and
-p90 (ms, CPU time of the core call on this node's thread) every PUBLISH_PERIOD_S of wall time. Benchmarks
-and harvest_run read it from there.
+p90 (ms of wall time around the core call: on a loaded machine it includes waiting for a core) every
+PUBLISH_PERIOD_S of wall time. Benchmarks and harvest_run read it from there.
 """
 
 from __future__ import annotations
