@@ -304,7 +304,6 @@ class HarvestManager:
         self.message = "waiting for start"
         self.stops = 0
         self.surveys = 0
-        self.repositions = 0  # stops of their own for fruit out of reach from theirs (reposition_max_m)
         self.phase_time_s: dict[str, float] = {p.value: 0.0 for p in Phase}
         self.failed_by_reason: dict[str, int] = {}
         self.attempts_log: list[tuple[float, str, str, str]] = []  # (t, fruit, code, message)
@@ -315,6 +314,11 @@ class HarvestManager:
         if self._leg == -1:
             return self._start_leg
         return self.legs[self._leg] if 0 <= self._leg < len(self.legs) else None
+
+    @property
+    def repositions(self) -> int:
+        """Stops of their own given to fruit out of reach from theirs (reposition_max_m)."""
+        return len(self._repositioned)
 
     @property
     def aisle_s(self) -> float | None:
@@ -889,13 +893,10 @@ class HarvestManager:
                         self._deferred.add(fid)
                         self.message = f"{fid}: not reachable from this stop ({why}); left for the next one"
                         continue
-                    shift = None if fid in self._repositioned else self._reach_shift(p_base)
-                    if shift is not None:
-                        leg = self.current_leg
-                        assert leg is not None and self._pose is not None
+                    s_now = self.aisle_s
+                    shift = None if fid in self._repositioned or s_now is None else self._reach_shift(p_base, s_now)
+                    if shift is not None and s_now is not None:
                         self._repositioned.add(fid)
-                        self.repositions += 1
-                        s_now = leg.line.project(self._pose.x, self._pose.y).s
                         rest = [f for f in self._queue if f != fid]
                         self._queue = []
                         self._start_drive(t_s, s_now + shift, [fid, *rest])
@@ -919,26 +920,32 @@ class HarvestManager:
         self._decide(t_s)
         return True
 
-    def _reach_shift(self, p_base: NDArray[np.float64]) -> float | None:
-        """The smallest move along the aisle (m, + = forward) within reposition_max_m, inside the aisle, from
-        which the reach check passes for a target at `p_base` (base_link, m), and still passes
+    def _reach_shift(self, p_base: NDArray[np.float64], s_now: float) -> float | None:
+        """The smallest move along the aisle (m, + = forward) from `s_now` within reposition_max_m, inside the
+        aisle, from which the reach check passes for a target at `p_base` (base_link, m), and still passes
         reposition_margin_m short of it (a stop or estimate error back toward where it failed); None if there is
         none."""
         c = self.config
         leg = self.current_leg
-        if self._reach_check is None or c.reposition_max_m <= 0 or leg is None or self._pose is None:
+        if self._reach_check is None or c.reposition_max_m <= 0 or leg is None:
             return None
-        s_now = leg.line.project(self._pose.x, self._pose.y).s
+        check = self._reach_check
         step = 0.01
-        n = int(round(c.reposition_max_m / step))
-        for k in range(1, n + 1):  # bounded: 2 n candidate stops, nearest first
-            for shift in (k * step, -k * step):
-                if not 0.0 <= s_now + shift <= leg.line.length:
-                    continue
-                short = shift - math.copysign(c.reposition_margin_m, shift)
+        reachable: dict[int, bool] = {}  # per move in steps: each candidate is also the "short" of a later one
+
+        def ok(k: int) -> bool:
+            if k not in reachable:
                 # Moving the robot by +d along its heading moves the target by -d in base_link x.
-                if all(self._reach_check(p_base - np.array([d, 0.0, 0.0])) is None for d in (shift, short)):
-                    return shift
+                reachable[k] = check(p_base - np.array([k * step, 0.0, 0.0])) is None
+            return reachable[k]
+
+        margin = int(round(c.reposition_margin_m / step))
+        for k in range(1, int(round(c.reposition_max_m / step)) + 1):  # bounded: nearest first, both ways
+            for sign in (1, -1):
+                if not 0.0 <= s_now + sign * k * step <= leg.line.length:
+                    continue
+                if ok(sign * k) and ok(sign * max(k - margin, 0)):
+                    return sign * k * step
         return None
 
     # ------------------------------------------------------------------ status
