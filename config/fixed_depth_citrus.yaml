@@ -19,3 +19,9 @@
     band_hue_hi: [22, 56]
     band_sat_min: [170, 100]
     band_val_min: [40, 60]
+    # Cluster splitting (picker_core.segmentation): a fruit's disc may lie under a green fruit or off the
+    # image, and a blob with one fruit found takes that fruit's outline: the size-prior depth needs the whole
+    # outline (citrus bags of 2026-12-17: fixed-camera estimates within 5 cm of a fruit 0.58-0.70 -> 0.66-0.76).
+    split_hidden_other_groups: true
+    split_max_radius_frac: 1.05
+    split_single_outline: true

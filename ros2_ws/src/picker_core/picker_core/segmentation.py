@@ -162,6 +162,18 @@ class SegmentationParams:
     split_min_cover: float = 0.85  # the fruit found must cover this fraction of the blob's pixels
     split_min_separation: float = 0.7  # least centre distance of two fruit / the larger radius
     split_min_radius_px: float = 6.0
+    # A fruit's disc may run under pixels of another colour group (a green fruit in front of a ripe one) or
+    # off the image: those disc samples count as possibly hidden, not as outside the blob. Without this the
+    # true outline of a fruit partly behind a green one is rejected and RANSAC splits it into smaller circles.
+    split_hidden_other_groups: bool = True
+    # Largest fruit radius tried: this x the radius of the blob's least enclosing circle (a fruit half hidden
+    # is larger than a disc of the blob's visible area, which was the bound before).
+    split_max_radius_frac: float = 1.05
+    # A suspicious blob in which splitting finds exactly one fruit takes that fruit's outline (RANSAC circle
+    # refined on its inliers) instead of the single-ellipse fit that was judged implausible. On for the
+    # fixed camera, whose depth comes from the outline's size (citrus bags: estimates within 5 cm of a fruit
+    # 0.60-0.70 -> 0.66-0.76); off for the stereo pair, where it lost 4 of 29 fruit on greenhouse seed 0.
+    split_single_outline: bool = False
     split_max_radius_ratio: float = 1.8  # radius of every further fruit within this factor of the first's
     # Where fruit outlines overlap the pixels go to the first found (the least occluded), unless a later one
     # is larger by this area factor (then it is taken to be nearer: fruit of one size).
@@ -185,6 +197,8 @@ class SegmentationParams:
             raise SegmentationError("need 0 <= red_hue_end < green_hue < red_hue_start <= 180")
         if self.max_blobs < 1:
             raise SegmentationError("max_blobs must be >= 1")
+        if not 0.0 <= self.split_max_radius_frac <= 3.0:
+            raise SegmentationError(f"split_max_radius_frac must be in [0, 3], got {self.split_max_radius_frac}")
         if self.split_max_fruit < 1 or self.split_samples < 1 or self.split_max_radius_ratio < 1.0:
             raise SegmentationError("need split_max_fruit >= 1, split_samples >= 1, split_max_radius_ratio >= 1")
         if self.detect_scale < 1 or (self.detect_scale > 1 and self.raw_edge_margin_px <= 0):
@@ -590,6 +604,12 @@ def _describe_blobs(
         roi_hsv = hsv[y0:y1, x0:x1]
         roi_masks = [bm[y0:y1, x0:x1] for bm in band_masks]
         shape = comp
+    hidden: NDArray[np.bool_] | None = None
+    others = [b for b in params.bands if b not in bands]
+    if params.split_clusters and params.split_hidden_other_groups and others:
+        hidden = np.zeros(comp.shape, dtype=bool)
+        for band in others:
+            hidden |= band.mask(roi_hsv) > 0
     contours, _ = cv2.findContours(shape, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out: list[Blob] = []
     # Several full-resolution parts (a stem splits what the low-resolution mask joined): one blob each.
@@ -605,6 +625,7 @@ def _describe_blobs(
             lut,
             params,
             shape_hw,
+            hidden,
         )
         out.extend(b)
     return out
@@ -644,6 +665,7 @@ def _describe_part(
     lut: NDArray[np.float64],
     params: SegmentationParams,
     shape_hw: tuple[int, int],
+    hidden: NDArray[np.bool_] | None = None,
 ) -> list[Blob]:
     """The fruit blob of one outer contour: none (gated), one, or one per fruit of a split cluster."""
     height, width = shape_hw
@@ -671,11 +693,15 @@ def _describe_part(
         edges = all_edges
         ell = _fit_ellipse(edges, params.min_fit_points)
     if params.split_clusters and _suspicious_fit(ell, edges, n_selected, solidity, params) and _thick(filled, params):
-        circles = split_circles(drop_chord_edges(all_edges, radius_px, params), inside, (x0, y0), params)
+        circles = split_circles(
+            drop_chord_edges(all_edges, radius_px, params), inside, (x0, y0), params, hidden, shape_hw
+        )
         if len(circles) > 1:
             return _cluster_blobs(
                 circles, all_edges, inside, origin, bands, roi_hsv, roi_masks, raw_rgb, lut, params, shape_hw
             )
+        if len(circles) == 1 and params.split_single_outline:
+            ell, edges = circles[0]  # one fruit, whose outline passed the fruit tests the ellipse fit failed
     visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
     contrast = edge_contrast(raw_rgb, edges)
     if stage == UNRIPE:
@@ -840,6 +866,12 @@ def _on_mask(points: NDArray[np.float64], inside: NDArray[np.bool_], origin: tup
     return hit
 
 
+def _off_image(points: NDArray[np.float64], image_hw: tuple[int, int]) -> NDArray[np.bool_]:
+    """Whether each image point (u, v) lies outside an image of (height, width) pixels."""
+    u, v = np.rint(points[:, 0]), np.rint(points[:, 1])
+    return np.asarray((u < 0) | (v < 0) | (u >= image_hw[1]) | (v >= image_hw[0]), dtype=bool)
+
+
 def _fit_shaped(points: NDArray[np.float64], shape: Ellipse) -> Ellipse | None:
     """Least-squares ellipse with the axis ratio and angle of `shape` (a circle fit in its normalised frame)."""
     ca, sa = np.cos(shape.angle_rad), np.sin(shape.angle_rad)
@@ -902,6 +934,8 @@ def _ransac_fruit(
     points: NDArray[np.float64],
     inside: NDArray[np.bool_],
     origin: tuple[int, int],
+    hidden: NDArray[np.bool_] | None,
+    image_hw: tuple[int, int] | None,
     taken: list[Ellipse],
     r_lo: float,
     r_hi: float,
@@ -909,7 +943,9 @@ def _ransac_fruit(
     params: SegmentationParams,
 ) -> tuple[Ellipse, NDArray[np.bool_]] | None:
     """Best fruit outline (ellipse, inlier mask over points) among RANSAC circles that pass the fruit
-    tests (radius, arc, inlier density, disc inside the blob and not mostly inside `taken` fruit)."""
+    tests (radius, arc, inlier density, disc inside the blob and not mostly inside `taken` fruit). Disc
+    samples on `hidden` (ROI mask: another group's fruit) or off the image (image_hw) may be hidden: they
+    count towards the inside fraction."""
     n = len(points)
     if n < max(params.min_fit_points, 3):
         return None
@@ -951,8 +987,13 @@ def _ransac_fruit(
         for t in taken:
             free &= ellipse_inset_px(t, samples) < 0.0
         on = _on_mask(samples, inside, origin)
+        if hidden is not None:
+            on = on | _on_mask(samples, hidden, origin)
+        if image_hw is not None:
+            on = on | _off_image(samples, image_hw)
         min_inside = params.split_min_inside if taken else params.split_min_inside_first
-        if on.mean() < min_inside or (on & free).mean() < params.split_min_own:
+        own = _on_mask(samples, inside, origin) & free
+        if on.mean() < min_inside or own.mean() < params.split_min_own:
             continue
         return ell, inl
     return None
@@ -963,23 +1004,34 @@ def split_circles(
     inside: NDArray[np.bool_],
     origin: tuple[int, int],
     params: SegmentationParams,
+    hidden: NDArray[np.bool_] | None = None,
+    image_hw: tuple[int, int] | None = None,
 ) -> list[tuple[Ellipse, NDArray[np.float64]]]:
     """Fruit outlines (near-circular ellipse, inlier outline points) of a cluster blob, least occluded first.
 
     `outline` are the blob's crack points (image px), `inside` its filled mask in the ROI at `origin`.
     Each found fruit's inliers and the outline inside it are removed before the next fit; at most
     params.split_max_fruit fruit. The result is empty unless the fruit found cover split_min_cover of the
-    blob. Deterministic (RNG seeded with params.split_seed).
+    blob. Deterministic (RNG seeded with params.split_seed). `hidden` (ROI mask, pixels of another colour
+    group) and `image_hw` (the image size) mark where a fruit's disc may be hidden (see _ransac_fruit).
     """
     rng = np.random.default_rng(params.split_seed)
     area = int(inside.sum())
-    r_lo, r_hi = params.split_min_radius_px, 1.05 * float(np.sqrt(area / np.pi))
+    vv, uu = np.nonzero(inside)
+    if params.split_max_radius_frac > 0 and len(vv) >= 3:
+        _, r_enc = cv2.minEnclosingCircle(np.stack([uu, vv], axis=1).astype(np.float32))
+        r_hi = params.split_max_radius_frac * max(float(r_enc) + 0.5, float(np.sqrt(area / np.pi)))
+    else:
+        r_hi = 1.05 * float(np.sqrt(area / np.pi))
+    r_lo = params.split_min_radius_px
+    if not params.split_hidden_other_groups:
+        hidden, image_hw = None, None
     out: list[tuple[Ellipse, NDArray[np.float64]]] = []
     pts = outline
     for _ in range(params.split_max_fruit):
         if len(pts) < params.split_min_density * 8.0 * r_lo * params.split_min_arc_deg / 360.0:
             break  # too little outline left for another fruit's arc
-        found = _ransac_fruit(pts, inside, origin, [e for e, _ in out], r_lo, r_hi, rng, params)
+        found = _ransac_fruit(pts, inside, origin, hidden, image_hw, [e for e, _ in out], r_lo, r_hi, rng, params)
         if found is None:
             break
         ell, inl = found
@@ -991,7 +1043,6 @@ def split_circles(
         pts = pts[~inl & (ellipse_inset_px(ell, pts) < -params.split_inlier_px)]
     if len(out) < 2:
         return out
-    vv, uu = np.nonzero(inside)
     pix = np.stack([uu + origin[0], vv + origin[1]], axis=1).astype(float)
     covered = np.zeros(len(pix), dtype=bool)
     for ell, _ in out:

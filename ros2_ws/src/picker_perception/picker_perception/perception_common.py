@@ -44,6 +44,22 @@ class SegmentationNodeParams:
     band_val_min: list[int] = field(
         default_factory=lambda: [30, 40, 60], metadata=param("least value (brightness) of each band (0..255)")
     )
+    split_hidden_other_groups: bool = field(
+        default=True,
+        metadata=param("cluster splitting: a fruit's disc may lie under another colour group or off the image"),
+    )
+    split_single_outline: bool = field(
+        default=False,
+        metadata=param("cluster splitting: a blob in which one fruit is found takes that fruit's outline"),
+    )
+    split_max_radius_frac: float = field(
+        default=1.05,
+        metadata=param(
+            "cluster splitting: largest fruit radius / the blob's enclosing-circle radius (0 = the old "
+            "visible-area bound)",
+            range=(0.0, 3.0),
+        ),
+    )
 
 
 def segmentation_params(cfg: SegmentationNodeParams) -> SegmentationParams:
@@ -77,6 +93,9 @@ def segmentation_params(cfg: SegmentationNodeParams) -> SegmentationParams:
             close_px=cfg.close_px,
             min_area_px=cfg.min_area_px,
             max_blobs=cfg.max_blobs,
+            split_hidden_other_groups=cfg.split_hidden_other_groups,
+            split_max_radius_frac=cfg.split_max_radius_frac,
+            split_single_outline=cfg.split_single_outline,
         )
     except SegmentationError as exc:
         name = "median_ksize" if "median" in str(exc) else "band_*"
