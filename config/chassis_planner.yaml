@@ -36,9 +36,12 @@
     # Detections farther ahead of the arm base are ignored. Stereo: in the greenhouse runs of 2026-12-17 (seeds
     # 0/1) every detection up to 3.2 m ahead matched a fruit within 5 cm with the right stage (median error
     # 0.2-0.8 cm), and fruit hidden from the 1.05-1.8 m band were seen only from 2.3-2.4 m; beyond 3.4 m
-    # errors grow to 1.5-3 cm and some detections match nothing. The fixed camera's size-prior depth is kept
-    # at 2.2 m.
-    max_observation_range_m: 2.2
+    # errors grow to 1.5-3 cm and some detections match nothing. The fixed camera (0.3 m ahead, 0.95 m up,
+    # +-17 deg vertically) takes in low citrus fruit (0.6-0.7 m) only from 2.1 m ahead, so at 2.2 m they were
+    # seen in a 0.1 m band and mostly missed. Citrus seeds 0-2 (2026-12-17 late): 2.2 m 35/51 (11 never
+    # detected), 2.6 m 40/51 (5); its detections match a fruit within 10 cm 0.83-0.87 up to 2.2 m, 0.61-0.65
+    # at 2.2-2.6 m (far tracks get one attempt, far_range_m).
+    max_observation_range_m: 2.6
     stereo_max_observation_range_m: 3.0
     window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
     # Accept fruit this far beyond the box's |y| range (estimate noise, and the arm reaches 0.57 m; the

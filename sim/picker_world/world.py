@@ -179,11 +179,13 @@ FREEZE_HYSTERESIS_M = 0.2
 FINE_SPHEROID = (14, 24)  # (latitude, longitude) segments
 COARSE_SPHEROID = (8, 12)
 FREEZE_PERIOD_STEPS = 24
-# Crate exchange: the bin holds one layer of fruit (~15 of 6-8 cm in 0.24 x 0.40 m; a second layer bruises
-# and rolls over the walls). Once BIN_CAPACITY_FRUIT fruit rest in it, they are unloaded into a crate at
-# once (event fruit_unloaded, state stays IN_BIN, the body leaves the simulation). No time is charged for
-# the exchange.
-BIN_CAPACITY_FRUIT = 15
+# Crate exchange: once BIN_CAPACITY_FRUIT fruit rest in the bin they are unloaded into a crate at once
+# (event fruit_unloaded, state stays IN_BIN, the body leaves the simulation). No time is charged for the
+# exchange. 12: the arm releases a fruit over one of six slots on its own side of the 0.24 x 0.40 x 0.15 m
+# bin (the waist cannot reach across), two layers of 7.5 cm oranges deep; a row on one side only (citrus)
+# fills one half: with 15, in 9 citrus runs (2026-12-17) 7 fruit came to rest on the pile above the walls
+# (z 0.45-0.48 m, counted as dropped), 6 of them at the 11th-16th release.
+BIN_CAPACITY_FRUIT = 12
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 

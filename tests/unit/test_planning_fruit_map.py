@@ -114,7 +114,11 @@ def test_a_fruit_seen_only_from_far_gets_one_attempt_or_needs_two_views() -> Non
     m.ingest(1.0, [ob(2.01, rng=2.7)])
     assert m.pickable(m[far])
     fixed = m.ingest(2.0, [ob(4.0, rng=2.4, source="fixed")]).created[0]
-    assert m.pickable(m[fixed])  # the fixed camera's single views count (one per survey)
+    assert not m.pickable(m[fixed])  # the rule holds for every source
+    m = FruitMap()  # the fixed camera too: one far view (one per survey) is enough, for one attempt
+    fixed = m.ingest(2.0, [ob(4.0, rng=2.4, source="fixed")]).created[0]
+    assert m.pickable(m[fixed])
+    assert m.record_attempt(fixed, False, "LOST_TARGET: nothing there") == TrackStatus.FAILED
 
 
 def test_fixed_camera_tracks_are_not_merged() -> None:

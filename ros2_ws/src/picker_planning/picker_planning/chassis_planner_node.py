@@ -91,7 +91,7 @@ class PlannerParams:
         "maximum travel between two surveys when the fixed camera is a source (m)", range=(0.05, 5.0)))
     survey_spacing_m: float = field(default=0.75, metadata=param(
         "maximum travel between two surveys (m)", range=(0.05, 5.0)))
-    max_observation_range_m: float = field(default=2.2, metadata=param(
+    max_observation_range_m: float = field(default=2.6, metadata=param(
         "ignore detections farther ahead of the arm base (m); the fixed camera's, and the stereo's when "
         "stereo_max_observation_range_m is 0", range=(0.3, 10.0)))
     stereo_max_observation_range_m: float = field(default=3.0, metadata=param(

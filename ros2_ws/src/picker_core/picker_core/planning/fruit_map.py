@@ -47,11 +47,11 @@ class FusionConfig:
     # 2-3 cm in a canopy (citrus), enough for two real neighbours to look like duplicates.
     merge_sources: tuple[str, ...] = ("stereo",)
     # A track seen only from farther than far_range_m ahead of the arm base (along the robot's x: the
-    # 3-D range would count a high fruit's height as distance), by merge_sources only, needs
-    # far_min_observations views before it is sent and gets at most far_max_attempts: a single far stereo
-    # detection can be a phantom (a mismatched pair in a dense canopy), and a real fruit hidden from nearer
-    # views (greenhouse seed 0: one per run) is lost if never tried. The fixed camera surveys once per stop and
-    # stops at 2.2 m ahead.
+    # 3-D range would count a high fruit's height as distance), by any source, needs far_min_observations
+    # views before it is sent and gets at most far_max_attempts: a single far detection can be a phantom (a
+    # mismatched stereo pair in a dense canopy; a fixed-camera fruit ranged too far from a partly hidden
+    # outline), and a real fruit hidden from nearer views (greenhouse seed 0: one per run; low citrus fruit,
+    # which the fixed camera's view takes in only from 2.1 m ahead) is lost if never tried.
     far_range_m: float = 2.2
     far_min_observations: int = 1
     far_max_attempts: int = 1
@@ -298,7 +298,7 @@ class FruitMap:
     def _limits(self, tr: Track) -> tuple[bool, int, int]:
         """(seen only from far, views needed, attempts allowed) for `tr`."""
         c = self.config
-        far = tr.min_ahead_m > c.far_range_m and tr.sources <= set(c.merge_sources)  # stereo-only, from far
+        far = tr.min_ahead_m > c.far_range_m
         if far:
             return True, max(c.min_observations, c.far_min_observations), min(c.max_attempts, c.far_max_attempts)
         return False, c.min_observations, c.max_attempts

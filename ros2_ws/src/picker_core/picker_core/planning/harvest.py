@@ -90,7 +90,7 @@ class HarvestConfig:
     # with a horizontal approach) but reachable from 0.24 m behind or ahead of the arm base. 0 = off.
     reposition_max_m: float = 0.30
     reposition_margin_m: float = 0.02
-    max_observation_range_m: float = 2.2  # ignore detections farther ahead of the arm base (m)
+    max_observation_range_m: float = 2.6  # ignore detections farther ahead of the arm base (m)
     stereo_max_observation_range_m: float = 3.0  # the same for the stereo pair (see chassis_planner.yaml)
     lateral_slack_m: float = 0.03  # accept fruit this far outside the box's |y| range (estimate error)
     # Plan windows on the pick box shrunk by this much in x at both ends, so that a fruit that Shi's rule
