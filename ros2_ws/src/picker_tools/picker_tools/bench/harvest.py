@@ -57,6 +57,7 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "failed_by_reason": reasons,
         "success_rate_per_run": spread("success_rate"),
         "mean_cycle_s_per_run": spread("mean_cycle_s"),
+        "rtf": spread("rtf"),
         "completed": all(bool(r.get("completed")) for r in runs),
     }
 
