@@ -144,7 +144,13 @@ def _block(results: dict[str, Any], errors: dict[str, str], how: str, seeds: str
     md += ["| " + " | ".join(c.replace("|", "/") for c in r) + " |" for r in rows[1:]]
     walls = [f"{k} {results[k]['bench_wall_s']:.0f} s" for k in results if "bench_wall_s" in results[k]]
     md += ["", "Full JSON of each benchmark: `results/KEY/MODULE.json` (plots beside it)."
-           + (f" Wall time per benchmark: {', '.join(walls)}." if walls else "")]
+           + (f" Wall time per benchmark: {', '.join(walls)}." if walls else ""),
+           "- servo figures come from the in-process loop (rendered hand-camera pixels -> the nodes' pure "
+           "controllers -> simulated joints), not from the ROS graph;",
+           "- harvests run the whole graph (every node its own process, the recorder on) paced at real time, "
+           "perception from pixels; each figure comes from the runs' own bags (`scripts/evaluate.sh`);",
+           "- one harvest batch is one sample: batches of the same code differ by a few fruit (the notes below "
+           "the table give the batches measured)."]
     if errors:
         md += ["", "Failed or missing benchmarks: " + "; ".join(f"{k}: {v}" for k, v in errors.items())]
     return "\n".join(md)
