@@ -5,23 +5,23 @@ rosbag2_bagfile_information:
     complete: 'true'
     recorder: picker_tools
   duration:
-    nanoseconds: 7683311797
+    nanoseconds: 8750590845
   files:
   - duration:
-      nanoseconds: 7683311797
-    message_count: 1137
+      nanoseconds: 8750590845
+    message_count: 1342
     path: stereo_small.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797230732856718011
-  message_count: 1137
+      nanoseconds_since_epoch: 1797553594331135615
+  message_count: 1342
   relative_file_paths:
   - stereo_small.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797230732856718011
+    nanoseconds_since_epoch: 1797553594331135615
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 7
+  - message_count: 9
     topic_metadata:
       name: /global/stereo/fruits
       offered_qos_profiles:
@@ -44,7 +44,7 @@ rosbag2_bagfile_information:
       type: picker_interfaces/msg/FruitArray
       type_description_hash: 
         RIHS01_be9e14bf8a63d97f3d879e384126c2d5b6cd09f9d9f9370017fba43750695768
-  - message_count: 775
+  - message_count: 882
     topic_metadata:
       name: /clock
       offered_qos_profiles:
@@ -159,7 +159,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Image
       type_description_hash: 
         RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-  - message_count: 322
+  - message_count: 418
     topic_metadata:
       name: /tf
       offered_qos_profiles:
