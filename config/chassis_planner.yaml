@@ -46,7 +46,9 @@
     window_margin_m: 0.02         # plan on the pick box shrunk by 2 cm at both x ends
     # Accept fruit this far beyond the box's |y| range (estimate noise, and the arm reaches 0.57 m; the
     # evaluator counts fruit up to 0.55 m as reachable): citrus fruit sit at 0.46-0.54 m. The reach check decides.
-    lateral_slack_m: 0.06
+    # 0.07 (to the arm's reach): at 0.06 citrus seed 1 skipped orange_041, estimated at 0.56 m, in every batch;
+    # at 0.07 it was picked (seeds 0-2, 2026-12-18: 13/15, 15/16, 16/20 = 0.863; at 0.06 0.863 and 0.784).
+    lateral_slack_m: 0.07
     lift_tolerance_m: 0.01
     lift_settle_s: 0.1            # the lift stops without oscillation (kinematic in the simulator)
     # The middle survey view is captured as the lift passes it (the simulator renders at the request's tick and
