@@ -604,12 +604,6 @@ def _describe_blobs(
         roi_hsv = hsv[y0:y1, x0:x1]
         roi_masks = [bm[y0:y1, x0:x1] for bm in band_masks]
         shape = comp
-    hidden: NDArray[np.bool_] | None = None
-    others = [b for b in params.bands if b not in bands]
-    if params.split_clusters and params.split_hidden_other_groups and others:
-        hidden = np.zeros(comp.shape, dtype=bool)
-        for band in others:
-            hidden |= band.mask(roi_hsv) > 0
     contours, _ = cv2.findContours(shape, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out: list[Blob] = []
     # Several full-resolution parts (a stem splits what the low-resolution mask joined): one blob each.
@@ -625,7 +619,6 @@ def _describe_blobs(
             lut,
             params,
             shape_hw,
-            hidden,
         )
         out.extend(b)
     return out
@@ -665,7 +658,6 @@ def _describe_part(
     lut: NDArray[np.float64],
     params: SegmentationParams,
     shape_hw: tuple[int, int],
-    hidden: NDArray[np.bool_] | None = None,
 ) -> list[Blob]:
     """The fruit blob of one outer contour: none (gated), one, or one per fruit of a split cluster."""
     height, width = shape_hw
@@ -693,8 +685,11 @@ def _describe_part(
         edges = all_edges
         ell = _fit_ellipse(edges, params.min_fit_points)
     if params.split_clusters and _suspicious_fit(ell, edges, n_selected, solidity, params) and _thick(filled, params):
+        hidden, image_hw = None, None
+        if params.split_hidden_other_groups:
+            hidden, image_hw = _other_groups_mask(roi_hsv, bands, params), shape_hw
         circles = split_circles(
-            drop_chord_edges(all_edges, radius_px, params), inside, (x0, y0), params, hidden, shape_hw
+            drop_chord_edges(all_edges, radius_px, params), inside, (x0, y0), params, hidden, image_hw
         )
         if len(circles) > 1:
             return _cluster_blobs(
@@ -866,6 +861,19 @@ def _on_mask(points: NDArray[np.float64], inside: NDArray[np.bool_], origin: tup
     return hit
 
 
+def _other_groups_mask(
+    roi_hsv: NDArray[np.uint8], bands: tuple[HueBand, ...], params: SegmentationParams
+) -> NDArray[np.bool_] | None:
+    """Pixels of the ROI in a colour band of another group than `bands` (None if there is none)."""
+    others = [b for b in params.bands if b not in bands]
+    if not others:
+        return None
+    mask = np.zeros(roi_hsv.shape[:2], dtype=bool)
+    for band in others:
+        mask |= band.mask(roi_hsv) > 0
+    return mask
+
+
 def _off_image(points: NDArray[np.float64], image_hw: tuple[int, int]) -> NDArray[np.bool_]:
     """Whether each image point (u, v) lies outside an image of (height, width) pixels."""
     u, v = np.rint(points[:, 0]), np.rint(points[:, 1])
@@ -986,14 +994,14 @@ def _ransac_fruit(
         free = np.ones(len(samples), dtype=bool)
         for t in taken:
             free &= ellipse_inset_px(t, samples) < 0.0
-        on = _on_mask(samples, inside, origin)
+        in_blob = _on_mask(samples, inside, origin)
+        on = in_blob
         if hidden is not None:
             on = on | _on_mask(samples, hidden, origin)
         if image_hw is not None:
             on = on | _off_image(samples, image_hw)
         min_inside = params.split_min_inside if taken else params.split_min_inside_first
-        own = _on_mask(samples, inside, origin) & free
-        if on.mean() < min_inside or own.mean() < params.split_min_own:
+        if on.mean() < min_inside or (in_blob & free).mean() < params.split_min_own:
             continue
         return ell, inl
     return None
@@ -1013,7 +1021,8 @@ def split_circles(
     Each found fruit's inliers and the outline inside it are removed before the next fit; at most
     params.split_max_fruit fruit. The result is empty unless the fruit found cover split_min_cover of the
     blob. Deterministic (RNG seeded with params.split_seed). `hidden` (ROI mask, pixels of another colour
-    group) and `image_hw` (the image size) mark where a fruit's disc may be hidden (see _ransac_fruit).
+    group) and `image_hw` (the image size), if given, mark where a fruit's disc may be hidden (see
+    _ransac_fruit); the caller passes them when params.split_hidden_other_groups is set.
     """
     rng = np.random.default_rng(params.split_seed)
     area = int(inside.sum())
@@ -1024,8 +1033,6 @@ def split_circles(
     else:
         r_hi = 1.05 * float(np.sqrt(area / np.pi))
     r_lo = params.split_min_radius_px
-    if not params.split_hidden_other_groups:
-        hidden, image_hw = None, None
     out: list[tuple[Ellipse, NDArray[np.float64]]] = []
     pts = outline
     for _ in range(params.split_max_fruit):
