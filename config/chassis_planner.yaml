@@ -54,6 +54,15 @@
     # The middle survey view is captured as the lift passes it (the simulator renders at the request's tick and
     # perception looks /tf up at the image stamp). A real camera that blurs or is not synchronised: false.
     capture_while_lifting: true
+    # Survey while driving: a due survey (or one due within moving_survey_lead_m) is taken on the next drive,
+    # the lift sweeping the survey heights and each view captured as the lift passes it, the chassis moving;
+    # perception ranges each frame with /tf at its stamp and the planner places its array with the odom pose at
+    # that stamp. Greenhouse seeds 0-2 (2026-12-18, with the arm's trajectories at full speed): 8.75 s per
+    # fruit, 0.966, against 9.48 s, 0.966 with every survey at rest (surveys 33 s per run -> 4 s, one at the
+    # aisle start; the chassis stands 8-10 s per run waiting for sweeps to end, as the lift moves only once the
+    # arm has stowed). A camera that blurs or is not synchronised with /tf and odom: false.
+    survey_while_driving: true
+    moving_survey_lead_m: 0.2
     lift_timeout_s: 6.0
     survey_timeout_s: 4.0
     # Decide as soon as a survey's last view is captured (the cameras render on request); its arrays are fused

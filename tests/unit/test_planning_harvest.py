@@ -149,6 +149,7 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
     t_survey: float | None = None
     odom_silent_cmds: list[tuple[float, float]] = []
     captures: list[tuple[float, float]] = []  # (t, lift) of every capture request
+    capture_speeds: list[float] = []  # the chassis speed at each (m/s)
     while t < t_max and mgr.phase != Phase.DONE:
         world.t = t
         if isinstance(world, StowingStandIn):
@@ -183,6 +184,7 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
             world.arm(t, cmd.pick)
         if cmd.capture:
             captures.append((t, world.lift))
+            capture_speeds.append(abs(world.cmd[0]))
         if capture_latency_s is not None and "stereo" in cmd.capture:
             in_flight.append((t + capture_latency_s, t, world.detections()))
         if mgr.phase == Phase.SURVEY and t_survey is None:
@@ -197,7 +199,7 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
         world.step(cmd)
         t += DT
     return {"t": t, "arrivals": arrivals, "odom_silent_cmds": odom_silent_cmds, "survey_times": survey_times,
-            "captures": captures}
+            "captures": captures, "capture_speeds": capture_speeds}
 
 
 def single_aisle(**cfg) -> tuple[HarvestManager, list]:  # noqa: ANN003
@@ -280,6 +282,44 @@ def test_surveys_decide_on_capture_and_fuse_late_arrays_with_their_pose() -> Non
     assert mgr.fruit_map.counts()["tracks"] == len(fruits)  # late arrays at the right place: no ghosts
     assert out["survey_times"][0] > latency and max(out["survey_times"][1:]) < latency - 1.0, out["survey_times"]
     assert mgr.late_arrays >= len(mgr.config.survey_lifts) * (mgr.surveys - 2)
+
+
+@pytest.mark.parametrize("latency", [0.3, 1.5])
+def test_surveys_taken_while_driving_harvest_the_same_in_less_time(latency: float) -> None:
+    """survey_while_driving: after the aisle's first survey (at rest) the surveys are lift sweeps during
+    drives, every view captured at a survey height, most while the chassis moves; the arrays (perception
+    `latency` s behind) are placed with the pose at their stamp (a wrong pose would make ghost tracks up to
+    0.9 m off: one track per fruit says none were), every ripe fruit is picked, and the aisle takes less
+    time than with every survey at rest."""
+    mgr0, out0, _ = harvest_with_latency(latency)
+    mgr, out, fruits = harvest_with_latency(latency, survey_while_driving=True)
+    assert mgr.fruit_map.counts()["tracks"] == len(fruits)
+    assert mgr.moving_surveys >= mgr.surveys - 2 and mgr.moving_surveys >= 3, mgr.status()
+    heights = mgr.config.survey_lifts
+    for _t, lift in out["captures"]:
+        assert min(abs(lift - h) for h in heights) <= 0.025 + mgr.config.lift_tolerance_m, (lift, heights)
+    assert sum(v > 0.05 for v in out["capture_speeds"]) >= len(out["captures"]) // 2, out["capture_speeds"]
+    assert mgr.phase_time_s["survey"] < 0.5 * mgr0.phase_time_s["survey"], (mgr.phase_time_s, mgr0.phase_time_s)
+    assert out["t"] < out0["t"] - 5.0, (out["t"], out0["t"])
+    # The next survey is due a spacing after the sweep's first view: no stretch of aisle goes unsurveyed.
+    assert mgr.surveys >= mgr0.surveys
+
+
+def test_pose_at_interpolates_odom_and_refuses_stamps_outside_it() -> None:
+    mgr, _ = single_aisle()
+    assert mgr.pose_at(0.0) is None
+    for k in range(11):
+        mgr.on_odom(0.1 * k, Pose2D(0.05 * k, 0.0, 3.1 if k < 5 else -3.1), stamp_s=0.1 * k)
+    p = mgr.pose_at(0.25)
+    assert p is not None and p.x == pytest.approx(0.125) and abs(wrap_angle(p.yaw - 3.1)) < 1e-9
+    p = mgr.pose_at(0.45)  # across the +-pi seam: half way, not through zero
+    assert p is not None and abs(abs(p.yaw) - math.pi) < 1e-9
+    assert mgr.pose_at(-0.01) is None and mgr.pose_at(1.0 + 0.2) is None
+    assert mgr.pose_at(1.05).x == pytest.approx(0.5)
+    mgr.on_odom(2.0, Pose2D(9.0, 0.0, 0.0), stamp_s=0.5)  # another clock: the history starts again
+    assert mgr.pose_at(0.25) is None and mgr.pose_at(0.5).x == 9.0
+    with pytest.raises(PlanningConfigError, match="moving_survey_lead_m"):
+        HarvestConfig(moving_survey_lead_m=0.75)
 
 
 def test_a_streaming_camera_or_a_silent_previous_survey_makes_the_survey_wait() -> None:

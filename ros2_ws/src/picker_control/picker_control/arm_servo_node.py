@@ -121,7 +121,7 @@ class ArmServoParams:
                        range=(0.05, 0.3)),
     )
     trajectory_speed_fraction: float = field(
-        default=0.8, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
+        default=1.0, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
     )
     grasp_timeout_s: float = field(
         default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0))

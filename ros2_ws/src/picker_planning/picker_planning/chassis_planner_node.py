@@ -107,6 +107,13 @@ class PlannerParams:
     capture_while_lifting: bool = field(default=True, metadata=param(
         "capture a survey's middle views as the lift passes them, without stopping (false: stop, settle, "
         "capture at every height: a camera that blurs or is not synchronised with /tf)"))
+    survey_while_driving: bool = field(default=False, metadata=param(
+        "take a due survey during the next drive: the lift sweeps the survey heights, each view captured as "
+        "the lift passes it, each array placed with the odom pose at its stamp (on-demand cameras only; false: "
+        "every survey at rest)"))
+    moving_survey_lead_m: float = field(default=0.2, metadata=param(
+        "with survey_while_driving, survey on a drive that starts this much short of the survey being due (m)",
+        range=(0.0, 1.0)))
     lift_timeout_s: float = field(default=6.0, metadata=param(
         "give up on a lift move (s)", range=(0.1, 60.0)))
     survey_timeout_s: float = field(default=4.0, metadata=param(
@@ -224,7 +231,8 @@ class ChassisPlannerNode(Node):
                 retry_codes=p.retry_codes, pick_timeout_s=p.pick_timeout_s,
                 joint_max_speed=geom.max_speed, wait_for_arm_idle=p.wait_for_arm_idle,
                 drive_while_stowing=p.drive_while_stowing, arm_idle_timeout_s=p.arm_idle_timeout_s,
-                premove_arm=p.premove_arm,
+                premove_arm=p.premove_arm, survey_while_driving=p.survey_while_driving,
+                moving_survey_lead_m=p.moving_survey_lead_m,
             )
             fusion = FusionConfig(gate_m=(p.gate_m[0], p.gate_m[1], p.gate_m[2]),
                                   sigma_at_1m=(("stereo", p.stereo_sigma_1m), ("fixed", p.fixed_sigma_1m)),

@@ -18,6 +18,7 @@ Perception estimates are the only fruit input; no simulator truth enters here.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -51,6 +52,11 @@ NOT_AN_ATTEMPT = ("PLANNER_CANCELED", "SERVER_UNAVAILABLE")
 DEFER_MIN_AHEAD_M = 0.05
 MAX_DECISIONS_PER_STEP = 8  # decide() chains (survey done -> plan -> drive) within one step, capped
 ON_LINE_M = 0.05  # a robot this close to the first aisle's line, heading along it, backs up to its start
+POSE_HISTORY = 2000  # odom samples kept for placing arrays of views taken while driving (40 s at 50 Hz)
+POSE_EXTRAPOLATE_S = 0.1  # an array stamped this far past the newest odom sample takes that sample
+# Arrays stamped up to this long after a capture request taken while driving belong to it (the simulator
+# renders at its next tick; there is no other capture in between).
+MOVING_CAPTURE_WINDOW_S = 0.25
 
 ReachCheck = Callable[[NDArray[np.float64]], "str | None"]
 # base_link target -> the joint vector the arm will pre-position to (lift, waist, ...), None if unreachable
@@ -136,6 +142,14 @@ class HarvestConfig:
     # pick's pre-position (arm at rest): the pick then only unfolds the arm. Folded (home), the palm stays
     # within 0.26 m of the waist axis whatever the waist angle, inside the robot's footprint but for 4 cm.
     premove_arm: bool = True
+    # Survey while driving: once a survey is due (or due within moving_survey_lead_m), the next drive sweeps
+    # the lift through survey_lifts and captures each view as the lift passes it, the chassis moving; each
+    # array is placed with the odom pose at its stamp. The next survey is due survey_spacing_m after the
+    # sweep's first view. Only for surveys that sweep the lift, with on-demand cameras, once the previous
+    # survey got arrays from every source (else a survey at rest, as before). A camera that blurs or whose
+    # frames are not synchronised with /tf and odom: false.
+    survey_while_driving: bool = False
+    moving_survey_lead_m: float = 0.2
 
     @property
     def spacing_m(self) -> float:
@@ -189,6 +203,9 @@ class HarvestConfig:
                 raise PlanningConfigError(f"{name} must be finite and > 0, got {v}")
         if len(self.arm_start) != 5 or len(self.joint_max_speed) != 5 or len(self.arm_via) not in (0, 5):
             raise PlanningConfigError("arm_start and joint_max_speed need 5 values, arm_via 0 or 5")
+        if not 0.0 <= self.moving_survey_lead_m < self.spacing_m:
+            raise PlanningConfigError(f"moving_survey_lead_m must lie in [0, the survey spacing {self.spacing_m} m), "
+                                      f"got {self.moving_survey_lead_m}")
 
 
 @dataclass(frozen=True)
@@ -229,12 +246,25 @@ class _Survey:
 
 
 @dataclass
+class _Sweep:
+    """A survey taken while driving: the lift sweeps `heights`, each view captured as the lift passes it."""
+
+    heights: list[float]
+    index: int = 0
+    t_stage: float = 0.0  # when the current view's lift move began (its timeout)
+    s_first: float | None = None  # aisle s of the first view (m): the next survey is due from there
+    record: _SurveyRecord | None = None  # created at the first capture
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
 class _SurveyRecord:
-    """A finished survey: arrays stamped within [t_from, t_to] are its views, taken at `pose` (map)."""
+    """A survey: arrays stamped within [t_from, t_to] are its views, taken at `pose` (map; None: taken
+    while driving, each array placed with the odom pose at its stamp)."""
 
     t_from: float
     t_to: float
-    pose: Pose2D
+    pose: Pose2D | None
     got: dict[str, int]
 
 
@@ -291,6 +321,11 @@ class HarvestManager:
         self._repositioned: set[str] = set()  # tracks given a stop of their own once (reposition_max_m)
         self._deferred: set[str] = set()  # tracks left once for a stop that puts them at the box's rear
         self._survey: _Survey | None = None
+        self._sweep: _Sweep | None = None  # a survey taken during the current drive
+        self._sweep_wait = False  # the drive arrived, its sweep still runs: stand until it ends
+        self.moving_surveys = 0
+        self._odom_t: list[float] = []  # odom stamps (s) and poses, for arrays of views taken while driving
+        self._odom_pose: list[Pose2D] = []
         self._past_surveys: list[_SurveyRecord] = []  # the last few, for arrays that come after the decision
         # Cleared by the node when a camera has no capture service (a streaming camera): then every survey
         # waits for its arrays, since the frame of the last view may come after the lift has moved on.
@@ -357,6 +392,7 @@ class HarvestManager:
         self._queue = []
         self.drive.halt(t_s)
         self._survey = None
+        self._sweep, self._sweep_wait = None, False
         self.phase = Phase.STOPPED
         self.message = "stopped by request"
         return True, "harvest stopped"
@@ -368,6 +404,32 @@ class HarvestManager:
         self._pose = pose
         self._t_odom = t_s
         self._t_pose = t_s if stamp_s is None or not math.isfinite(stamp_s) else stamp_s
+        if self._odom_t and self._t_pose <= self._odom_t[-1]:
+            if self._t_pose < self._odom_t[-1]:  # another clock (a reset, a replay): start the history again
+                self._odom_t.clear()
+                self._odom_pose.clear()
+            else:
+                self._odom_pose[-1] = pose
+                return
+        self._odom_t.append(self._t_pose)
+        self._odom_pose.append(pose)
+        if len(self._odom_t) > 2 * POSE_HISTORY:
+            del self._odom_t[:-POSE_HISTORY]
+            del self._odom_pose[:-POSE_HISTORY]
+
+    def pose_at(self, stamp_s: float) -> Pose2D | None:
+        """The odom pose at `stamp_s` (linear between samples); None outside the history."""
+        ts = self._odom_t
+        if not ts or not math.isfinite(stamp_s) or stamp_s < ts[0] or stamp_s > ts[-1] + POSE_EXTRAPOLATE_S:
+            return None
+        i = bisect.bisect_left(ts, stamp_s)
+        if i >= len(ts):
+            return self._odom_pose[-1]
+        if ts[i] == stamp_s or i == 0:
+            return self._odom_pose[i]
+        a, b = self._odom_pose[i - 1], self._odom_pose[i]
+        f = (stamp_s - ts[i - 1]) / (ts[i] - ts[i - 1])
+        return Pose2D(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), wrap_angle(a.yaw + f * wrap_angle(b.yaw - a.yaw)))
 
     def on_lift(self, t_s: float, lift_m: float, waist_rad: float | None = None) -> None:
         """Lift joint (m) and, when known, the arm's waist (rad): the pick tour starts from them."""
@@ -394,7 +456,13 @@ class HarvestManager:
             record = next((r for r in reversed(self._past_surveys) if r.t_from <= stamp_s <= r.t_to), None)
             if record is None or t_s - record.t_to > self.config.late_array_timeout_s:
                 return 0
-            pose, got, late = record.pose, record.got, True
+            if record.pose is None:  # taken while driving
+                at = self.pose_at(stamp_s)
+                if at is None:
+                    return 0
+                pose, got = at, record.got
+            else:
+                pose, got, late = record.pose, record.got, True
         p = np.asarray(positions, dtype=float).reshape(-1, 3)
         n = len(p)
         if not (len(stages) == len(ripeness) == len(confidence) == len(diameter) == n):
@@ -495,8 +563,20 @@ class HarvestManager:
         v = w = 0.0
         for _ in range(MAX_DECISIONS_PER_STEP):
             if self.phase == Phase.DRIVE:
+                if self._sweep_wait:  # arrived; the survey taken on the way ends standing
+                    if self._sweep is not None and not self._sweep_step(t_s):
+                        break
+                    self._sweep_wait = False
+                    self._arrived(t_s)
+                    continue
                 v, w, done = self._drive_step(t_s)
+                if self._sweep is not None and self.phase == Phase.DRIVE:
+                    self._sweep_step(t_s)
                 if not done:
+                    break
+                if self._sweep is not None:
+                    self._sweep_wait = True
+                    v = w = 0.0
                     break
                 self._arrived(t_s)
                 continue
@@ -512,7 +592,7 @@ class HarvestManager:
         pick, self._emit_pick = self._emit_pick, None
         capture, self._emit_capture = self._emit_capture, ()
         lift = waist = None
-        if self.phase == Phase.SURVEY:
+        if self.phase == Phase.SURVEY or (self.phase == Phase.DRIVE and self._sweep is not None):
             lift = self._lift_command
         elif self.phase == Phase.DRIVE and self._premove is not None and self._drive_released \
                 and self._arm_phase == ARM_HOME:
@@ -560,7 +640,8 @@ class HarvestManager:
         self.drive.halt(t_s)
         self.message = "harvest complete"
 
-    def _start_drive(self, t_s: float, target_s: float, picks: list[str]) -> None:
+    def _start_drive(self, t_s: float, target_s: float, picks: list[str], sweep: bool = False) -> None:
+        """Drive to `target_s` on the current leg, then pick `picks`; `sweep`: survey on the way."""
         leg = self.current_leg
         assert leg is not None and self._pose is not None
         self._target_s = target_s
@@ -572,8 +653,15 @@ class HarvestManager:
         self._t_drive_start = t_s
         self._drive_released = False
         self._premove = self._premove_target(leg, target_s, picks) if picks and self.config.premove_arm else None
+        self._sweep, self._sweep_wait = None, False
+        if sweep:
+            self._sweep = _Sweep(list(self._survey_heights()), t_stage=t_s)
+            self._lift_command = None
+            self._picked_since_survey = False
+            self.surveys += 1
+            self.moving_surveys += 1
         self.phase = Phase.DRIVE
-        self.message = f"driving to s={target_s:.3f} m on {leg.name}"
+        self.message = f"driving to s={target_s:.3f} m on {leg.name}" + (" (survey on the way)" if sweep else "")
 
     def _lift_survey(self) -> bool:
         """Does a survey sweep the lift (a source's camera rides on it)?"""
@@ -655,13 +743,18 @@ class HarvestManager:
                 self._start_drive(t_s, back, [])
                 self.message = f"looking back {s - back:.2f} m for fruit the picked ones hid"
                 return
-        if self._last_survey_s is None or s >= self._last_survey_s + c.spacing_m - c.stop_tolerance_m:
+        due = self._last_survey_s is None or s >= self._last_survey_s + c.spacing_m - c.stop_tolerance_m
+        may_sweep = self._may_survey_while_driving()
+        if due and not may_sweep:
             self._start_survey(t_s)
             return
+        assert self._last_survey_s is not None
+        # Survey on the next drive: when due, or due within the lead (the sweep's later views come further on).
+        sweep = may_sweep and s >= self._last_survey_s + c.spacing_m - max(c.moving_survey_lead_m, c.stop_tolerance_m)
         cands = self.candidates(leg, s)
         box = c.planning_box
         plan = plan_next_stop(cands, box)
-        survey_limit = self._last_survey_s + c.spacing_m
+        survey_limit = s + c.spacing_m if sweep else self._last_survey_s + c.spacing_m
         if plan is not None:
             stop_abs = s + plan.stop_x
             window = plan
@@ -682,7 +775,7 @@ class HarvestManager:
                 if target <= s + c.stop_tolerance_m:
                     self._start_survey(t_s)
                     return
-                self._start_drive(t_s, target, list(window.shi_order) if target == stop_abs else [])
+                self._start_drive(t_s, target, list(window.shi_order) if target == stop_abs else [], sweep=sweep)
                 return
         # No fruit to plan for: advance by the survey spacing, or leave the aisle.
         if s >= end - c.stop_tolerance_m:
@@ -691,7 +784,7 @@ class HarvestManager:
             return
         target = min(s + c.spacing_m, survey_limit, end)
         if target > s + c.stop_tolerance_m:
-            self._start_drive(t_s, target, [])
+            self._start_drive(t_s, target, [], sweep=sweep)
         else:
             self._start_survey(t_s)
 
@@ -831,6 +924,54 @@ class HarvestManager:
                 sv.warnings.append(f"arrays missing: {', '.join(short)}")
             return self._end_survey(t_s, sv, early=False)
         return False
+
+    def _may_survey_while_driving(self) -> bool:
+        c = self.config
+        return (c.survey_while_driving and self._lift_survey() and self._last_survey_s is not None
+                and self._may_decide_before_arrays())
+
+    def _sweep_step(self, t_s: float) -> bool:
+        """Advance the survey taken while driving; True when its last view is captured."""
+        sw = self._sweep
+        c = self.config
+        assert sw is not None
+        if not self.arm_ready(t_s):
+            # The arm still stows: the lift must not move yet.
+            self._lift_command = None
+            sw.t_stage = t_s
+            return False
+        h, last = sw.heights[sw.index], sw.heights[-1]
+        up = 1.0 if last >= sw.heights[0] else -1.0
+        lift = self._lift
+        if sw.index == 0:
+            # Reach the first height; a lift short of it in the sweep's direction captures it on the way.
+            before = lift is not None and (h - lift) * up > c.lift_tolerance_m
+            self._lift_command = last if before else h
+            at = lift is not None and abs(lift - h) <= c.lift_tolerance_m
+        else:
+            self._lift_command = last
+            at = lift is not None and (lift - h) * up >= -c.lift_tolerance_m
+        if not at:
+            if t_s - sw.t_stage <= c.lift_timeout_s:
+                return False
+            sw.warnings.append(f"lift did not pass {h:.2f} m (at {lift})")
+        self._emit_capture = tuple(c.sources)
+        if sw.record is None:
+            sw.s_first = self.aisle_s
+            sw.record = _SurveyRecord(t_s, t_s + MOVING_CAPTURE_WINDOW_S, None, {})
+            self._past_surveys.append(sw.record)
+            del self._past_surveys[:-4]
+        sw.record.t_to = t_s + MOVING_CAPTURE_WINDOW_S
+        sw.index += 1
+        sw.t_stage = t_s
+        if sw.index < len(sw.heights):
+            return False
+        self._sweep = None
+        self._lift_command = None
+        if sw.s_first is not None:
+            self._last_survey_s = sw.s_first
+        self.message = "survey on the way captured" + (f" ({'; '.join(sw.warnings)})" if sw.warnings else "")
+        return True
 
     def _may_decide_before_arrays(self) -> bool:
         c = self.config
@@ -972,6 +1113,7 @@ class HarvestManager:
             "queue": list(self._queue),
             "stops": self.stops,
             "surveys": self.surveys,
+            "moving_surveys": self.moving_surveys,
             "repositions": self.repositions,
             "late_arrays": self.late_arrays,
             "arm_phase": self._arm_phase,

@@ -72,7 +72,9 @@ class SequencerParams:
 
     pick: PickParams = field(default_factory=PickParams)
     loop: LoopParams = field(default_factory=LoopParams)
-    trajectory_speed_fraction: float = 0.8  # of each joint's max speed (0.95 measured: servo 0.6 s slower)
+    # Of each joint's max speed. Greenhouse seeds 0-2 (2026-12-18): 1.0 gave 5.55-6.08 s of arm time per pick
+    # against 6.2-6.5 s at 0.8, same success (one run at 0.95, 2026-12-17, had a slower servo: not seen again).
+    trajectory_speed_fraction: float = 1.0
     min_move_time_s: float = 0.5
     position_tolerance: float = 0.01
     move_timeout_margin_s: float = 3.0  # a move may take this much longer than planned
