@@ -57,10 +57,13 @@
     # Survey while driving: a due survey (or one due within moving_survey_lead_m) is taken on the next drive,
     # the lift sweeping the survey heights and each view captured as the lift passes it, the chassis moving;
     # perception ranges each frame with /tf at its stamp and the planner places its array with the odom pose at
-    # that stamp. Greenhouse seeds 0-2 (2026-12-18, with the arm's trajectories at full speed): 8.75 s per
-    # fruit, 0.966, against 9.48 s, 0.966 with every survey at rest (surveys 33 s per run -> 4 s, one at the
-    # aisle start; the chassis stands 8-10 s per run waiting for sweeps to end, as the lift moves only once the
-    # arm has stowed). A camera that blurs or is not synchronised with /tf and odom: false.
+    # that stamp. Greenhouse seeds 0-2 (2026-12-18, the arm's trajectories at full speed), two batches each:
+    # 8.75 and 9.24 s per fruit, 111/116 = 0.957, against 9.48 and 10.28 s, 112/116 = 0.966 with every survey at
+    # rest (survey phase 33-38 s per run -> 4 s, one at the aisle start; the chassis stands 8-10 s per run
+    # waiting for sweeps to end, as the lift moves only once the arm has stowed). A sweep's views spread along
+    # the aisle, so a height can go up to ~1.5 m unseen (0.75 at rest): fruit never detected were 2 and 3 per
+    # batch, against 2 and 2 at rest; bounding it made the chassis wait (9.8 s, 0.948: not kept). A camera that
+    # blurs or is not synchronised with /tf and odom: false.
     survey_while_driving: true
     moving_survey_lead_m: 0.2
     lift_timeout_s: 6.0

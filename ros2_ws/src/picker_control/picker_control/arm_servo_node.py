@@ -115,6 +115,12 @@ class ArmServoParams:
         metadata=param("pre-positioning distance tried first (wider hand view; pre_standoff_m if out of reach)",
                        range=(0.06, 0.3)),
     )
+    pre_standoff_stereo_m: float = field(
+        default=0.13,
+        metadata=param("pre-positioning distance tried first for a target with a stereo estimate (cm-accurate: "
+                       "less to approach; fixed-camera-only targets keep pre_standoff_preferred_m)",
+                       range=(0.06, 0.3)),
+    )
     pre_standoff_min_m: float = field(
         default=0.08,
         metadata=param("last-resort pre-positioning distance (low fruit near the waist; >= pre_standoff_m: off)",
@@ -177,6 +183,9 @@ class ArmServoNode(Node):
             grasp_timeout_s=self.cfg.grasp_timeout_s,
             control_period_s=self.period,
             retreat=not self.cfg.stow_after_pick,
+        )
+        self.seq_params_stereo = replace(
+            self.seq_params, pick=replace(self.seq_params.pick, pre_standoff_preferred_m=self.cfg.pre_standoff_stereo_m)
         )
         self.features_params = HandFeatureParams()
         self._acquire_params = self.features_params
@@ -360,8 +369,10 @@ class ArmServoNode(Node):
             target = self._target_in_base(goal)
             law = make_controller(self.cfg.controller, camera, self.gains)
             side = side_of(self.geom, target)
+            fixed_only = goal.target.source == "fixed"  # the planner joins a track's sources with '+'
             seq = PickSequencer(
-                self.geom, camera, law, target, float(goal.target.diameter), self.seq_params,
+                self.geom, camera, law, target, float(goal.target.diameter),
+                self.seq_params if fixed_only else self.seq_params_stereo,
                 store_slot=self._stored[side],
             )
         except UnreachableError as exc:
@@ -378,7 +389,6 @@ class ArmServoNode(Node):
             self._anchor_radius = math.nan
             self._features, self._fills_view, self._last_image_t = None, False, None
             self._diameter = float(goal.target.diameter) if goal.target.diameter > 0 else math.nan
-            fixed_only = goal.target.source == "fixed"  # the planner joins a track's sources with '+'
             self._acquire_params = (
                 replace(self.features_params, gate_px=self.cfg.acquire_gate_fixed_px)
                 if fixed_only
