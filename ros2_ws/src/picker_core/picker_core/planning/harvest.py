@@ -4,7 +4,9 @@ Cycle per aisle: survey at the aisle start (lift sweep so the stereo camera on t
 fruit height ahead; one capture for the fixed camera) -> plan the next stop with Shi's rule on the fruit
 map -> drive there (never further than `survey_spacing_m` past the last survey, so the surveys' reliable
 views overlap) -> pick the window's fruit one by one -> survey -> plan ... ; at the aisle end drive the
-transfer leg to the next aisle; after the last aisle DONE.
+transfer leg to the next aisle; after the last aisle DONE. With `survey_while_driving` the surveys after an
+aisle's first are lift sweeps during the next drive (views captured as the lift passes each height, arrays
+placed with the odom pose at their stamp, `pose_at`).
 
 Inputs (times `t_s` in seconds of one clock, e.g. ROS time): `on_odom` (base_link pose in map; the odom
 frame is taken as the map frame), `on_lift` (lift joint, m), `on_fruits` (one FruitArray, positions in
