@@ -324,7 +324,6 @@ class HarvestManager:
         self._deferred: set[str] = set()  # tracks left once for a stop that puts them at the box's rear
         self._survey: _Survey | None = None
         self._sweep: _Sweep | None = None  # a survey taken during the current drive
-        self._sweep_wait = False  # the drive arrived, its sweep still runs: stand until it ends
         self.moving_surveys = 0
         self._odom_t: list[float] = []  # odom stamps (s) and poses, for arrays of views taken while driving
         self._odom_pose: list[Pose2D] = []
@@ -394,7 +393,7 @@ class HarvestManager:
         self._queue = []
         self.drive.halt(t_s)
         self._survey = None
-        self._sweep, self._sweep_wait = None, False
+        self._sweep = None
         self.phase = Phase.STOPPED
         self.message = "stopped by request"
         return True, "harvest stopped"
@@ -458,13 +457,11 @@ class HarvestManager:
             record = next((r for r in reversed(self._past_surveys) if r.t_from <= stamp_s <= r.t_to), None)
             if record is None or t_s - record.t_to > self.config.late_array_timeout_s:
                 return 0
-            if record.pose is None:  # taken while driving
-                at = self.pose_at(stamp_s)
-                if at is None:
-                    return 0
-                pose, got = at, record.got
-            else:
-                pose, got, late = record.pose, record.got, True
+            # A survey taken while driving has no pose of its own: the odom pose at the array's stamp.
+            at = record.pose if record.pose is not None else self.pose_at(stamp_s)
+            if at is None:
+                return 0
+            pose, got, late = at, record.got, record.pose is not None
         p = np.asarray(positions, dtype=float).reshape(-1, 3)
         n = len(p)
         if not (len(stages) == len(ripeness) == len(confidence) == len(diameter) == n):
@@ -565,19 +562,12 @@ class HarvestManager:
         v = w = 0.0
         for _ in range(MAX_DECISIONS_PER_STEP):
             if self.phase == Phase.DRIVE:
-                if self._sweep_wait:  # arrived; the survey taken on the way ends standing
-                    if self._sweep is not None and not self._sweep_step(t_s):
-                        break
-                    self._sweep_wait = False
-                    self._arrived(t_s)
-                    continue
-                v, w, done = self._drive_step(t_s)
-                if self._sweep is not None and self.phase == Phase.DRIVE:
-                    self._sweep_step(t_s)
-                if not done:
-                    break
                 if self._sweep is not None:
-                    self._sweep_wait = True
+                    self._sweep_step(t_s)
+                v, w, done = self._drive_step(t_s)
+                if not done or self.phase != Phase.DRIVE:
+                    break
+                if self._sweep is not None:  # arrived: the survey taken on the way ends standing
                     v = w = 0.0
                     break
                 self._arrived(t_s)
@@ -655,7 +645,7 @@ class HarvestManager:
         self._t_drive_start = t_s
         self._drive_released = False
         self._premove = self._premove_target(leg, target_s, picks) if picks and self.config.premove_arm else None
-        self._sweep, self._sweep_wait = None, False
+        self._sweep = None
         if sweep:
             self._sweep = _Sweep(list(self._survey_heights()), t_stage=t_s)
             self._lift_command = None
@@ -932,8 +922,8 @@ class HarvestManager:
         return (c.survey_while_driving and self._lift_survey() and self._last_survey_s is not None
                 and self._may_decide_before_arrays())
 
-    def _sweep_step(self, t_s: float) -> bool:
-        """Advance the survey taken while driving; True when its last view is captured."""
+    def _sweep_step(self, t_s: float) -> None:
+        """Advance the survey taken while driving (self._sweep is None once its last view is captured)."""
         sw = self._sweep
         c = self.config
         assert sw is not None
@@ -941,7 +931,7 @@ class HarvestManager:
             # The arm still stows: the lift must not move yet.
             self._lift_command = None
             sw.t_stage = t_s
-            return False
+            return
         h, last = sw.heights[sw.index], sw.heights[-1]
         up = 1.0 if last >= sw.heights[0] else -1.0
         lift = self._lift
@@ -955,7 +945,7 @@ class HarvestManager:
             at = lift is not None and (lift - h) * up >= -c.lift_tolerance_m
         if not at:
             if t_s - sw.t_stage <= c.lift_timeout_s:
-                return False
+                return
             sw.warnings.append(f"lift did not pass {h:.2f} m (at {lift})")
         self._emit_capture = tuple(c.sources)
         if sw.record is None:
@@ -967,13 +957,12 @@ class HarvestManager:
         sw.index += 1
         sw.t_stage = t_s
         if sw.index < len(sw.heights):
-            return False
+            return
         self._sweep = None
         self._lift_command = None
         if sw.s_first is not None:
             self._last_survey_s = sw.s_first
         self.message = "survey on the way captured" + (f" ({'; '.join(sw.warnings)})" if sw.warnings else "")
-        return True
 
     def _may_decide_before_arrays(self) -> bool:
         c = self.config
