@@ -40,8 +40,11 @@ while [ $# -gt 0 ]; do
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
+# Defaults per scenario. Greenhouse: the finite-time servo (seeds 0-2, 2026-12-18: 7.8-8.1 s per fruit
+# against 8.8-9.2 s with shi_p, servo 1.1-1.2 s per approach against 1.4-2.2 s). Shi's rigs keep Shi's law.
 case "$SCENARIO" in
-  greenhouse_tomato|lab_hanger|lab_box) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
+  greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
+  lab_hanger|lab_box) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
   citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=fixed}" ;;
   *) die "unknown scenario '$SCENARIO' (greenhouse_tomato, citrus_tree, lab_hanger, lab_box)" ;;
 esac

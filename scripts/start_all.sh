@@ -4,7 +4,7 @@
 # Stop with scripts/stop_all.sh [--run RUN]. Start a harvest with: ros2 service call planner/start std_srvs/srv/Trigger
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=shi_p; GLOBAL=stereo; RUN="${PICKER_RUN:-manual}"
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; RUN="${PICKER_RUN:-manual}"
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
@@ -16,6 +16,11 @@ while [ $# -gt 0 ]; do
     *) echo "start_all.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
+case "$SCENARIO" in  # the same defaults as harvest.sh
+  greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
+  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=fixed}" ;;
+  *) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
+esac
 export PICKER_RUN="$RUN"
 S="$ROOT/scripts/start_node.sh"
 "$S" sim_bridge -p "scenario:=$SCENARIO" -p "seed:=$SEED" > /dev/null

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -64,13 +65,15 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]:  # noqa: ANN001
     run_name = f"bench_{scenario}_s{seed}_{os.getpid()}"
+    law = ["--controller", args.controller] if args.controller else []  # none: the scenario's default
     cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", scenario, "--seed", str(seed), "--rtf",
-           str(args.rtf), "--controller", args.controller, "--run", run_name, "--timeout", str(args.timeout),
-           *extra]
+           str(args.rtf), *law, "--run", run_name, "--timeout", str(args.timeout), *extra]
     print(f"bench harvest: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=args.timeout + 600)
     metrics_path = ROOT / "bags" / run_name / "report" / "metrics.json"
     out: dict[str, Any] = {"run": run_name, "seed": seed, "exit_code": proc.returncode}
+    chosen = re.search(r"\bcontroller (\w+)", proc.stdout)  # harvest.sh's first line names its choice
+    out["controller"] = chosen.group(1) if chosen else args.controller
     if not metrics_path.is_file():
         tail = (proc.stderr.strip().splitlines() or proc.stdout.strip().splitlines() or ["no output"])[-1]
         raise BenchError(f"{scenario} seed {seed}: no report ({tail})")
@@ -112,6 +115,7 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
             per_seed = [_harvest(args.scenario, args.seed + k, args, extra) for k in range(args.seeds)]
             res.update(pooled(per_seed))
             res["per_seed"] = per_seed
+            res["controller"] = per_seed[0].get("controller")
     if args.lab_hanger or args.lab_hanger_only:
         per = []
         for k in range(5):
@@ -125,7 +129,8 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
 def main(argv: list[str] | None = None) -> int:
     p = parser("harvest", __doc__ or "")
     p.add_argument("--scenario", default="greenhouse_tomato")
-    p.add_argument("--controller", default="shi_p")
+    p.add_argument("--controller", default=None, choices=("shi_p", "mehta_exp", "mehta_tsmc"),
+                   help="servo law (default: the scenario's, as harvest.sh: mehta_tsmc, shi_p on Shi's rigs)")
     p.add_argument("--rtf", type=float, default=1.0, help="1 = real time (default), 0 = free-run")
     p.add_argument("--aisles", type=int, default=None)
     p.add_argument("--aisle-length", type=float, default=None)
