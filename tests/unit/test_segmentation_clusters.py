@@ -106,6 +106,36 @@ def test_disc_split_by_a_stem_stays_one_blob() -> None:
     assert _same(on.blobs, off.blobs)
 
 
+def _stem_and_leaf_cut(img: np.ndarray, c: tuple[float, float]) -> None:
+    """A stem (18 px) left of the centre and a leaf band across the right part: three fragments whose own
+    fits lie 15-20 px apart (as in the right view of greenhouse seed 0, tomato_001)."""
+    x, y = int(c[0]), int(c[1])
+    img[:, x - 14 : x + 4] = (40, 70, 30)
+    img[y - 14 : y - 4, x + 4 :] = (20, 90, 30)
+
+
+def test_disc_cut_into_three_by_a_stem_and_a_leaf_is_one_blob() -> None:
+    img = _img()
+    _disc(img, (330.0, 240.0), 39)
+    _stem_and_leaf_cut(img, (330.0, 240.0))
+    on = segment(img, SegmentationParams())
+    off = segment(img, SegmentationParams(merge_by_fit=False))
+    assert len(off.blobs) >= 2, "the fragments' own fits do not coincide"
+    assert len(on.blobs) == 1
+    assert _near(on.blobs[0], (330.0, 240.0), 39.0, tol=2.0)
+
+
+@pytest.mark.parametrize("gap", [2, 14])
+def test_neighbouring_fruit_across_a_stem_are_not_merged(gap: int) -> None:
+    img = _img()
+    _disc(img, (290.0, 240.0), 30)
+    _disc(img, (350.0 + gap, 240.0), 30)
+    img[:, 320 : 320 + gap] = (40, 70, 30)
+    blobs = segment(img, SegmentationParams()).blobs
+    assert len(blobs) == 2
+    assert _near(blobs[0], (290.0, 240.0), 30.0, tol=1.5) or _near(blobs[1], (290.0, 240.0), 30.0, tol=1.5)
+
+
 def test_disabled_splitting_keeps_one_blob() -> None:
     img = _img()
     _disc(img, (300.0, 240.0), 36)
@@ -128,3 +158,21 @@ def test_stereo_ranges_each_fruit_of_an_overlapping_pair() -> None:
         assert err < 0.01, (f.position_left, truth)
     near = min(res.fruits, key=lambda f: f.position_left[2])
     assert np.linalg.norm(near.position_left - truth[0]) < 0.01
+
+
+def test_stereo_ranges_a_fruit_cut_into_three_in_one_view() -> None:
+    """As tomato_001 (greenhouse seed 0): a stem and a leaf cut the fruit into three blobs in the right view
+    only; the joint outline ranges it, the fragments alone did not."""
+    stereo = shi_stereo()
+    truth = np.array([0.30, 0.05, 1.20])
+    left, right = stereo_pair(stereo, [(truth, 0.04, RIPE_HSV)])
+    uv = stereo.right.project(truth - np.array([stereo.baseline_m, 0.0, 0.0]))[0]
+    _stem_and_leaf_cut(right, (float(uv[0]), float(uv[1])))
+    fruits = {}
+    for by_fit in (False, True):
+        seg = SegmentationParams(merge_by_fit=by_fit)
+        fruits[by_fit] = StereoRipenessRanger(stereo, seg, StereoMatchParams()).process(left, right).fruits
+    assert not any(np.linalg.norm(f.position_left - truth) < 0.05 for f in fruits[False])
+    assert len(fruits[True]) == 1
+    assert np.linalg.norm(fruits[True][0].position_left - truth) < 0.01
+

@@ -137,6 +137,16 @@ class SegmentationParams:
     # than merge_radius_frac are merged and refitted.
     merge_centre_frac: float = 0.35
     merge_radius_frac: float = 0.3
+    # ... or whose outlines together fit one round outline: a fragment's own fit from a short arc can be far
+    # off (greenhouse seed 0: a stem and a leaf cut a fruit into three blobs in the right view, 18 px apart,
+    # and the pair was never ranged). Parts at most merge_gap_frac x the larger radius apart (bounding
+    # boxes), at least merge_fit_min_kept of their edge points on the joint fit, which must be round
+    # (axis ratio) and tight (RMS distance / radius).
+    merge_by_fit: bool = True
+    merge_gap_frac: float = 0.6
+    merge_fit_min_kept: float = 0.6
+    merge_fit_max_axis_ratio: float = 1.3
+    merge_fit_max_rms: float = 0.05
     # Cluster splitting: a blob whose single-ellipse fit is implausible for one fruit (axis ratio above
     # split_min_axis_ratio, fit RMS / radius above split_min_fit_rms, solidity below split_max_solidity, ...)
     # is tested for overlapping fruit by RANSAC circle fits on its outline (split_circles() below).
@@ -197,6 +207,13 @@ class SegmentationParams:
             raise SegmentationError("need 0 <= red_hue_end < green_hue < red_hue_start <= 180")
         if self.max_blobs < 1:
             raise SegmentationError("max_blobs must be >= 1")
+        if not (0.0 <= self.merge_gap_frac <= 2.0 and 0.0 < self.merge_fit_min_kept <= 1.0
+                and self.merge_fit_max_axis_ratio >= 1.0 and self.merge_fit_max_rms > 0.0):
+            raise SegmentationError(
+                "need merge_gap_frac in [0, 2], merge_fit_min_kept in (0, 1], merge_fit_max_axis_ratio >= 1, "
+                f"merge_fit_max_rms > 0; got {self.merge_gap_frac}, {self.merge_fit_min_kept}, "
+                f"{self.merge_fit_max_axis_ratio}, {self.merge_fit_max_rms}"
+            )
         if not 0.0 <= self.split_max_radius_frac <= 3.0:
             raise SegmentationError(f"split_max_radius_frac must be in [0, 3], got {self.split_max_radius_frac}")
         if self.split_max_fruit < 1 or self.split_samples < 1 or self.split_max_radius_ratio < 1.0:
@@ -230,6 +247,9 @@ class Blob:
     mask_origin: tuple[int, int]  # (u, v) of mask[0, 0]
     stage_fractions: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0))  # unripe, turning, ripe
     cluster_size: int = 1  # number of fruit the connected region was split into (1: not split)
+    # A blob merged from parts whose own fits did not coincide (_mergeable_by_fit): those parts, for a
+    # consumer (stereo) that finds the other view does not confirm the joint outline.
+    parts: tuple[Blob, ...] = ()
 
     @property
     def center_uv(self) -> tuple[float, float]:
@@ -429,6 +449,25 @@ def _mergeable(a: Blob, b: Blob, params: SegmentationParams) -> bool:
     return d < params.merge_centre_frac * r and abs(ra - rb) < params.merge_radius_frac * r
 
 
+def _mergeable_by_fit(a: Blob, b: Blob, params: SegmentationParams) -> bool:
+    """Parts of one outline that their own fits do not reveal: near, and one round, tight joint fit."""
+    if a.stage != b.stage or a.ellipse is None or b.ellipse is None or a.cluster_size > 1 or b.cluster_size > 1:
+        return False
+    (ax, ay, aw, ah), (bx, by, bw, bh) = a.bbox, b.bbox
+    gap = max(bx - (ax + aw), ax - (bx + bw), by - (ay + ah), ay - (by + bh), 0)
+    if gap > params.merge_gap_frac * max(a.radius_px, b.radius_px):
+        return False
+    points = np.concatenate([a.edge_uv, b.edge_uv])
+    kept, ell = _fit_trimmed(points, params)
+    if ell is None or len(kept) < params.merge_fit_min_kept * len(points):
+        return False
+    if ell.semi_major > params.merge_fit_max_axis_ratio * ell.semi_minor:
+        return False
+    radius = _mean_radius(ell)
+    rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, kept) ** 2)))
+    return rms <= params.merge_fit_max_rms * radius
+
+
 def _merge_pair(a: Blob, b: Blob, rgb: NDArray[np.uint8], params: SegmentationParams) -> Blob | None:
     """One blob from two parts of the same outline (split by a thin occluder), refitted."""
     edges, ell = _fit_trimmed(np.concatenate([a.edge_uv, b.edge_uv]), params)
@@ -479,22 +518,28 @@ def _merge_split_blobs(blobs: list[Blob], rgb: NDArray[np.uint8], params: Segmen
     """Merge pairs of blobs that are parts of one fruit outline; at most len(blobs) merges."""
     out = list(blobs)
     for _ in range(len(blobs)):
-        pair = next(
-            (
-                (i, j)
-                for i in range(len(out))
-                for j in range(i + 1, len(out))
-                if _mergeable(out[i], out[j], params)
-            ),
-            None,
-        )
-        if pair is None:
+        found: tuple[int, int, bool] | None = None
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                if _mergeable(out[i], out[j], params):
+                    found = (i, j, False)
+                elif params.merge_by_fit and _mergeable_by_fit(out[i], out[j], params):
+                    found = (i, j, True)
+                if found is not None:
+                    break
+            if found is not None:
+                break
+        if found is None:
             break
-        merged = _merge_pair(out[pair[0]], out[pair[1]], rgb, params)
+        i, j, by_fit = found
+        a, b = out[i], out[j]
+        merged = _merge_pair(a, b, rgb, params)
         if merged is None:
             break
-        out[pair[0]] = merged
-        del out[pair[1]]
+        if by_fit or a.parts or b.parts:
+            merged = replace(merged, parts=(a.parts or (a,)) + (b.parts or (b,)))
+        out[i] = merged
+        del out[j]
     return out
 
 

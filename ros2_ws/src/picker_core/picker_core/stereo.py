@@ -169,12 +169,19 @@ def _whole_cluster(b: Blob, params: StereoMatchParams) -> bool:
 
 
 def match_blobs(
-    left: Sequence[Blob], right: Sequence[Blob], params: StereoMatchParams
+    left: Sequence[Blob],
+    right: Sequence[Blob],
+    params: StereoMatchParams,
+    left_groups: Sequence[int] | None = None,
+    right_groups: Sequence[int] | None = None,
 ) -> list[tuple[int, int, float]]:
     """One-to-one (left index, right index, cost) pairs, greedy on increasing cost (ties by index).
 
     Every blob is matched on its own, split cluster fruit too (each has its own centre, radius and hue);
-    only a split fruit and a cluster left whole in the other view are never paired."""
+    only a split fruit and a cluster left whole in the other view are never paired. Blobs of one group
+    (a merged blob and its parts) are alternatives: at most one of a group is paired."""
+    lg = list(left_groups) if left_groups is not None else list(range(len(left)))
+    rg = list(right_groups) if right_groups is not None else list(range(len(right)))
     cands: list[tuple[float, int, int]] = []
     for i, bl in enumerate(left):
         ul, vl = bl.center_uv
@@ -202,10 +209,10 @@ def match_blobs(
     used_r: set[int] = set()
     out: list[tuple[int, int, float]] = []
     for cost, i, j in cands:
-        if i in used_l or j in used_r:
+        if lg[i] in used_l or rg[j] in used_r:
             continue
-        used_l.add(i)
-        used_r.add(j)
+        used_l.add(lg[i])
+        used_r.add(rg[j])
         out.append((i, j, cost))
     return out
 
@@ -391,6 +398,16 @@ def range_pair(
     return corrected, raw, diam, float(d), (float(ul), float(vl)), used_cone
 
 
+def _range_checked(
+    bl: Blob, br: Blob, stereo: StereoCamera, params: StereoMatchParams, correction: RangeCorrection
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, tuple[float, float], bool] | None:
+    """range_pair, and None when the diameter is implausible."""
+    r = range_pair(bl, br, stereo, params, correction)
+    if r is None or not params.min_diameter_m <= r[2] <= params.max_diameter_m:
+        return None
+    return r
+
+
 def range_fruits(
     left: Segmentation,
     right: Segmentation,
@@ -408,26 +425,45 @@ def range_fruits(
             if np.isfinite(b.visibility) and b.visibility >= params.min_visibility
         ]
 
-    li, ri = usable(left.blobs), usable(right.blobs)
-    lb = [left.blobs[k] for k in li]
-    rb = [right.blobs[k] for k in ri]
+    def expanded(blobs: Sequence[Blob]) -> tuple[list[Blob], list[int]]:
+        """Usable blobs, each followed by its usable parts (one group: the segmentation index)."""
+        out, group = [], []
+        for k in usable(blobs):
+            for b in (blobs[k], *blobs[k].parts):
+                if b is blobs[k] or (np.isfinite(b.visibility) and b.visibility >= params.min_visibility):
+                    out.append(b)
+                    group.append(k)
+        return out, group
+
+    lb, li = expanded(left.blobs)
+    rb, ri = expanded(right.blobs)
     fruits: list[StereoFruit] = []
     dropped = 0
-    for i, j, cost in match_blobs(lb, rb, params):
+    for i, j, cost in match_blobs(lb, rb, params, li, ri):
         bl, br = lb[i], rb[j]
         if params.drop_border_fruit and any(
             b.touches_border and b.visibility < params.border_min_visibility for b in (bl, br)
         ):
             dropped += 1
             continue
-        r = range_pair(bl, br, stereo, params, correction)
+        r = _range_checked(bl, br, stereo, params, correction)
+        gl = [b for b, g in zip(lb, li) if g == li[i]]
+        gr = [b for b, g in zip(rb, ri) if g == ri[j]]
+        if r is None and len(gl) + len(gr) > 2:
+            # A joint outline (blob merged from parts) that the other view does not confirm: the other
+            # members of the two groups, largest first.
+            alts = [(pl, pr) for pl in gl for pr in gr if not (pl is bl and pr is br)]
+            alts.sort(key=lambda lr: -(lr[0].area_px + lr[1].area_px))
+            for pl, pr in alts:
+                if match_blobs([pl], [pr], params):
+                    r = _range_checked(pl, pr, stereo, params, correction)
+                    if r is not None:
+                        bl, br = pl, pr
+                        break
         if r is None:
             dropped += 1
             continue
         p, raw, diam, d, uv, used_cone = r
-        if not params.min_diameter_m <= diam <= params.max_diameter_m:
-            dropped += 1
-            continue
         pb = apply(base_T_left, p) if base_T_left is not None else None
         vis = min(bl.visibility, br.visibility)
         conf = float(np.clip(vis, 0.0, 1.0) * np.exp(-cost / 3.0) * (1.0 if used_cone else 0.5))
