@@ -168,20 +168,12 @@ def _whole_cluster(b: Blob, params: StereoMatchParams) -> bool:
     return b.cluster_size == 1 and e is not None and e.semi_major > params.cluster_max_axis_ratio * e.semi_minor
 
 
-def match_blobs(
-    left: Sequence[Blob],
-    right: Sequence[Blob],
-    params: StereoMatchParams,
-    left_groups: Sequence[int] | None = None,
-    right_groups: Sequence[int] | None = None,
-) -> list[tuple[int, int, float]]:
-    """One-to-one (left index, right index, cost) pairs, greedy on increasing cost (ties by index).
-
-    Every blob is matched on its own, split cluster fruit too (each has its own centre, radius and hue);
-    only a split fruit and a cluster left whole in the other view are never paired. Blobs of one group
-    (a merged blob and its parts) are alternatives: at most one of a group is paired."""
-    lg = list(left_groups) if left_groups is not None else list(range(len(left)))
-    rg = list(right_groups) if right_groups is not None else list(range(len(right)))
+def match_candidates(
+    left: Sequence[Blob], right: Sequence[Blob], params: StereoMatchParams
+) -> list[tuple[float, int, int]]:
+    """Every plausible (cost, left index, right index) pair, by increasing cost (ties by index): on the
+    epipolar line within tolerance, disparity in range, radii and hues alike. A split fruit and a cluster
+    left whole in the other view are never paired."""
     cands: list[tuple[float, int, int]] = []
     for i, bl in enumerate(left):
         ul, vl = bl.center_uv
@@ -205,14 +197,23 @@ def match_blobs(
             cost = dv / tol + np.log(ratio) / np.log(params.max_radius_ratio) + dh / params.max_hue_diff
             cands.append((float(cost), i, j))
     cands.sort()
+    return cands
+
+
+def match_blobs(
+    left: Sequence[Blob], right: Sequence[Blob], params: StereoMatchParams
+) -> list[tuple[int, int, float]]:
+    """One-to-one (left index, right index, cost) pairs, greedy on increasing cost (match_candidates).
+
+    Every blob is matched on its own, split cluster fruit too (each has its own centre, radius and hue)."""
     used_l: set[int] = set()
     used_r: set[int] = set()
     out: list[tuple[int, int, float]] = []
-    for cost, i, j in cands:
-        if lg[i] in used_l or rg[j] in used_r:
+    for cost, i, j in match_candidates(left, right, params):
+        if i in used_l or j in used_r:
             continue
-        used_l.add(lg[i])
-        used_r.add(rg[j])
+        used_l.add(i)
+        used_r.add(j)
         out.append((i, j, cost))
     return out
 
@@ -439,7 +440,17 @@ def range_fruits(
     rb, ri = expanded(right.blobs)
     fruits: list[StereoFruit] = []
     dropped = 0
-    for i, j, cost in match_blobs(lb, rb, params, li, ri):
+    # Greedy on increasing cost, as match_blobs, but a merged blob and its parts (one group) are
+    # alternatives: a pair that does not range consumes only its two blobs, one that ranges its two groups.
+    tried_l: set[int] = set()
+    tried_r: set[int] = set()
+    done_l: set[int] = set()
+    done_r: set[int] = set()
+    for cost, i, j in match_candidates(lb, rb, params):
+        if i in tried_l or j in tried_r or li[i] in done_l or ri[j] in done_r:
+            continue
+        tried_l.add(i)
+        tried_r.add(j)
         bl, br = lb[i], rb[j]
         if params.drop_border_fruit and any(
             b.touches_border and b.visibility < params.border_min_visibility for b in (bl, br)
@@ -447,22 +458,11 @@ def range_fruits(
             dropped += 1
             continue
         r = _range_checked(bl, br, stereo, params, correction)
-        gl = [b for b, g in zip(lb, li) if g == li[i]]
-        gr = [b for b, g in zip(rb, ri) if g == ri[j]]
-        if r is None and len(gl) + len(gr) > 2:
-            # A joint outline (blob merged from parts) that the other view does not confirm: the other
-            # members of the two groups, largest first.
-            alts = [(pl, pr) for pl in gl for pr in gr if not (pl is bl and pr is br)]
-            alts.sort(key=lambda lr: -(lr[0].area_px + lr[1].area_px))
-            for pl, pr in alts:
-                if match_blobs([pl], [pr], params):
-                    r = _range_checked(pl, pr, stereo, params, correction)
-                    if r is not None:
-                        bl, br = pl, pr
-                        break
         if r is None:
             dropped += 1
             continue
+        done_l.add(li[i])
+        done_r.add(ri[j])
         p, raw, diam, d, uv, used_cone = r
         pb = apply(base_T_left, p) if base_T_left is not None else None
         vis = min(bl.visibility, br.visibility)
