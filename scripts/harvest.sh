@@ -4,6 +4,7 @@
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
 #          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--param NODE:NAME=VALUE]...
 #          [--timeout S] [--no-record] [--run NAME]
+#   Defaults: greenhouse_tomato stereo + mehta_tsmc, citrus_tree fixed + mehta_tsmc, lab_* stereo + shi_p.
 #   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger.
 #   --param sets a ROS parameter of one node, e.g. --param chassis_planner:survey_lifts=[0.5,1.15] or
 #   --param arm_servo:gains=k_shoulder=0.5 (NODE: sim_bridge, stereo_ripeness, fixed_depth, gripper,
@@ -36,7 +37,7 @@ while [ $# -gt 0 ]; do
              NODE_PARAMS[${2%%:*}]+="${2#*:}"$'\n'; shift 2 ;;
     --no-record) RECORD=0; shift ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
