@@ -516,19 +516,19 @@ def _merge_pair(a: Blob, b: Blob, rgb: NDArray[np.uint8], params: SegmentationPa
 
 def _merge_split_blobs(blobs: list[Blob], rgb: NDArray[np.uint8], params: SegmentationParams) -> list[Blob]:
     """Merge pairs of blobs that are parts of one fruit outline; at most len(blobs) merges."""
-    out = list(blobs)
-    for _ in range(len(blobs)):
-        found: tuple[int, int, bool] | None = None
+    def first_mergeable(out: list[Blob]) -> tuple[int, int, bool] | None:
+        """(i, j, merged by the joint fit) of the first mergeable pair, or None."""
         for i in range(len(out)):
             for j in range(i + 1, len(out)):
                 if _mergeable(out[i], out[j], params):
-                    found = (i, j, False)
-                elif params.merge_by_fit and _mergeable_by_fit(out[i], out[j], params):
-                    found = (i, j, True)
-                if found is not None:
-                    break
-            if found is not None:
-                break
+                    return i, j, False
+                if params.merge_by_fit and _mergeable_by_fit(out[i], out[j], params):
+                    return i, j, True
+        return None
+
+    out = list(blobs)
+    for _ in range(len(blobs)):
+        found = first_mergeable(out)
         if found is None:
             break
         i, j, by_fit = found
