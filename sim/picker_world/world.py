@@ -701,12 +701,6 @@ class World:
             self._robot, [s.x, s.y, 0.0], self._p.getQuaternionFromEuler([0, 0, s.yaw])
         )
 
-    def _chassis_point_velocity(self, world_xyz: Any) -> NDArray[np.float64]:
-        """World velocity (m/s) of the chassis-fixed point at world_xyz (the chassis moves in the plane)."""
-        s = self._state
-        rx, ry = float(world_xyz[0]) - s.x, float(world_xyz[1]) - s.y
-        return np.array([s.v * math.cos(s.yaw) - s.w * ry, s.v * math.sin(s.yaw) + s.w * rx, 0.0])
-
     def _step_chassis(self) -> None:
         s, ch, dt = self._state, self.robot_config.chassis, self.time_step
         if s.v == 0.0 and s.w == 0.0 and s.v_cmd == 0.0 and s.w_cmd == 0.0:
@@ -988,26 +982,25 @@ class World:
         pos, quat = p.getBasePositionAndOrientation(fr.body)
         lin, _ = p.getBaseVelocity(fr.body)
         now = self.time_s
-        base_T_world = invert(self.link_transform("base_link"))
-        c = base_T_world[:3, :3] @ np.asarray(pos) + base_T_world[:3, 3]
-        inside = bool(np.all(c >= self._bin_lo) and np.all(c <= self._bin_hi))
-        # In the bin, rest is relative to the bin. Elsewhere, rest is on the ground.
-        speed = float(np.linalg.norm(np.asarray(lin) - self._chassis_point_velocity(pos) if inside else lin))
-        if speed < self.physics.settle_speed_mps:
+        if float(np.linalg.norm(lin)) < self.physics.settle_speed_mps:
             if fr.slow_since_s is None:
                 fr.slow_since_s = now
         else:
             fr.slow_since_s = None
-        fr.inside_since_s = (fr.inside_since_s if fr.inside_since_s is not None else now) if inside else None
+        base_T_world = invert(self.link_transform("base_link"))
+        c = base_T_world[:3, :3] @ np.asarray(pos) + base_T_world[:3, 3]
+        inside = bool(np.all(c >= self._bin_lo) and np.all(c <= self._bin_hi))
+        if not inside:
+            fr.inside_since_s = None
+        elif fr.inside_since_s is None:
+            fr.inside_since_s = now
         rested = fr.slow_since_s is not None and now - fr.slow_since_s >= self.physics.settle_time_s
         # The chassis is teleported (a fixed base): its floor does not carry a loose fruit by friction, its
-        # walls push it along, so a fruit riding a driving chassis never comes to rest relative to the bin
-        # either (it used to be declared DROPPED after max_free_time_s). Inside the bin's volume for
-        # settle_time_s while the chassis moves counts as in the bin.
-        s = self._state
-        riding = inside and (s.v != 0.0 or s.w != 0.0) and fr.inside_since_s is not None \
-            and now - fr.inside_since_s >= self.physics.settle_time_s
-        rested = rested or riding
+        # walls push it along, so a fruit riding a driving chassis never comes to rest (it used to be declared
+        # DROPPED after max_free_time_s). Inside the bin's volume for settle_time_s while it moves counts.
+        moving = self._state.v != 0.0 or self._state.w != 0.0
+        if moving and fr.inside_since_s is not None and now - fr.inside_since_s >= self.physics.settle_time_s:
+            rested = True
         if inside and rested:
             world_T_fruit = _pose_to_T(pos, quat)
             base_T_fruit = base_T_world @ world_T_fruit

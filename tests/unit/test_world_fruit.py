@@ -118,8 +118,8 @@ def test_twist_detaches_a_grasped_fruit(world: World) -> None:
     assert "fruit_detached" in kinds
 
 
-def into_bin(world: World, fid: str = "f") -> list:
-    """Grasp a fruit ahead of the palm, pull it off, release it over the bin; the events of the release."""
+def grasp_and_pull(world: World, fid: str = "f") -> None:
+    """Grasp a fruit ahead of the palm and pull it off its stem (the lift rises 0.10 m)."""
     fruit_ahead_of_palm(world, 0.004, fruit_id=fid)
     world.command_gripper(1.0)
     run(world, 0.6)
@@ -127,8 +127,18 @@ def into_bin(world: World, fid: str = "f") -> list:
     pull[0] += 0.10
     world.command_joint_positions(pull)
     run(world, 0.8)
+
+
+def over_bin(world: World, fid: str = "f") -> None:
+    """grasp_and_pull, then carry the fruit over the bin (still held)."""
+    grasp_and_pull(world, fid)
     world.command_joint_positions(drop_pose(world))
     run(world, 3.0)
+
+
+def into_bin(world: World, fid: str = "f") -> list:
+    """Grasp a fruit ahead of the palm, pull it off, release it over the bin; the events of the release."""
+    over_bin(world, fid)
     world.command_gripper(0.0)
     return run(world, 2.0)
 
@@ -153,36 +163,24 @@ def test_release_over_the_bin_lands_in_it_and_rides_along(world: World) -> None:
 def test_release_over_the_bin_while_the_chassis_drives_lands_in_it(world: World) -> None:
     """A fruit riding a chassis that drives on (the planner drives while the arm stows, so the last fruit of
     a stop often lands on the move) is in the bin, not dropped."""
-    fruit_ahead_of_palm(world, 0.004)
-    world.command_gripper(1.0)
-    run(world, 0.6)
-    pull = ARM_RIGHT.copy()
-    pull[0] += 0.10
-    world.command_joint_positions(pull)
-    run(world, 0.8)
-    world.command_joint_positions(drop_pose(world))
-    run(world, 3.0)
+    over_bin(world)
     world.set_base_twist(0.6, 0.0)
     run(world, 1.0)  # at cruise speed (0.8 m/s^2) before the release
     x0 = world.base_pose()[0]
     world.command_gripper(0.0)
-    events = run(world, 0.8)
-    for k in range(8):  # stop and go from stop point to stop point, longer than max_free_time_s in all
-        world.set_base_twist(0.6 * (k % 2), 0.0)
-        events += run(world, 0.8)
+    events = run(world, 1.5)
+    for _ in range(3):  # short legs with brief halts (each shorter than settle_time_s), 6 s in all
+        world.set_base_twist(0.0, 0.0)
+        events += run(world, 0.2)
+        world.set_base_twist(0.6, 0.0)
+        events += run(world, 1.3)
     assert [e.kind for e in events] == ["fruit_released", "fruit_in_bin"]
-    assert world.base_pose()[0] - x0 > 1.5, "the chassis drove on"
+    assert world.base_pose()[0] - x0 > 2.5, "the chassis drove on"
     assert state(world).state == IN_BIN
 
 
 def test_release_elsewhere_drops_the_fruit(world: World) -> None:
-    fruit_ahead_of_palm(world, 0.004)
-    world.command_gripper(1.0)
-    run(world, 0.6)
-    pull = ARM_RIGHT.copy()
-    pull[0] += 0.10
-    world.command_joint_positions(pull)
-    run(world, 0.8)
+    grasp_and_pull(world)
     world.command_gripper(0.0)
     events = run(world, 0.2)
     assert [e.kind for e in events] == ["fruit_released"]

@@ -419,21 +419,17 @@ def range_fruits(
 ) -> tuple[list[StereoFruit], int]:
     """Match and range the blobs of a segmented pair; (fruits, number of matched pairs dropped)."""
 
-    def usable(blobs: Sequence[Blob]) -> list[int]:
-        return [
-            k
-            for k, b in enumerate(blobs)
-            if np.isfinite(b.visibility) and b.visibility >= params.min_visibility
-        ]
+    def usable(b: Blob) -> bool:
+        return bool(np.isfinite(b.visibility) and b.visibility >= params.min_visibility)
 
     def expanded(blobs: Sequence[Blob]) -> tuple[list[Blob], list[int]]:
         """Usable blobs, each followed by its usable parts (one group: the segmentation index)."""
         out, group = [], []
-        for k in usable(blobs):
-            for b in (blobs[k], *blobs[k].parts):
-                if b is blobs[k] or (np.isfinite(b.visibility) and b.visibility >= params.min_visibility):
-                    out.append(b)
-                    group.append(k)
+        for k, blob in enumerate(blobs):
+            if usable(blob):
+                members = [blob, *filter(usable, blob.parts)]
+                out += members
+                group += [k] * len(members)
         return out, group
 
     lb, li = expanded(left.blobs)

@@ -18,6 +18,8 @@ import subprocess
 import sys
 from typing import Any
 
+from picker_core.servo.laws import CONTROLLERS
+
 from picker_tools.bench.common import ROOT, BenchError, parser, run
 
 KEYS = ("success_rate", "unripe_picked", "mean_cycle_s", "fruits_ripe_reachable", "picked",
@@ -129,7 +131,7 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
 def main(argv: list[str] | None = None) -> int:
     p = parser("harvest", __doc__ or "")
     p.add_argument("--scenario", default="greenhouse_tomato")
-    p.add_argument("--controller", default=None, choices=("shi_p", "mehta_exp", "mehta_tsmc"),
+    p.add_argument("--controller", default=None, choices=CONTROLLERS,
                    help="servo law (default: the scenario's, as harvest.sh: mehta_tsmc, shi_p on Shi's rigs)")
     p.add_argument("--rtf", type=float, default=1.0, help="1 = real time (default), 0 = free-run")
     p.add_argument("--aisles", type=int, default=None)
