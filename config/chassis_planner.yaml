@@ -99,6 +99,14 @@
     far_max_attempts: 1
     stereo_sigma_1m: 0.01
     fixed_sigma_1m: 0.02
+    # The fixed camera's size-prior depth is off along its viewing ray, hardly across it (citrus, 2026-12-18:
+    # fruit 0.0 cm median / 0.2-1.1 cm p90 off the estimate's ray, 2.6-5.5 cm median and up to 23 cm p90 along
+    # it): its detections are gated and fused with that ray (robot.yaml mount), so a view ranged 10-30 cm off
+    # joins the fruit's stereo track instead of making a duplicate. Citrus with both sources, seeds 0-2: failed
+    # attempts 26 -> 6 per batch (duplicates of fruit already picked), 9.1-9.5 -> 7.8-8.4 s per fruit.
+    fixed_ray_fusion: true
+    bearing_sigma_rad: 0.005
+    ray_gate_sigmas: 3.0
     min_confidence: 0.05
     min_observations: 1            # one capture per survey view: 2 would need a fruit seen from two stops
     # arm_servo ends a pick once the fruit is over the bin and stows the arm itself (stow_after_pick): the lift

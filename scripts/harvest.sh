@@ -4,7 +4,8 @@
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
 #          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--param NODE:NAME=VALUE]...
 #          [--timeout S] [--no-record] [--run NAME]
-#   Defaults: greenhouse_tomato stereo + mehta_tsmc, citrus_tree fixed + mehta_tsmc, lab_* stereo + shi_p.
+#   Defaults: greenhouse_tomato stereo + mehta_tsmc, citrus_tree both (fixed + stereo) + mehta_tsmc,
+#   lab_* stereo + shi_p.
 #   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger.
 #   --param sets a ROS parameter of one node, e.g. --param chassis_planner:survey_lifts=[0.5,1.15] or
 #   --param arm_servo:gains=k_shoulder=0.5 (NODE: sim_bridge, stereo_ripeness, fixed_depth, gripper,
@@ -37,16 +38,18 @@ while [ $# -gt 0 ]; do
              NODE_PARAMS[${2%%:*}]+="${2#*:}"$'\n'; shift 2 ;;
     --no-record) RECORD=0; shift ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
 # Defaults per scenario. Greenhouse: the finite-time servo (seeds 0-2, 2026-12-18: 7.8-8.1 s per fruit
 # against 8.8-9.2 s with shi_p, servo 1.1-1.2 s per approach against 1.4-2.2 s). Shi's rigs keep Shi's law.
+# Citrus: Mehta's fixed camera fused with the lift's stereo pair (seeds 0-2, 2026-12-18: 49/51 against 44/51
+# with the fixed camera alone, whose single view misses fruit behind leaves; `--global fixed` for Mehta's).
 case "$SCENARIO" in
   greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
   lab_hanger|lab_box) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
-  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=fixed}" ;;
+  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=both}" ;;
   *) die "unknown scenario '$SCENARIO' (greenhouse_tomato, citrus_tree, lab_hanger, lab_box)" ;;
 esac
 case "$CONTROLLER" in shi_p|mehta_exp|mehta_tsmc) ;; *) die "unknown controller '$CONTROLLER'" ;; esac
@@ -103,12 +106,15 @@ if [ "$RECORD" = 1 ]; then
   ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
 fi
 # Citrus colour bands and crop size priors for the fixed camera (Mehta & Burks).
-FIXED_ARGS=()
-[ "$SCENARIO" = citrus_tree ] && FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
+FIXED_ARGS=(); STEREO_ARGS=()
+if [ "$SCENARIO" = citrus_tree ]; then
+  FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
+  STEREO_ARGS=(--params-file "$ROOT/config/stereo_ripeness_citrus.yaml")
+fi
 case "$GLOBAL" in
-  stereo) run_node stereo_ripeness -p use_sim_time:=true ;;
+  stereo) run_node stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" ;;
   fixed) run_node fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" ;;
-  both) run_node stereo_ripeness -p use_sim_time:=true
+  both) run_node stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}"
         run_node fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" ;;
 esac
 run_node gripper -p use_sim_time:=true

@@ -18,15 +18,27 @@ while [ $# -gt 0 ]; do
 done
 case "$SCENARIO" in  # the same defaults as harvest.sh
   greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
-  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=fixed}" ;;
+  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=both}" ;;
   *) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
 esac
+case "$GLOBAL" in stereo|fixed|both) ;; *) echo "start_all.sh: unknown global source '$GLOBAL'" >&2; exit 2 ;; esac
+[ -f "$ROOT/ros2_ws/install/.picker_build" ] || PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
+# shellcheck source=/dev/null
+source "$ROOT/scripts/env.sh"
 export PICKER_RUN="$RUN"
+# The planner gets the scenario's layout (rows, not fruit), as in harvest.sh.
+MAP=$(python -m picker_tools.scenario_map --scenario "$SCENARIO" --overrides "") || exit 2
+read -r -a MAP_ARGS <<< "$MAP"
+FIXED_ARGS=(); STEREO_ARGS=()
+if [ "$SCENARIO" = citrus_tree ]; then  # citrus colour bands and size priors
+  FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
+  STEREO_ARGS=(--params-file "$ROOT/config/stereo_ripeness_citrus.yaml")
+fi
 S="$ROOT/scripts/start_node.sh"
 "$S" sim_bridge -p "scenario:=$SCENARIO" -p "seed:=$SEED" > /dev/null
-[ "$GLOBAL" != fixed ] && "$S" stereo_ripeness -p use_sim_time:=true > /dev/null
-[ "$GLOBAL" != stereo ] && "$S" fixed_depth -p use_sim_time:=true > /dev/null
+[ "$GLOBAL" != fixed ] && "$S" stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" > /dev/null
+[ "$GLOBAL" != stereo ] && "$S" fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null
 "$S" gripper -p use_sim_time:=true > /dev/null
 "$S" arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
-"$S" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" > /dev/null
+"$S" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" > /dev/null
 echo "start_all.sh: graph '$RUN' up (logs in log/$RUN, domain ${ROS_DOMAIN_ID:-42}); stop with scripts/stop_all.sh --run $RUN"

@@ -104,7 +104,7 @@ from picker_world.scenarios import (
     load_scenario,
     tomato_colour,
 )
-from picker_world.urdf import FINGER_HEIGHT, FINGER_LENGTH, bin_interior_bounds, robot_urdf
+from picker_world.urdf import BIN_CENTER_XY, FINGER_HEIGHT, FINGER_LENGTH, bin_interior_bounds, robot_urdf
 
 CAMERAS: tuple[str, ...] = ("stereo_left", "stereo_right", "fixed_camera", "hand_camera")
 OPTICAL_FRAMES: dict[str, str] = {c: f"{c}_optical_frame" for c in CAMERAS}
@@ -186,6 +186,11 @@ FREEZE_PERIOD_STEPS = 24
 # fills one half: with 15, in 9 citrus runs (2026-12-17) 7 fruit came to rest on the pile above the walls
 # (z 0.45-0.48 m, counted as dropped), 6 of them at the 11th-16th release.
 BIN_CAPACITY_FRUIT = 12
+# ... or once BIN_HALF_CAPACITY_FRUIT rest in one half (left or right of the bin's centre line): the crate
+# is exchanged when the half the arm fills is full. In the citrus runs of 2026-12-17/18 (rows on one side,
+# bins exchanged at 15 or 12 fruit), the 13th-14th release since an exchange was lost 10 times in 22, the
+# 9th-12th 3 times in 138: a half holds ~11 dropped oranges, not 12.
+BIN_HALF_CAPACITY_FRUIT = 10
 MAX_ARM_LAG = np.array([0.05, 0.15, 0.15, 0.15, 0.15])  # setpoint may lead the joint by this much (m, rad)
 
 
@@ -198,7 +203,7 @@ class FruitPhysics:
     detach_pull_m: float = 0.02  # stretch of the stem past which it breaks (grasped fruit only)
     detach_twist_rad: float = 1.2  # rotation of a grasped fruit past which it breaks
     grasp_max_force_n: float = 300.0
-    settle_speed_mps: float = 0.02  # a free fruit slower than this for settle_time_s has come to rest
+    settle_speed_mps: float = 0.02  # within this x settle_time_s of one point for settle_time_s: at rest
     settle_time_s: float = 0.3
     max_free_time_s: float = 5.0  # a free fruit is declared DROPPED after this at the latest
 
@@ -247,7 +252,8 @@ class _Fruit:
     bin_cid: int | None = None
     bin_base_T_fruit: NDArray[np.float64] | None = None
     free_since_s: float = 0.0
-    slow_since_s: float | None = None
+    slow_since_s: float | None = None  # within settle_drift_m of rest_anchor since (s)
+    rest_anchor: tuple[float, float, float] | None = None
     inside_since_s: float | None = None  # in the bin's inner volume since (s)
     frozen: bool = False  # static and off its stem while the robot is far (see FREEZE_RADIUS_M)
     coarse: bool = False  # the body has the coarse mesh (frozen fruit only)
@@ -396,6 +402,7 @@ class World:
         self._occluder: int | None = None
         self.freeze_radius_m: float | None = FREEZE_RADIUS_M  # None: every fruit stays dynamic
         self.bin_capacity = BIN_CAPACITY_FRUIT
+        self.bin_half_capacity = BIN_HALF_CAPACITY_FRUIT
         self.crates_filled = 0
         self._cameras = self._make_cameras()
         for vp in self.scenario.view_placements:
@@ -938,6 +945,7 @@ class World:
             fr.state = DETACHED
             fr.free_since_s = self.time_s
             fr.slow_since_s = None
+            fr.rest_anchor = None
             fr.inside_since_s = None
             self._event("fruit_released", fr, "falling")
 
@@ -980,13 +988,13 @@ class World:
     def _settle(self, fr: _Fruit) -> None:
         p = self._p
         pos, quat = p.getBasePositionAndOrientation(fr.body)
-        lin, _ = p.getBaseVelocity(fr.body)
         now = self.time_s
-        if float(np.linalg.norm(lin)) < self.physics.settle_speed_mps:
-            if fr.slow_since_s is None:
-                fr.slow_since_s = now
-        else:
-            fr.slow_since_s = None
+        # At rest = within settle_speed * settle_time of one point for settle_time: a fruit wedged against
+        # the teleported chassis's wall keeps a jittering solver velocity while it does not move (citrus
+        # seed 2, 2026-12-18: at rest on the pile, inside the bin, counted dropped after max_free_time_s).
+        drift = self.physics.settle_speed_mps * self.physics.settle_time_s
+        if fr.rest_anchor is None or fr.slow_since_s is None or math.dist(pos, fr.rest_anchor) > drift:
+            fr.rest_anchor, fr.slow_since_s = (float(pos[0]), float(pos[1]), float(pos[2])), now
         base_T_world = invert(self.link_transform("base_link"))
         c = base_T_world[:3, :3] @ np.asarray(pos) + base_T_world[:3, 3]
         inside = bool(np.all(c >= self._bin_lo) and np.all(c <= self._bin_hi))
@@ -1008,7 +1016,9 @@ class World:
             fr.bin_cid, fr.bin_base_T_fruit, fr.state = cid, base_T_fruit, IN_BIN
             self._event("fruit_in_bin", fr, "")
             in_bin = [f for f in self._fruits.values() if f.state == IN_BIN and f.unloaded_pose is None]
-            if len(in_bin) >= self.bin_capacity:
+            left = sum(1 for f in in_bin if f.bin_base_T_fruit is not None
+                       and f.bin_base_T_fruit[1, 3] >= BIN_CENTER_XY[1])
+            if len(in_bin) >= self.bin_capacity or max(left, len(in_bin) - left) >= self.bin_half_capacity:
                 self.crates_filled += 1
                 for f in in_bin:
                     self._unload(f)
@@ -1377,6 +1387,7 @@ class World:
         "bin_base_T_fruit",
         "free_since_s",
         "slow_since_s",
+        "rest_anchor",
         "inside_since_s",
         "frozen",
         "unloaded_pose",

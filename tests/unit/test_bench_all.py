@@ -47,7 +47,8 @@ def test_rows_show_spreads_and_pooled_lab_hanger_and_skip_unselected_benchmarks(
     assert rows[("harvest", "whole-graph achieved real-time factor (paced at 1.0; median run)")] == "0.9 / 1 / 1.01"
     assert rows[("lab_hanger", "Shi's hanger (Table 5): red fruit picked, 5 arrangements")] == "0.9"
     assert rows[("lab_hanger", "... per arrangement 0-4")] == "0.75, 0.75, 1, 1, 1"
-    assert rows[("citrus", "citrus success, fixed camera + mehta_tsmc (pooled)")] == "failed: no report (timeout)"
+    assert rows[("citrus", "citrus success, fixed camera + stereo, mehta_tsmc (pooled; the default)")] == \
+        "failed: no report (timeout)"
     assert not any(bench == "stereo" for bench, _ in rows)  # neither run nor failed: not selected
 
 

@@ -244,3 +244,87 @@ def test_blocker_names_the_missing_views_and_the_vote() -> None:
     assert m.blocker(m[near]) == "" and m.pickable(m[near])
     m.record_attempt(near, False, "GRIP_FAILED: slipped", retryable=False)
     assert m.blocker(m[near]) == "failed: GRIP_FAILED: slipped"
+
+
+# --- observations along a camera ray (fixed camera: size-prior depth) ---------------------------------
+
+CAM = np.array([0.0, -0.18, 0.95])  # fixed camera in map (robot at the origin)
+
+
+def ray_ob(truth: np.ndarray, depth_error_m: float, cam: np.ndarray = CAM, rng: float = 2.3,
+           source: str = "fixed") -> Observation:
+    """A detection of `truth` on its exact viewing ray from `cam`, ranged depth_error_m too far."""
+    u = (truth - cam) / np.linalg.norm(truth - cam)
+    p = truth + depth_error_m * u
+    return Observation(tuple(p), RIPE, 0.9, 0.9, 0.075, source, rng, origin=tuple(cam))
+
+
+def test_a_view_ranged_off_along_its_ray_joins_the_track_of_its_fruit() -> None:
+    truth = np.array([2.3, -0.6, 0.8])
+    m = FruitMap()
+    m.ingest(0.0, [Observation(tuple(truth), RIPE, 0.9, 0.9, 0.075, "stereo", 2.3)])
+    rep = m.ingest(1.0, [ray_ob(truth, 0.20)])  # 20 cm too far: the old x gate (5.3 cm at 2.3 m) misses it
+    assert rep.updated == ("fruit_0001",) and len(m) == 1
+    (tr,) = m.tracks()
+    assert tr.sources == {"stereo", "fixed"}
+    # Along the ray the fixed view counts little (sigma 0.02 * 2.3^2 m vs the stereo's 0.01 * 2.3^2 m).
+    assert np.linalg.norm(tr.position - truth) == pytest.approx(0.20 * 0.25 / 1.25, rel=1e-6)
+    # The same view without its origin (isotropic model) starts a duplicate.
+    m2 = FruitMap()
+    m2.ingest(0.0, [Observation(tuple(truth), RIPE, 0.9, 0.9, 0.075, "stereo", 2.3)])
+    o = ray_ob(truth, 0.20)
+    m2.ingest(1.0, [Observation(o.position, RIPE, 0.9, 0.9, 0.075, "fixed", 2.3)])
+    assert len(m2) == 2
+
+
+def test_a_stereo_view_joins_a_track_placed_by_a_ray_view_first() -> None:
+    truth = np.array([2.3, -0.6, 0.8])
+    m = FruitMap()
+    m.ingest(0.0, [ray_ob(truth, 0.12)])  # the fixed camera sees it first, from farther, 12 cm too far
+    rep = m.ingest(1.0, [Observation(tuple(truth + [0.004, 0.0, 0.0]), RIPE, 0.9, 0.9, 0.075, "stereo", 1.6)])
+    assert rep.updated == ("fruit_0001",) and len(m) == 1
+    (tr,) = m.tracks()
+    assert np.linalg.norm(tr.position - truth) < 0.02  # the stereo view fixes the depth
+    # A stereo view of a neighbour beside that ray starts its own track.
+    rep = m.ingest(2.0, [Observation(tuple(truth + [0.0, 0.0, 0.08]), RIPE, 0.9, 0.9, 0.075, "stereo", 1.6)])
+    assert len(rep.created) == 1
+
+
+def test_a_neighbour_beside_the_ray_is_not_joined() -> None:
+    truth = np.array([2.3, -0.6, 0.8])
+    m = FruitMap()
+    m.ingest(0.0, [Observation(tuple(truth + [0.0, 0.0, 0.075]), RIPE, 0.9, 0.9, 0.075, "stereo", 2.3)])
+    rep = m.ingest(1.0, [ray_ob(truth, 0.0)])  # the fruit below it, exactly ranged
+    assert len(rep.created) == 1 and len(m) == 2
+
+
+def test_two_fixed_views_from_different_places_triangulate() -> None:
+    truth = np.array([2.3, -0.6, 0.8])
+    far, near = ray_ob(truth, 0.15), ray_ob(truth, -0.06, cam=CAM + [1.0, 0.0, 0.0], rng=1.4)  # 1 m closer
+    m = FruitMap()
+    m.ingest(0.0, [far])  # 15 cm too far (p90 of the citrus runs)
+    m.ingest(1.0, [near])  # 6 cm too near, along another ray
+    (tr,) = m.tracks()
+    assert tr.n_obs == 2
+    # Both rays pass through the fruit: the fused point lies closer to it than the weighted mean of the two
+    # points (what an isotropic model gives); with rays 8 deg apart the gain is modest.
+    iso = FruitMap(FusionConfig(gate_m=(0.3, 0.1, 0.1)))
+    for k, o in enumerate((far, near)):
+        iso.ingest(float(k), [Observation(o.position, RIPE, 0.9, 0.9, 0.075, "fixed", o.range_m)])
+    (tr_iso,) = iso.tracks()
+    err, err_iso = np.linalg.norm(tr.position - truth), np.linalg.norm(tr_iso.position - truth)
+    assert err < 0.9 * err_iso, (err, err_iso)
+
+
+def test_an_observation_on_its_own_origin_is_ignored() -> None:
+    m = FruitMap()
+    o = Observation((0.0, -0.18, 0.95), RIPE, 0.9, 0.9, 0.075, "fixed", 1.0, origin=(0.0, -0.18, 0.95))
+    rep = m.ingest(0.0, [o])
+    assert rep.ignored == 1 and len(m) == 0
+
+
+def test_ray_parameters_are_validated() -> None:
+    with pytest.raises(PlanningConfigError, match="bearing_sigma_rad"):
+        FusionConfig(bearing_sigma_rad=0.0)
+    with pytest.raises(PlanningConfigError, match="ray_gate_sigmas"):
+        FusionConfig(ray_gate_sigmas=float("nan"))

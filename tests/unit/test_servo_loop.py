@@ -41,9 +41,10 @@ def pre_position(est: np.ndarray = ESTIMATE) -> np.ndarray:
     return np.asarray(plan_for_target(GEOM, est, 0.07, PickParams()).solutions[0].q)
 
 
-def run_servo(name: str, seed: int = 0, t_max: float = 6.0) -> tuple[Phase, float, KinematicRig, float]:
-    rig = KinematicRig(GEOM, HAND, FRUIT, 0.035, pre_position())
-    loop = ServoLoop(GEOM, HAND, make_controller(name, HAND), ESTIMATE)
+def run_servo(name: str, seed: int = 0, t_max: float = 6.0,
+              estimate: np.ndarray = ESTIMATE) -> tuple[Phase, float, KinematicRig, float]:
+    rig = KinematicRig(GEOM, HAND, FRUIT, 0.035, pre_position(estimate))
+    loop = ServoLoop(GEOM, HAND, make_controller(name, HAND), estimate)
     loop.start(0.0)
     rng = np.random.default_rng(seed)
     anchor = loop.predicted_uv(rig.q)
@@ -73,6 +74,18 @@ def test_each_law_centres_the_fruit_and_stops_on_the_beam(name: str) -> None:
     assert not c.knocked
     assert t < 4.0
     assert max_ratio <= 1.0 + 1e-9  # commanded speeds never exceed the limits
+
+
+@pytest.mark.parametrize("name", ["shi_p", "mehta_exp", "mehta_tsmc"])
+def test_a_global_estimate_short_in_depth_still_ends_on_the_beam(name: str) -> None:
+    # The estimate lies 8 cm in front of the fruit (towards the arm; the fixed camera's size-prior depth is
+    # that far off at 2 m): the camera passes its depth before the fruit fills the view. The loop goes on
+    # straight along the optical axis (blind approach) instead of failing on a depth estimate <= 0 (the
+    # mehta_* laws did: canceled picks in the citrus runs of 2026-12-18).
+    phase, _t, rig, _ = run_servo(name, estimate=FRUIT + np.array([0.0, 0.08, 0.0]))
+    assert phase == Phase.CONTACT, f"{name} ended in {phase}"
+    c = rig.contact()
+    assert c.centring_error_m < 0.01 and not c.knocked
 
 
 def test_hand_features_find_the_sphere_centre_even_when_cut_by_the_border() -> None:

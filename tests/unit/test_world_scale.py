@@ -64,6 +64,17 @@ def test_save_restore_is_exact_across_freeze_and_thaw(greenhouse: World) -> None
     assert max(np.linalg.norm(first[k] - second[k]) for k in first) < 1e-9
 
 
+def test_a_full_half_of_the_bin_is_unloaded_before_the_whole_bin_is_full() -> None:
+    # A row on one side fills one half of the bin: the crate is exchanged when that half is full.
+    with World("depth_sweep", seed=0, renderer="tiny") as w:
+        w.remove_fruit("sweep_0")
+        w.bin_capacity, w.bin_half_capacity = 12, 2
+        assert [e.kind for e in into_bin(w, "f")] == ["fruit_released", "fruit_in_bin"]
+        kinds = [e.kind for e in into_bin(w, "g")]  # the same drop point: the same half
+        assert kinds == ["fruit_released", "fruit_in_bin", "fruit_unloaded", "fruit_unloaded"]
+        assert w.crates_filled == 1
+
+
 def test_a_full_bin_is_unloaded_into_a_crate_and_restore_brings_it_back() -> None:
     with World("depth_sweep", seed=0, renderer="tiny") as w:
         w.remove_fruit("sweep_0")

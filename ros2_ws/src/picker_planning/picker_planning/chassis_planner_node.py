@@ -49,6 +49,7 @@ from picker_core.planning.harvest import (
     PickRequest,
 )
 from picker_core.planning.stop_rule import PickBox
+from picker_core.robot_config import RobotConfigError, load_robot_config
 from picker_core.servo.pick import PickParams, plan_for_target
 from picker_interfaces.action import Pick
 from picker_interfaces.msg import Fruit, FruitArray, ServoState
@@ -157,6 +158,13 @@ class PlannerParams:
         "stereo position sigma at 1 m (m), grows with range^2", range=(1e-4, 1.0)))
     fixed_sigma_1m: float = field(default=0.02, metadata=param(
         "fixed-camera position sigma at 1 m (m), grows with range^2", range=(1e-4, 1.0)))
+    fixed_ray_fusion: bool = field(default=True, metadata=param(
+        "fuse fixed-camera detections along the camera's viewing ray (its robot.yaml mount): size-prior depth "
+        "is off along the ray, not across it (false: an isotropic error, as for stereo)"))
+    bearing_sigma_rad: float = field(default=0.005, metadata=param(
+        "with fixed_ray_fusion, the fixed camera's error across its viewing ray (rad)", range=(1e-4, 0.2)))
+    ray_gate_sigmas: float = field(default=3.0, metadata=param(
+        "with fixed_ray_fusion, the association gate along the viewing ray in depth sigmas", range=(0.5, 10.0)))
     min_confidence: float = field(default=0.05, metadata=param("ignore detections below", range=(0.0, 1.0)))
     min_observations: int = field(default=1, metadata=param("observations before a fruit is sent",
                                                             range=(1, 20)))
@@ -205,6 +213,12 @@ class ChassisPlannerNode(Node):
             raise ParameterError(f"parameter 'robot_config_dir': {exc}") from exc
         self.geom = geom
         sources = ("stereo", "fixed") if p.global_source == "both" else (p.global_source,)
+        fixed_xyz = None
+        if "fixed" in sources:
+            try:
+                fixed_xyz = load_robot_config(_robot_yaml(p.robot_config_dir).parent).fixed_camera.xyz_in_base_link
+            except RobotConfigError as exc:
+                raise ParameterError(f"parameter 'robot_config_dir': {exc}") from exc
         if len(p.aisle_x_range) != 2:
             raise ParameterError(f"parameter 'aisle_x_range': needs 2 values, got {list(p.aisle_x_range)}")
         if len(p.gate_m) != 3:
@@ -233,6 +247,7 @@ class ChassisPlannerNode(Node):
                 drive_while_stowing=p.drive_while_stowing, arm_idle_timeout_s=p.arm_idle_timeout_s,
                 premove_arm=p.premove_arm, survey_while_driving=p.survey_while_driving,
                 moving_survey_lead_m=p.moving_survey_lead_m,
+                ray_origins_in_base_link=(("fixed", fixed_xyz),) if p.fixed_ray_fusion and fixed_xyz else (),
             )
             fusion = FusionConfig(gate_m=(p.gate_m[0], p.gate_m[1], p.gate_m[2]),
                                   sigma_at_1m=(("stereo", p.stereo_sigma_1m), ("fixed", p.fixed_sigma_1m)),
@@ -240,7 +255,8 @@ class ChassisPlannerNode(Node):
                                   min_observations=p.min_observations, depth_gate_per_m2=p.depth_gate_per_m2,
                                   duplicate_fraction=p.duplicate_fraction, far_range_m=p.far_range_m,
                                   far_min_observations=p.far_min_observations,
-                                  far_max_attempts=p.far_max_attempts)
+                                  far_max_attempts=p.far_max_attempts, bearing_sigma_rad=p.bearing_sigma_rad,
+                                  ray_gate_sigmas=p.ray_gate_sigmas)
             drive = DriveConfig(max_speed=p.max_speed, max_accel=p.max_accel, k_stop=p.k_stop,
                                 max_yaw_rate=p.max_yaw_rate,
                                 max_yaw_accel=p.max_yaw_accel, position_tolerance=0.4 * p.stop_tolerance_m)

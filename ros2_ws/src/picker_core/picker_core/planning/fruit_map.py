@@ -5,6 +5,10 @@ one-to-one (two detections of one frame are two fruits); each detection joins th
 an ellipsoidal gate `gate_m` (map x, y, z half-axes; x is the aisle / camera depth direction, where the
 ranging error is largest) or starts a new track. Positions are fused with inverse-variance weights
 (sigma grows with range squared, as stereo depth error does), so close views dominate far ones.
+An observation that carries its camera's position (`origin`: a fixed camera whose depth comes from a size
+prior, Mehta & Burks' cone) has its error along the viewing ray: it is gated and fused with a covariance
+that is long along the ray and narrow across it (information-form fusion), so a view ranged 10-30 cm off
+joins the fruit's track instead of starting a duplicate, and a view's bearing keeps its full weight.
 Stage is a confidence-weighted vote; a track is sent to the arm only when the RIPE vote is a strict
 majority (unripe and turning fruit are never sent). A track is attempted at most `max_attempts` times.
 """
@@ -56,6 +60,13 @@ class FusionConfig:
     far_min_observations: int = 1
     far_max_attempts: int = 1
     sigma_at_1m: tuple[tuple[str, float], ...] = (("stereo", 0.01), ("fixed", 0.02))
+    # Observations with an origin: sigma across the viewing ray = bearing_sigma_rad * range (along it
+    # sigma_at_1m * range^2); the gate along the ray is ray_gate_sigmas such sigmas (at least gate_m[0]),
+    # across it gate_m[1]. Citrus bags of 2026-12-18 (fixed camera, 3 runs, estimates within 40 cm of a
+    # fruit): the fruit lay 0.0 cm (median) / 0.2-1.1 cm (p90) off the estimate's ray at 1.5-2.3 m (0.005 rad
+    # is 1.1 cm at 2.3 m), 2.6-5.5 cm (median) and up to 23 cm (p90) along it.
+    bearing_sigma_rad: float = 0.005
+    ray_gate_sigmas: float = 3.0
     min_confidence: float = 0.05  # detections below are ignored
     max_attempts: int = 2
     min_observations: int = 1  # a track needs this many observations before it is sent
@@ -72,6 +83,10 @@ class FusionConfig:
             raise PlanningConfigError(
                 f"far_range_m must be > 0, far_min_observations and far_max_attempts >= 1, got "
                 f"{self.far_range_m}, {self.far_min_observations}, {self.far_max_attempts}")
+        if not (math.isfinite(self.bearing_sigma_rad) and self.bearing_sigma_rad > 0
+                and math.isfinite(self.ray_gate_sigmas) and self.ray_gate_sigmas > 0):
+            raise PlanningConfigError(f"bearing_sigma_rad and ray_gate_sigmas must be > 0, got "
+                                      f"{self.bearing_sigma_rad}, {self.ray_gate_sigmas}")
         for name, s in self.sigma_at_1m:
             if not (math.isfinite(s) and s > 0):
                 raise PlanningConfigError(f"sigma_at_1m[{name!r}] must be > 0, got {s}")
@@ -99,10 +114,23 @@ class Observation:
     source: str
     range_m: float  # distance from the robot when seen (m): weights the fusion
     ahead_m: float = math.nan  # distance ahead of the arm base when seen (m; NaN: use range_m): far rule
+    # Map position of the camera (m) for a source whose depth error lies along the viewing ray (size-prior
+    # depth); None: an isotropic error (stereo).
+    origin: tuple[float, float, float] | None = None
 
 
 def _ahead(o: Observation) -> float:
     return o.ahead_m if math.isfinite(o.ahead_m) else o.range_m
+
+
+def _unit_ray(o: Observation) -> NDArray[np.float64]:
+    """Unit vector from the observation's camera origin to its position (map)."""
+    assert o.origin is not None
+    ray = np.asarray(o.position, dtype=float) - np.asarray(o.origin, dtype=float)
+    n = float(np.linalg.norm(ray))
+    if not (math.isfinite(n) and n > 1e-6):
+        raise PlanningError(f"observation at {o.position} lies on its camera origin {o.origin}")
+    return ray / n
 
 
 @dataclass
@@ -120,6 +148,8 @@ class Track:
     last_seen_s: float
     min_range_m: float = math.inf  # the closest view so far (m): how far its position can be off
     min_ahead_m: float = math.inf  # the nearest view so far, ahead of the arm base (m): the far rule
+    # Information matrix of the fused position (1/m^2, confidence-weighted); None = weight * identity.
+    info: NDArray[np.float64] | None = None
     merged_into: str | None = None
     status: TrackStatus = TrackStatus.PENDING
     attempts: int = 0
@@ -171,8 +201,10 @@ class FruitMap:
         return list(self._tracks.values())
 
     def _valid(self, o: Observation) -> bool:
-        vals = (*o.position, o.ripeness, o.confidence, o.range_m)
-        return all(math.isfinite(v) for v in vals) and o.confidence >= self.config.min_confidence
+        vals = (*o.position, o.ripeness, o.confidence, o.range_m, *(o.origin or ()))
+        if not (all(math.isfinite(v) for v in vals) and o.confidence >= self.config.min_confidence):
+            return False
+        return o.origin is None or math.dist(o.position, o.origin) > 1e-6
 
     def ingest(self, t_s: float, frame: Sequence[Observation]) -> IngestReport:
         """One frame of detections (one FruitArray, already in map)."""
@@ -194,6 +226,15 @@ class FruitMap:
             gx = np.maximum(gate[0], self.config.depth_gate_per_m2 * r**2)
             diff = op[:, None, :] - tp[None, :, :]
             d = np.sqrt((diff[:, :, 0] / gx) ** 2 + ((diff[:, :, 1:] / gate[1:]) ** 2).sum(axis=2))
+            shaped = [k for k, i in enumerate(ids) if self._tracks[i].info is not None]
+            if shaped or any(o.origin is not None for o in obs):
+                cov = np.stack([np.linalg.inv(_info(self._tracks[i])) for i in ids])
+                for a, o in enumerate(obs):
+                    if o.origin is not None:
+                        d[a] = self._ray_distance(o, diff[a], gx[a], cov)
+                    elif shaped:  # a track placed by ray views: its error lies along its longest axis
+                        d[a, shaped] = np.minimum(d[a, shaped], self._track_ray_distance(
+                            o, diff[a, shaped], gx[a, shaped], cov[shaped]))
             oi, ti = np.nonzero(d <= 1.0)
             pairs = sorted((float(d[a, b]), int(a), int(b)) for a, b in zip(oi, ti))
         used_o: set[int] = set()
@@ -212,6 +253,33 @@ class FruitMap:
         if created or updated:
             self.revision += 1
         return IngestReport(tuple(created), tuple(updated), ignored)
+
+    def _ray_distance(self, o: Observation, diff: NDArray[np.float64], gx: NDArray[np.float64],
+                      track_cov: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Normalised gate distance (<= 1: inside) of tracks at `diff` (obs - track, N x 3; position
+        covariances `track_cov`, N x 3 x 3) from an observation with a camera origin: along its viewing ray
+        the gate is ray_gate_sigmas sigmas of the less certain of the two along that ray (at least the x gate
+        `gx`), across it gate_m[1] (the bearing is good to a few mm)."""
+        u = np.broadcast_to(_unit_ray(o), diff.shape)
+        sigma_track = np.sqrt(np.maximum(np.einsum("nj,nij,ni->n", u, track_cov, u), 0.0))
+        return self._axis_distance(diff, u, np.maximum(sigma_track, self.config.sigma(o.source, o.range_m)), gx)
+
+    def _track_ray_distance(self, o: Observation, diff: NDArray[np.float64], gx: NDArray[np.float64],
+                            track_cov: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The same for an isotropic observation and tracks placed by ray views: along each track's longest
+        axis (its covariance's) the gate is ray_gate_sigmas of its sigma there or of the observation's."""
+        lam, vec = np.linalg.eigh(track_cov)  # ascending eigenvalues
+        sigma = np.maximum(np.sqrt(np.maximum(lam[:, -1], 0.0)), self.config.sigma(o.source, o.range_m))
+        return self._axis_distance(diff, vec[:, :, -1], sigma, gx)
+
+    def _axis_distance(self, diff: NDArray[np.float64], u: NDArray[np.float64], sigma: NDArray[np.float64],
+                       gx: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Gate distance with half-axes max(gx, ray_gate_sigmas * sigma) along the unit vectors `u` (N x 3)
+        and gate_m[1] across them."""
+        along = np.einsum("nj,nj->n", diff, u)
+        across = np.linalg.norm(diff - along[:, None] * u, axis=1)
+        g_along = np.maximum(gx, self.config.ray_gate_sigmas * sigma)
+        return np.asarray(np.sqrt((along / g_along) ** 2 + (across / self.config.gate_m[1]) ** 2), dtype=np.float64)
 
     def _merge_duplicates(self) -> None:
         """Two tracks closer than duplicate_fraction of their mean diameter are one fruit (touching fruit are
@@ -248,7 +316,7 @@ class FruitMap:
     def _fold(self, keep: Track, dup: Track) -> None:
         if keep.status == TrackStatus.PENDING:
             total = keep.weight + dup.weight
-            keep.position = (keep.weight * keep.position + dup.weight * dup.position) / total
+            keep.position, keep.info = _fuse(keep.position, _info(keep), dup.position, _info(dup))
             keep.ripeness = (keep.weight * keep.ripeness + dup.weight * dup.ripeness) / total
             keep.diameter = (keep.weight * keep.diameter + dup.weight * dup.diameter) / total
             keep.weight = total
@@ -266,7 +334,17 @@ class FruitMap:
         dup.reasons.append(f"duplicate of {keep.id}")
 
     def _weight(self, o: Observation) -> float:
+        """Scalar weight: confidence / variance (along the ray, for an observation with an origin)."""
         return o.confidence / self.config.sigma(o.source, o.range_m) ** 2
+
+    def _obs_info(self, o: Observation) -> NDArray[np.float64] | None:
+        """Information matrix of an observation with an origin (None: isotropic, weight * identity)."""
+        if o.origin is None:
+            return None
+        u = _unit_ray(o)
+        uu = np.outer(u, u)
+        s_across = self.config.bearing_sigma_rad * max(o.range_m, MIN_RANGE_FOR_SIGMA_M)
+        return o.confidence * (uu / self.config.sigma(o.source, o.range_m) ** 2 + (np.eye(3) - uu) / s_across**2)
 
     def _create(self, o: Observation, t_s: float) -> str:
         tid = f"fruit_{self._next:04d}"
@@ -275,14 +353,19 @@ class FruitMap:
             id=tid, position=np.asarray(o.position, dtype=float), weight=self._weight(o), n_obs=1,
             stage_votes={int(o.stage): o.confidence}, ripeness=o.ripeness, diameter=o.diameter,
             confidence=o.confidence, sources={o.source}, first_seen_s=t_s, last_seen_s=t_s,
-            min_range_m=o.range_m, min_ahead_m=_ahead(o),
+            min_range_m=o.range_m, min_ahead_m=_ahead(o), info=self._obs_info(o),
         )
         return tid
 
     def _update(self, tr: Track, o: Observation, t_s: float) -> None:
         w = self._weight(o)
         total = tr.weight + w
-        tr.position = (tr.weight * tr.position + w * np.asarray(o.position, dtype=float)) / total
+        w_info = self._obs_info(o)
+        if tr.info is None and w_info is None:
+            tr.position = (tr.weight * tr.position + w * np.asarray(o.position, dtype=float)) / total
+        else:
+            tr.position, tr.info = _fuse(tr.position, _info(tr), np.asarray(o.position, dtype=float),
+                                         w_info if w_info is not None else w * np.eye(3))
         tr.ripeness = (tr.weight * tr.ripeness + w * o.ripeness) / total
         tr.diameter = (tr.weight * tr.diameter + w * o.diameter) / total
         tr.weight = total
@@ -373,3 +456,14 @@ class FruitMap:
         out["unripe_seen"] = sum(1 for tr in live if tr.stage != RIPE)
         out["tracks"] = len(live)
         return out
+
+
+def _info(tr: Track) -> NDArray[np.float64]:
+    return tr.info if tr.info is not None else tr.weight * np.eye(3)
+
+
+def _fuse(p_a: NDArray[np.float64], info_a: NDArray[np.float64], p_b: NDArray[np.float64],
+          info_b: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Information-form fusion of two position estimates: (fused position, summed information)."""
+    info = info_a + info_b
+    return np.asarray(np.linalg.solve(info, info_a @ p_a + info_b @ p_b), dtype=np.float64), info

@@ -84,6 +84,10 @@ class HarvestConfig:
     survey_lifts: tuple[float, ...] = (0.35, 0.80, 1.20)  # m; stereo camera at 0.15 + lift
     sources: tuple[str, ...] = ("stereo",)  # global sources to wait for (global_source)
     lift_sources: tuple[str, ...] = ("stereo",)  # sources whose camera rides on the lift platform
+    # Camera position in base_link (m) of the sources whose depth comes from a size prior along the viewing
+    # ray (the fixed camera, robot.yaml): their detections are fused with that ray (picker_core.planning.
+    # fruit_map); sources not listed have an isotropic error.
+    ray_origins_in_base_link: tuple[tuple[str, tuple[float, float, float]], ...] = ()
     survey_spacing_m: float = 0.75  # max travel between two surveys
     # ... when the fixed camera is a source: one view per survey, size-prior depth, so its fruit need more views
     # (citrus seed 0, 2026-12-17: 0.733 at 1.1 m, 0.80 at 0.75 m, one run each).
@@ -171,6 +175,12 @@ class HarvestConfig:
             raise PlanningConfigError(f"sources must be a non-empty subset of {SOURCES}, got {self.sources}")
         if any(s not in SOURCES for s in self.lift_sources):
             raise PlanningConfigError(f"lift_sources must be a subset of {SOURCES}, got {self.lift_sources}")
+        for src, xyz in self.ray_origins_in_base_link:
+            ok = len(xyz) == 3 and all(math.isfinite(v) for v in xyz)
+            if src not in SOURCES or src in self.lift_sources or not ok:
+                raise PlanningConfigError(
+                    f"ray_origins_in_base_link: {src!r} must be a source not on the lift, with 3 finite "
+                    f"coordinates, got {xyz}")
         lo, hi = self.lift_range
         if not lo < hi:
             raise PlanningConfigError(f"lift_range must be increasing, got {self.lift_range}")
@@ -478,6 +488,9 @@ class HarvestManager:
         ax, ay, az = self.config.arm_base_in_base_link
         limit = (self.config.stereo_max_observation_range_m if source == "stereo"
                  else self.config.max_observation_range_m)
+        cam = dict(self.config.ray_origins_in_base_link).get(source)
+        origin = None if cam is None else (pose.x + c * cam[0] - s * cam[1], pose.y + s * cam[0] + c * cam[1],
+                                           float(cam[2]))
         obs: list[Observation] = []
         for i in range(n):
             ahead = p_base[i, 0] - ax
@@ -487,7 +500,7 @@ class HarvestManager:
             obs.append(Observation(position=(float(p_map[i, 0]), float(p_map[i, 1]), float(p_map[i, 2])),
                                    stage=int(stages[i]), ripeness=float(ripeness[i]),
                                    confidence=float(confidence[i]), diameter=float(diameter[i]),
-                                   source=source, range_m=rng, ahead_m=float(ahead)))
+                                   source=source, range_m=rng, ahead_m=float(ahead), origin=origin))
         report = self.fruit_map.ingest(t_s, obs)
         got[source] = got.get(source, 0) + 1
         self.late_arrays += int(late)

@@ -39,6 +39,7 @@ class ServoController(Protocol):
 
     name: str
     uses_rotation_stage: bool
+    needs_estimate_depth: bool  # the translation law needs the global estimate's depth z_hat > 0
 
     def reset(self) -> None: ...
 
@@ -86,6 +87,7 @@ class ShiP:
 
     name = "shi_p"
     uses_rotation_stage = False
+    needs_estimate_depth = False
 
     def __init__(self, camera: PinholeCamera, gains: ShiGains | None = None) -> None:
         self.camera = camera
@@ -154,6 +156,7 @@ class MehtaExpGains:
 class MehtaExp:
     name = "mehta_exp"
     uses_rotation_stage = True
+    needs_estimate_depth = True
 
     def __init__(self, camera: PinholeCamera, gains: MehtaExpGains | None = None) -> None:
         self.camera = camera
@@ -237,6 +240,7 @@ class MehtaTsmcGains:
 class MehtaTsmc:
     name = "mehta_tsmc"
     uses_rotation_stage = True
+    needs_estimate_depth = True
 
     def __init__(self, camera: PinholeCamera, gains: MehtaTsmcGains | None = None) -> None:
         self.camera = camera

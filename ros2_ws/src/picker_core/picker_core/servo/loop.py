@@ -9,7 +9,8 @@ saturated joint velocities and a record for arm/servo_state. Phases:
   for more than lost_timeout -> LOST (the caller re-runs the rotation stage once, then gives up with
   LOST_TARGET). When the fruit fills the view (its outline has left the
   image, the last centimetres) the arm keeps approaching straight along the optical axis (BLIND) for at
-  most blind_timeout.
+  most blind_timeout; so it does once the camera has passed the global estimate's depth
+  (min_estimate_depth) with the fruit still in view (an estimate short in depth).
 - CONTACT when the photoelectric beam is blocked; TIMEOUT after servo_timeout.
 Safety: hand camera silent for more than camera_timeout -> zero velocities; every command is speed- and
 range-saturated (never above config/robot.yaml's limits).
@@ -59,6 +60,7 @@ class LoopParams:
     max_feature_age_s: float = 0.1  # features older than this (their image stamp) do not move the arm
     blind_speed: float = 0.03
     blind_timeout_s: float = 2.0
+    min_estimate_depth_m: float = 0.002  # the estimate this close (or behind the camera): blind approach
     mapping: MappingParams = field(default_factory=MappingParams)
 
 
@@ -184,6 +186,12 @@ class ServoLoop:
                 return self._joint_step(t, qa, dt, cmd, est_cam, note)
 
         if self.phase == Phase.SERVO and feats is None and self.fills_view_seen:
+            self._enter(Phase.BLIND, t)
+        if (self.phase == Phase.SERVO and feats is not None and self.controller.needs_estimate_depth
+                and est_cam[2] <= self.params.min_estimate_depth_m):
+            # The camera has passed the global estimate's depth with the fruit still in view: the estimate
+            # is short (size-prior depth is off by up to ~10 cm). The mehta_* laws need a positive depth; the
+            # fruit is centred and ahead, so the approach goes on straight along the optical axis.
             self._enter(Phase.BLIND, t)
         if self.phase == Phase.BLIND:
             if t - self.t_phase > self.params.blind_timeout_s:

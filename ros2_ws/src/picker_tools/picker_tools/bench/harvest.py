@@ -68,14 +68,17 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
 def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]:  # noqa: ANN001
     run_name = f"bench_{scenario}_s{seed}_{os.getpid()}"
     law = ["--controller", args.controller] if args.controller else []  # none: the scenario's default
+    source = ["--global", args.global_source] if args.global_source else []
     cmd = [str(ROOT / "scripts" / "harvest.sh"), "--scenario", scenario, "--seed", str(seed), "--rtf",
-           str(args.rtf), *law, "--run", run_name, "--timeout", str(args.timeout), *extra]
+           str(args.rtf), *law, *source, "--run", run_name, "--timeout", str(args.timeout), *extra]
     print(f"bench harvest: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=args.timeout + 600)
     metrics_path = ROOT / "bags" / run_name / "report" / "metrics.json"
     out: dict[str, Any] = {"run": run_name, "seed": seed, "exit_code": proc.returncode}
     chosen = re.search(r"\bcontroller (\w+)", proc.stdout)  # harvest.sh's first line names its choice
     out["controller"] = chosen.group(1) if chosen else args.controller
+    chosen = re.search(r"\bglobal (\w+)", proc.stdout)
+    out["global_source"] = chosen.group(1) if chosen else args.global_source
     if not metrics_path.is_file():
         tail = (proc.stderr.strip().splitlines() or proc.stdout.strip().splitlines() or ["no output"])[-1]
         raise BenchError(f"{scenario} seed {seed}: no report ({tail})")
@@ -107,7 +110,8 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
         extra += ["--set", kv]
     node_params = [a for spec in args.param for a in ("--param", spec)]
     extra += node_params
-    res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller, "rtf_target": args.rtf}
+    res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller,
+                           "global_source": args.global_source, "rtf_target": args.rtf}
     if args.param:
         res["params"] = list(args.param)
     if not args.lab_hanger_only:
@@ -118,6 +122,7 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
             res.update(pooled(per_seed))
             res["per_seed"] = per_seed
             res["controller"] = per_seed[0].get("controller")
+            res["global_source"] = per_seed[0].get("global_source")
     if args.lab_hanger or args.lab_hanger_only:
         per = []
         for k in range(5):
@@ -133,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenario", default="greenhouse_tomato")
     p.add_argument("--controller", default=None, choices=CONTROLLERS,
                    help="servo law (default: the scenario's, as harvest.sh: mehta_tsmc, shi_p on Shi's rigs)")
+    p.add_argument("--global", dest="global_source", default=None, choices=("stereo", "fixed", "both"),
+                   help="global fruit source (default: the scenario's, as harvest.sh)")
     p.add_argument("--rtf", type=float, default=1.0, help="1 = real time (default), 0 = free-run")
     p.add_argument("--aisles", type=int, default=None)
     p.add_argument("--aisle-length", type=float, default=None)
