@@ -44,8 +44,9 @@ while [ $# -gt 0 ]; do
 done
 # Defaults per scenario. Greenhouse: the finite-time servo (seeds 0-2, 2026-12-18: 7.8-8.1 s per fruit
 # against 8.8-9.2 s with shi_p, servo 1.1-1.2 s per approach against 1.4-2.2 s). Shi's rigs keep Shi's law.
-# Citrus: Mehta's fixed camera fused with the lift's stereo pair (seeds 0-2, 2026-12-18: 49/51 against 44/51
-# with the fixed camera alone, whose single view misses fruit behind leaves; `--global fixed` for Mehta's).
+# Citrus: Mehta's fixed camera fused with the lift's stereo pair (seeds 0-2 in bench.sh all, 2026-12-18: 51/51,
+# 7.8 s per fruit, against 46/51 with the fixed camera alone, whose one view misses fruit behind leaves;
+# `--global fixed` for Mehta's camera alone).
 case "$SCENARIO" in
   greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
   lab_hanger|lab_box) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;

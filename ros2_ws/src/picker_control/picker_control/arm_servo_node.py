@@ -492,14 +492,18 @@ class ArmServoNode(Node):
             return
         with self._step_lock:
             w0 = time.perf_counter()
+            failed = False
             try:
                 out = seq.tick(self._now(), inp)
             except (ServoError, KinematicsError) as exc:
                 self.get_logger().error(f"servo step failed: {exc}")
-                out = seq.cancel()
+                out, failed = seq.cancel(), True
             stow_phase = stow_id = None
             if out.result is not None:
-                stow = self.cfg.stow_after_pick and out.result[0] != CANCELED and inp.q is not None
+                # A client's cancel holds the arm where it stopped; a pick that failed inside (a servo step
+                # error) stows like any other failure: left in the canopy, the arm dragged fruit up with the
+                # next survey's lift sweep (citrus seed 0, 2026-12-18: one fruit lifted 0.66 m, then swinging).
+                stow = self.cfg.stow_after_pick and (out.result[0] != CANCELED or failed) and inp.q is not None
                 with self._lock:
                     if stow:
                         # Start the stow in this step, so that no "done" state is published before it.
