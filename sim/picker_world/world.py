@@ -989,9 +989,10 @@ class World:
         p = self._p
         pos, quat = p.getBasePositionAndOrientation(fr.body)
         now = self.time_s
-        # At rest = within settle_speed * settle_time of one point for settle_time: a fruit wedged against
-        # the teleported chassis's wall keeps a jittering solver velocity while it does not move (citrus
-        # seed 2, 2026-12-18: at rest on the pile, inside the bin, counted dropped after max_free_time_s).
+        # At rest = within settle_speed * settle_time of one point for settle_time, not a velocity test:
+        # citrus seed 2 (2026-12-18) had a fruit lying still (to the mm, 5 s) on the pile against the wall,
+        # inside the bin, counted dropped after max_free_time_s; the velocity was the only test it could fail
+        # (presumably the solver's jitter against the teleported chassis).
         drift = self.physics.settle_speed_mps * self.physics.settle_time_s
         if fr.rest_anchor is None or fr.slow_since_s is None or math.dist(pos, fr.rest_anchor) > drift:
             fr.rest_anchor, fr.slow_since_s = (float(pos[0]), float(pos[1]), float(pos[2])), now
