@@ -42,17 +42,9 @@ while [ $# -gt 0 ]; do
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
-# Defaults per scenario. Greenhouse: the finite-time servo (seeds 0-2, 2026-12-18: 7.8-8.1 s per fruit
-# against 8.8-9.2 s with shi_p, servo 1.1-1.2 s per approach against 1.4-2.2 s). Shi's rigs keep Shi's law.
-# Citrus: Mehta's fixed camera fused with the lift's stereo pair (seeds 0-2 in bench.sh all, 2026-12-18: 51/51,
-# 7.8 s per fruit, against 46/51 with the fixed camera alone, whose one view misses fruit behind leaves;
-# `--global fixed` for Mehta's camera alone).
-case "$SCENARIO" in
-  greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
-  lab_hanger|lab_box) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
-  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=both}" ;;
-  *) die "unknown scenario '$SCENARIO' (greenhouse_tomato, citrus_tree, lab_hanger, lab_box)" ;;
-esac
+# shellcheck source=lib/scenario.sh
+source "$ROOT/scripts/lib/scenario.sh"
+scenario_defaults "$SCENARIO" || die "unknown scenario '$SCENARIO' (greenhouse_tomato, citrus_tree, lab_hanger, lab_box)"
 case "$CONTROLLER" in shi_p|mehta_exp|mehta_tsmc) ;; *) die "unknown controller '$CONTROLLER'" ;; esac
 case "$GLOBAL" in stereo|fixed|both) ;; *) die "unknown global source '$GLOBAL' (stereo, fixed, both)" ;; esac
 [[ "$SEED" =~ ^[0-9]+$ ]] || die "--seed must be a non-negative integer, got '$SEED'"
@@ -105,12 +97,6 @@ echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLL
 run_node sim_bridge "${SIM_ARGS[@]}"
 if [ "$RECORD" = 1 ]; then
   ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
-fi
-# Citrus colour bands and crop size priors for the fixed camera (Mehta & Burks).
-FIXED_ARGS=(); STEREO_ARGS=()
-if [ "$SCENARIO" = citrus_tree ]; then
-  FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
-  STEREO_ARGS=(--params-file "$ROOT/config/stereo_ripeness_citrus.yaml")
 fi
 case "$GLOBAL" in
   stereo) run_node stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" ;;

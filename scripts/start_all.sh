@@ -16,11 +16,9 @@ while [ $# -gt 0 ]; do
     *) echo "start_all.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
-case "$SCENARIO" in  # the same defaults as harvest.sh
-  greenhouse_tomato) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=stereo}" ;;
-  citrus_tree) : "${CONTROLLER:=mehta_tsmc}" "${GLOBAL:=both}" ;;
-  *) : "${CONTROLLER:=shi_p}" "${GLOBAL:=stereo}" ;;
-esac
+# shellcheck source=lib/scenario.sh
+source "$ROOT/scripts/lib/scenario.sh"  # the same defaults and parameter files as harvest.sh
+scenario_defaults "$SCENARIO" || { echo "start_all.sh: unknown scenario '$SCENARIO'" >&2; exit 2; }
 case "$GLOBAL" in stereo|fixed|both) ;; *) echo "start_all.sh: unknown global source '$GLOBAL'" >&2; exit 2 ;; esac
 [ -f "$ROOT/ros2_ws/install/.picker_build" ] || PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
@@ -29,11 +27,6 @@ export PICKER_RUN="$RUN"
 # The planner gets the scenario's layout (rows, not fruit), as in harvest.sh.
 MAP=$(python -m picker_tools.scenario_map --scenario "$SCENARIO" --overrides "") || exit 2
 read -r -a MAP_ARGS <<< "$MAP"
-FIXED_ARGS=(); STEREO_ARGS=()
-if [ "$SCENARIO" = citrus_tree ]; then  # citrus colour bands and size priors
-  FIXED_ARGS=(--params-file "$ROOT/config/fixed_depth_citrus.yaml")
-  STEREO_ARGS=(--params-file "$ROOT/config/stereo_ripeness_citrus.yaml")
-fi
 S="$ROOT/scripts/start_node.sh"
 "$S" sim_bridge -p "scenario:=$SCENARIO" -p "seed:=$SEED" > /dev/null
 [ "$GLOBAL" != fixed ] && "$S" stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" > /dev/null

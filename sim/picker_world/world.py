@@ -252,7 +252,8 @@ class _Fruit:
     bin_cid: int | None = None
     bin_base_T_fruit: NDArray[np.float64] | None = None
     free_since_s: float = 0.0
-    slow_since_s: float | None = None  # within settle_drift_m of rest_anchor since (s)
+    # At rest: within settle_speed * settle_time of rest_anchor (world, m) since slow_since_s (s).
+    slow_since_s: float | None = None
     rest_anchor: tuple[float, float, float] | None = None
     inside_since_s: float | None = None  # in the bin's inner volume since (s)
     frozen: bool = False  # static and off its stem while the robot is far (see FREEZE_RADIUS_M)
@@ -994,7 +995,7 @@ class World:
         # inside the bin, counted dropped after max_free_time_s; the velocity was the only test it could fail
         # (presumably the solver's jitter against the teleported chassis).
         drift = self.physics.settle_speed_mps * self.physics.settle_time_s
-        if fr.rest_anchor is None or fr.slow_since_s is None or math.dist(pos, fr.rest_anchor) > drift:
+        if fr.rest_anchor is None or math.dist(pos, fr.rest_anchor) > drift:
             fr.rest_anchor, fr.slow_since_s = (float(pos[0]), float(pos[1]), float(pos[2])), now
         base_T_world = invert(self.link_transform("base_link"))
         c = base_T_world[:3, :3] @ np.asarray(pos) + base_T_world[:3, 3]

@@ -229,12 +229,15 @@ class FruitMap:
             shaped = [k for k, i in enumerate(ids) if self._tracks[i].info is not None]
             if shaped or any(o.origin is not None for o in obs):
                 cov = np.stack([np.linalg.inv(_info(self._tracks[i])) for i in ids])
+                # A track placed by ray views has its error along its longest axis (once per frame).
+                lam, vec = np.linalg.eigh(cov[shaped]) if shaped else (None, None)
                 for a, o in enumerate(obs):
                     if o.origin is not None:
                         d[a] = self._ray_distance(o, diff[a], gx[a], cov)
-                    elif shaped:  # a track placed by ray views: its error lies along its longest axis
-                        d[a, shaped] = np.minimum(d[a, shaped], self._track_ray_distance(
-                            o, diff[a, shaped], gx[a, shaped], cov[shaped]))
+                    elif lam is not None and vec is not None:
+                        sigma = np.maximum(np.sqrt(np.maximum(lam[:, -1], 0.0)), self.config.sigma(o.source, o.range_m))
+                        d[a, shaped] = np.minimum(d[a, shaped], self._axis_distance(
+                            diff[a, shaped], vec[:, :, -1], sigma, gx[a, shaped]))
             oi, ti = np.nonzero(d <= 1.0)
             pairs = sorted((float(d[a, b]), int(a), int(b)) for a, b in zip(oi, ti))
         used_o: set[int] = set()
@@ -263,14 +266,6 @@ class FruitMap:
         u = np.broadcast_to(_unit_ray(o), diff.shape)
         sigma_track = np.sqrt(np.maximum(np.einsum("nj,nij,ni->n", u, track_cov, u), 0.0))
         return self._axis_distance(diff, u, np.maximum(sigma_track, self.config.sigma(o.source, o.range_m)), gx)
-
-    def _track_ray_distance(self, o: Observation, diff: NDArray[np.float64], gx: NDArray[np.float64],
-                            track_cov: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The same for an isotropic observation and tracks placed by ray views: along each track's longest
-        axis (its covariance's) the gate is ray_gate_sigmas of its sigma there or of the observation's."""
-        lam, vec = np.linalg.eigh(track_cov)  # ascending eigenvalues
-        sigma = np.maximum(np.sqrt(np.maximum(lam[:, -1], 0.0)), self.config.sigma(o.source, o.range_m))
-        return self._axis_distance(diff, vec[:, :, -1], sigma, gx)
 
     def _axis_distance(self, diff: NDArray[np.float64], u: NDArray[np.float64], sigma: NDArray[np.float64],
                        gx: NDArray[np.float64]) -> NDArray[np.float64]:
