@@ -39,6 +39,14 @@ def test_harvest_summary(metrics: dict, run_bag: tuple[Path, SyntheticFacts]) ->
     assert h["driving_share"] == pytest.approx(0.3)
 
 
+def test_harvest_summary_lists_the_fruit_behind_the_rate(metrics: dict, run_bag: tuple[Path, SyntheticFacts]) -> None:
+    h = metrics["harvest"]
+    reach, in_bin = h["ripe_reachable_ids"], h["picked_ripe_reachable_ids"]
+    assert len(reach) == run_bag[1].ripe_reachable and len(in_bin) == h["picked_ripe_reachable"]
+    assert set(in_bin) <= set(reach)
+    assert set(reach) - set(in_bin) == {r["id"] for r in metrics["missed"]["fruit"]}  # the missed ones: t2, t3
+
+
 def test_missed_fruit_get_the_reason_of_their_planner_track(metrics: dict) -> None:
     m = metrics["missed"]
     assert m["available"]

@@ -302,6 +302,9 @@ def harvest_summary(
         else "no track in bag: every ripe fruit counted",
         "picked": in_bin_all,
         "picked_ripe_reachable": len(in_bin_ripe),
+        # Per-fruit outcomes (truth ids): the same seed gives the same fruit, so two runs pair fruit by fruit.
+        "ripe_reachable_ids": sorted(f.id for f in ripe_reachable),
+        "picked_ripe_reachable_ids": sorted(f.id for f in in_bin_ripe),
         "success_rate": (len(in_bin_ripe) / len(ripe_reachable)) if ripe_reachable else None,
         "unripe_picked": len(unripe_picked),
         "unripe_picked_ids": unripe_picked,

@@ -66,6 +66,24 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def run_figures(metrics: dict[str, Any], summary: dict[str, Any] | None) -> dict[str, Any]:
+    """The per-run figures of a harvest from its report (metrics.json) and run summary (log/RUN/summary.json;
+    None when missing): the KEYS, why ripe fruit were missed, achieved RTF, process and perception costs."""
+    h = metrics.get("harvest", metrics)
+    out: dict[str, Any] = {k: h.get(k) for k in KEYS}
+    missed = metrics.get("missed") or {}
+    out["missed_by_reason"] = missed.get("by_reason") if missed.get("available") else None
+    if summary is None:
+        out["rtf"] = None
+        return out
+    out["rtf"] = summary.get("rtf")
+    out["processes"] = summary.get("processes")  # peak RSS (MiB) and CPU s per node process
+    out["perception"] = summary.get("perception")  # per-frame processing ms per perception node
+    out["sim_duration_s"] = h.get("sim_duration_s")
+    out["wall_s"] = summary.get("wall_s")
+    return out
+
+
 def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]:  # noqa: ANN001
     run_name = f"bench_{scenario}_s{seed}_{os.getpid()}"
     law = ["--controller", args.controller] if args.controller else []  # none: the scenario's default
@@ -85,20 +103,11 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     if not metrics_path.is_file():
         tail = (proc.stderr.strip().splitlines() or proc.stdout.strip().splitlines() or ["no output"])[-1]
         raise BenchError(f"{scenario} seed {seed}: no report ({tail})")
-    m = json.loads(metrics_path.read_text())
-    h = m.get("harvest", m)
-    out.update({k: h.get(k) for k in KEYS})
-    missed = m.get("missed") or {}
-    out["missed_by_reason"] = missed.get("by_reason") if missed.get("available") else None
     try:
         summary = json.loads((output_dir("log", run_name, root) / "summary.json").read_text())
-        out["rtf"] = summary.get("rtf")
-        out["processes"] = summary.get("processes")  # peak RSS (MiB) and CPU s per node process
-        out["perception"] = summary.get("perception")  # per-frame processing ms per perception node
-        out["sim_duration_s"] = h.get("sim_duration_s")
-        out["wall_s"] = summary.get("wall_s")
     except (OSError, ValueError):
-        out["rtf"] = None
+        summary = None
+    out.update(run_figures(json.loads(metrics_path.read_text()), summary))
     out["completed"] = proc.returncode == 0
     return out
 
