@@ -1,4 +1,4 @@
-"""Where evaluation and run control put their outputs: bags/, log/ and results/ under one run root.
+"""Where evaluation and run control put their outputs: bags/, log/, results/, campaigns/ under one run root.
 
 The run root is an explicit directory when a caller gives one, else `$PICKER_ROOT` (set by scripts/env.sh
 to the repository); there is no guessing from this file's location. Configuration is not found here:
@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 
 ROOT_ENV = "PICKER_ROOT"
-OUTPUT_KINDS = ("bags", "log", "results")
+OUTPUT_KINDS = ("bags", "log", "results", "campaigns")
 
 
 class RunRootError(RuntimeError):
@@ -19,7 +19,7 @@ class RunRootError(RuntimeError):
 
 
 def run_root(explicit: str | Path | None = None) -> Path:
-    """The directory holding bags/, log/ and results/: `explicit`, else $PICKER_ROOT."""
+    """The directory holding bags/, log/, results/ and campaigns/: `explicit`, else $PICKER_ROOT."""
     if explicit is not None and str(explicit):
         return Path(explicit)
     env = os.environ.get(ROOT_ENV)
@@ -29,7 +29,7 @@ def run_root(explicit: str | Path | None = None) -> Path:
 
 
 def output_dir(kind: str, name: str = "", root: str | Path | None = None) -> Path:
-    """`<run root>/<kind>/<name>` for kind bags, log or results (not created)."""
+    """`<run root>/<kind>/<name>` for kind bags, log, results or campaigns (not created)."""
     if kind not in OUTPUT_KINDS:
         raise ValueError(f"output kind must be one of {', '.join(OUTPUT_KINDS)}, got {kind!r}")
     d = run_root(root) / kind
