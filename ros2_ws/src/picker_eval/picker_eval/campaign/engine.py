@@ -266,7 +266,7 @@ class Engine:
                     self.log(f"campaign: {p.job.run_id} failed on {p.host or p.worker or '?'} "
                              f"({failure.get('reason')}); retrying on " + (", ".join(where) or "any worker"))
                     q = self._submit(p.job, used + 1, payload_of(p.job, used + 1), where, task)
-                    q.history = p.history
+                    q.history, q.requeued = p.history, p.requeued
                     pending[q.key] = q
                 else:
                     self._finish(p, failure, progress, on_result)
