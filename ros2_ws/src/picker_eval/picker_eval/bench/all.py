@@ -156,8 +156,8 @@ def _block(results: dict[str, Any], errors: dict[str, str], how: str, seeds: str
            "controllers -> simulated joints), not from the ROS graph;",
            "- harvests run the whole graph (every node its own process, the recorder on) paced at real time, "
            "perception from pixels; each figure comes from the runs' own bags (`scripts/evaluate.sh`);",
-           "- one harvest batch is one sample: batches of the same code differ by a few fruit (the notes below "
-           "the table give the batches measured)."]
+           "- one harvest batch is one sample: batches of the same code differ by a few fruit, so compare "
+           "pooled rates through their intervals, not single runs."]
     if errors:
         md += ["", "Failed or missing benchmarks: " + "; ".join(f"{k}: {v}" for k, v in errors.items())]
     return "\n".join(md)
