@@ -1,7 +1,9 @@
-# `scripts/bench.sh all` as a campaign: every benchmark and every benchmark harvest, one job each, then the
-# table of docs/RESULTS.md (between its bench-all markers) and results/KEY/MODULE.json as bench.sh all
-# writes them. `scripts/bench.sh all` runs this spec on the embedded cluster; on a cluster:
+# `scripts/bench.sh all` as a campaign: every benchmark and every benchmark harvest, one job each, as
+# scripts/bench.sh all runs them; on a cluster:
 #   scripts/campaign.sh config/campaigns/bench_all.yaml --scheduler tcp://HOST:8786
+# Not usable yet: `report: bench_all` (writing docs/RESULTS.md's bench-all table and results/KEY/MODULE.json
+# from the campaign's records) has no writer, and the campaign refuses the spec before any job starts.
+# scripts/bench.sh all still runs its benchmarks itself, one after another.
 # Options of bench.sh all map onto it: --seed (first seed), --harvest-seeds (seeds per harvest cell),
 # --only KEY... (the benchmarks/figure groups below).
 name: bench_all

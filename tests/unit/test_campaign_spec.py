@@ -125,3 +125,13 @@ def test_an_unreadable_spec_is_a_spec_error(tmp_path: Path) -> None:
     bad.write_text("name: [unclosed\n")
     with pytest.raises(SpecError, match="not valid YAML"):
         load(bad)
+
+
+def test_local_checks_refuse_what_this_checkout_cannot_run_before_any_job() -> None:
+    from picker_eval.campaign.run import check_local
+
+    check_local(load(config_file("campaigns/lab_box_laws.yaml")))  # scenario config present: accepted
+    with pytest.raises(SpecError, match="report: bench_all"):
+        check_local(load(config_file("campaigns/bench_all.yaml")))
+    with pytest.raises(SpecError, match="no scenario 'no_such_place'"):
+        check_local(build({"name": "x", "base": {"scenario": "no_such_place"}, "matrix": {"controller": ["shi_p"]}}))
