@@ -1,11 +1,9 @@
-# `scripts/bench.sh all` as a campaign: every benchmark and every benchmark harvest, one job each, as
-# scripts/bench.sh all runs them; on a cluster:
-#   scripts/campaign.sh config/campaigns/bench_all.yaml --scheduler tcp://HOST:8786
-# Not usable yet: `report: bench_all` (writing docs/RESULTS.md's bench-all table and results/KEY/MODULE.json
-# from the campaign's records) has no writer, and the campaign refuses the spec before any job starts.
-# scripts/bench.sh all still runs its benchmarks itself, one after another.
-# Options of bench.sh all map onto it: --seed (first seed), --harvest-seeds (seeds per harvest cell),
-# --only KEY... (the benchmarks/figure groups below).
+# `scripts/bench.sh all` as a campaign: every benchmark and every benchmark harvest seed, one job each, then
+# the bench-all table of docs/RESULTS.md (between its markers) and results/KEY/harvest.json, as bench.sh all
+# writes them (picker_eval.campaign.bench_report). On a cluster:
+#   scripts/campaign.sh bench_all --scheduler tcp://HOST:8786
+# Options of bench.sh all map onto campaign.sh: --seed (first seed), --seeds (its --harvest-seeds: seeds per
+# harvest cell), --only KEY... (the benchmarks and cells below).
 name: bench_all
 description: every benchmark of scripts/bench.sh all
 report: bench_all

@@ -130,8 +130,9 @@ def test_an_unreadable_spec_is_a_spec_error(tmp_path: Path) -> None:
 def test_local_checks_refuse_what_this_checkout_cannot_run_before_any_job() -> None:
     from picker_eval.campaign.run import check_local
 
-    check_local(load(config_file("campaigns/lab_box_laws.yaml")))  # scenario config present: accepted
-    with pytest.raises(SpecError, match="report: bench_all"):
-        check_local(load(config_file("campaigns/bench_all.yaml")))
+    for name in ("lab_box_laws", "greenhouse_controllers", "bench_all"):
+        check_local(load(config_file(f"campaigns/{name}.yaml")))  # scenarios and benchmark modules present
+    with pytest.raises(SpecError, match="benchmark x: no module picker_eval.bench.no_such_bench"):
+        check_local(build({"name": "x", "benchmarks": [{"key": "x", "module": "no_such_bench"}]}))
     with pytest.raises(SpecError, match="no scenario 'no_such_place'"):
         check_local(build({"name": "x", "base": {"scenario": "no_such_place"}, "matrix": {"controller": ["shi_p"]}}))

@@ -45,10 +45,6 @@ def check_local(spec: Spec) -> None:
     for b in spec.benchmarks:
         if importlib.util.find_spec(f"picker_eval.bench.{b.module}") is None:
             raise SpecError(f"benchmark {b.key}: no module picker_eval.bench.{b.module}")
-    if spec.report == "bench_all" and importlib.util.find_spec(f"{__package__}.bench_report") is None:
-        # Refused here, not after hours of runs: the writer of bench all's RESULTS.md table is not built yet.
-        raise SpecError("report: bench_all: this checkout cannot write the bench-all table from a campaign yet "
-                        "(no picker_eval.campaign.bench_report); drop `report` or use scripts/bench.sh all")
 
 
 def make_record(job: Job, res: dict[str, Any], attempts: list[dict[str, Any]], store: Store) -> dict[str, Any]:
