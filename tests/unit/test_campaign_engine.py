@@ -137,9 +137,13 @@ def test_jobs_fail_with_a_reason_when_no_worker_offers_the_resource(tmp_path: Pa
 def test_a_job_that_kills_every_worker_ends_recorded_as_failed(tmp_path: Path) -> None:
     spec = build({"name": "deadly", "base": {"scenario": "lab_box"}, "matrix": {"controller": ["shi_p"]},
                   "seed": 1, "seeds": 1, "timeout": 60})
-    doc = run_campaign(spec, root=tmp_path, out=tmp_path / "c", workers=1, log=lambda s: None, task=stand_in)
+    # The nanny may give up restarting a worker that keeps dying: then the job ends on the no-worker bound.
+    doc = run_campaign(spec, root=tmp_path, out=tmp_path / "c", workers=1, worker_wait_s=20.0, log=lambda s: None,
+                       task=stand_in)
     (rec,) = [json.loads(x) for x in (tmp_path / "c" / "deadly" / "results.jsonl").read_text().splitlines()]
-    assert doc["runs_failed"] == 1 and rec["status"] == "failed" and "worker lost" in rec["reason"]
+    assert doc["runs_failed"] == 1 and rec["status"] == "failed"
+    assert "worker lost" in rec["reason"] or "no worker with resource harvest=1 for 20 s" in rec["reason"]
+    assert doc["wall_s"] < 200
     assert len(_calls(tmp_path)) <= 2 + 3  # its two attempts and at most MAX_REQUEUES free resubmissions
 
 
