@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
 # Bring the whole graph up, idle, for users who drive it themselves (ros2 topic pub, their own node).
 # Usage: scripts/start_all.sh [--scenario S] [--seed N] [--controller C] [--global stereo|fixed|both]
-#          [--realism ideal|lab|field] [--run RUN]
+#          [--realism ideal|lab|field] [--run RUN] [--no-respawn]
 # Stop with scripts/stop_all.sh [--run RUN]. Start a harvest with: ros2 service call planner/start std_srvs/srv/Trigger
+# The nodes run under the run's supervisor (scripts/start_node.sh --respawn): one that dies is started again,
+# the planner resuming from its state file log/RUN/planner_state.json; the simulator is --required (its end
+# stops the graph). --no-respawn: plain background processes.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; REALISM=""; RUN="${PICKER_RUN:-manual}"
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; REALISM=""; RUN="${PICKER_RUN:-manual}"; RESPAWN=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
@@ -14,7 +17,8 @@ while [ $# -gt 0 ]; do
     --global) GLOBAL="${2:?}"; shift 2 ;;
     --realism) REALISM="${2:?}"; shift 2 ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    --no-respawn) RESPAWN=0; shift ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
     *) echo "start_all.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -31,10 +35,17 @@ export PICKER_RUN="$RUN"
 MAP=$(python -m picker_eval.scenario_map --scenario "$SCENARIO" --overrides "") || exit 2
 read -r -a MAP_ARGS <<< "$MAP"
 S="$ROOT/scripts/start_node.sh"
-"$S" sim_bridge -p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "realism:=$REALISM" > /dev/null
-[ "$GLOBAL" != fixed ] && "$S" stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" > /dev/null
-[ "$GLOBAL" != stereo ] && "$S" fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null
-"$S" gripper -p use_sim_time:=true > /dev/null
-"$S" arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
-"$S" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" > /dev/null
+SIM=(); KEEP=(); STATE=()
+if [ "$RESPAWN" = 1 ]; then
+  SIM=(--required); KEEP=(--respawn)
+  rm -f "$ROOT/log/$RUN/planner_state.json"  # a new graph starts a new harvest
+  STATE=(-p "state_file:=$ROOT/log/$RUN/planner_state.json")
+fi
+"$S" "${SIM[@]}" sim_bridge -p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "realism:=$REALISM" > /dev/null
+[ "$GLOBAL" != fixed ] && "$S" "${KEEP[@]}" stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" > /dev/null
+[ "$GLOBAL" != stereo ] && "$S" "${KEEP[@]}" fixed_depth -p use_sim_time:=true "${FIXED_ARGS[@]}" > /dev/null
+"$S" "${KEEP[@]}" gripper -p use_sim_time:=true > /dev/null
+"$S" "${KEEP[@]}" arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
+"$S" "${KEEP[@]}" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" "${STATE[@]}" \
+  > /dev/null
 echo "start_all.sh: graph '$RUN' up (logs in log/$RUN, domain ${ROS_DOMAIN_ID:-42}); stop with scripts/stop_all.sh --run $RUN"

@@ -7,14 +7,20 @@ RUN="${PICKER_RUN:-manual}"
 [ "${1:-}" = --run ] && RUN="${2:?--run needs a name}"
 LOGDIR="$ROOT/log/$RUN"
 [ -d "$LOGDIR" ] || { echo "stop_all.sh: no run '$RUN' under log/"; exit 0; }
-# Running, not a zombie: a node that exited stays one until its parent reaps it (in a container whose
-# init never reaps, for ever), and signal 0 still reaches it.
-alive_pid() {
-  kill -0 "$1" 2>/dev/null || return 1
-  [ -r "/proc/$1/stat" ] || return 0
-  local st; st=$(sed 's/.*) //' "/proc/$1/stat" | cut -d' ' -f1)
-  [ "$st" != Z ] && [ "$st" != X ]
-}
+# shellcheck source=lib/procs.sh
+source "$ROOT/scripts/lib/procs.sh"
+# The supervisor first, alone: it stops its children itself (SIGINT, SIGTERM, SIGKILL 5 s apart), and a
+# child stopped before it would be respawned. Its specs go with it, so nothing restarts the run.
+if [ -f "$LOGDIR/supervisor.pid" ]; then
+  sup=$(cat "$LOGDIR/supervisor.pid")
+  if alive_pid "$sup"; then
+    kill -INT -- "-$sup" 2>/dev/null
+    for _ in $(seq 1 250); do alive_pid "$sup" || break; sleep 0.1; done
+    alive_pid "$sup" && kill -KILL -- "-$sup" 2>/dev/null
+  fi
+  rm -f "$LOGDIR/supervisor.pid"
+fi
+rm -rf "$LOGDIR/supervise"
 pids=()
 for f in "$LOGDIR"/*.pid; do
   [ -f "$f" ] || continue

@@ -3,6 +3,9 @@
 Used by scripts/harvest.sh (not a node of the graph). Progress comes from `planner/status` (the planner's
 own bookkeeping) and, for the terminal display only, from `sim/events` (fruit in the bin) and `diagnostics`
 (achieved RTF). Exit codes: 0 the run completed, 1 it failed or timed out, 130 interrupted.
+Nodes under the run's supervisor (log/RUN/supervisor.json, picker_supervisor) may die and come back: the run
+ends only when the supervisor gives one up, or stops the graph because a required node (the simulator)
+ended; a node outside supervision ends the run when it dies.
 """
 
 from __future__ import annotations
@@ -37,14 +40,49 @@ def _pid_alive(pid: int) -> bool:
     return fields is None or fields[0] not in ("Z", "X")  # no /proc (not Linux): signal 0 is all there is
 
 
-def _alive_nodes(logdir: Path) -> dict[str, bool]:
+def _alive_nodes(logdir: Path, skip: frozenset[str] = frozenset()) -> dict[str, bool]:
     out = {}
     for pid_file in sorted(logdir.glob("*.pid")):
+        if pid_file.stem in skip:
+            continue
         try:
             out[pid_file.stem] = _pid_alive(int(pid_file.read_text().strip()))
         except (OSError, ValueError):
             out[pid_file.stem] = False
     return out
+
+
+def supervisor_state(logdir: Path) -> dict[str, Any] | None:
+    """The run's supervisor state (picker_supervisor.run_files), None without a live supervisor."""
+    try:
+        doc = json.loads((logdir / "supervisor.json").read_text())
+        pid = int((logdir / "supervisor.pid").read_text().strip())
+    except (OSError, ValueError):
+        doc, pid = None, 0
+    if not isinstance(doc, dict):
+        return None
+    if doc.get("shutdown") or (pid and _pid_alive(pid)):
+        return doc
+    return None
+
+
+def graph_problem(logdir: Path) -> str | None:
+    """Why the run cannot go on (a node given up or dead outside supervision, the graph stopped), or None."""
+    state = supervisor_state(logdir)
+    supervised: frozenset[str] = frozenset()
+    if state is not None:
+        if state.get("shutdown"):
+            return str(state["shutdown"])
+        children = state.get("children") or {}
+        supervised = frozenset(children) | {"supervisor"}
+        for name, c in sorted(children.items()):
+            if c.get("state") in ("failed", "exited"):
+                log = _tail(logdir / (name + ".log"))
+                return f"node {name} ended and is not respawned ({c.get('last_exit')}):\n{log}"
+    dead = [n for n, ok in _alive_nodes(logdir, supervised).items() if not ok]
+    if dead:
+        return f"node {dead[0]} died:\n{_tail(logdir / (dead[0] + '.log'))}"
+    return None
 
 
 def process_stats(logdir: Path) -> dict[str, dict[str, float]]:
@@ -173,9 +211,9 @@ def monitor(args: argparse.Namespace) -> int:
         # 1. Graph up: planner service, arm action server, a /clock-driven planner status.
         while not (start.service_is_ready() and pick.server_is_ready()):
             rclpy.spin_once(node, timeout_sec=0.1)
-            dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
-            if dead:
-                raise RuntimeError(f"node {dead[0]} exited during start-up:\n{_tail(logdir / (dead[0] + '.log'))}")
+            problem = graph_problem(logdir)
+            if problem:
+                raise RuntimeError(f"during start-up: {problem}")
             if time.monotonic() - t0 > 120:
                 raise RuntimeError("graph not up after 120 s (planner/start or arm/pick missing)")
         print(f"harvest: graph up after {time.monotonic() - t0:.1f} s, starting the planner", flush=True)
@@ -185,9 +223,9 @@ def monitor(args: argparse.Namespace) -> int:
             t_call = time.monotonic()
             while not fut.done():  # bounded: a node that dies after offering the service never answers
                 rclpy.spin_once(node, timeout_sec=0.1)
-                dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
-                if dead:
-                    raise RuntimeError(f"node {dead[0]} exited during start-up:\n{_tail(logdir / (dead[0] + '.log'))}")
+                problem = graph_problem(logdir)
+                if problem:
+                    raise RuntimeError(f"during start-up: {problem}")
                 if time.monotonic() - t_call > 10.0:
                     raise RuntimeError("planner/start did not answer within 10 s")
             if fut.result().success:
@@ -219,9 +257,11 @@ def monitor(args: argparse.Namespace) -> int:
             if stopped_since is not None and now - stopped_since > 15.0:
                 print(f"\nharvest: planner stopped: {status.get('message', '')}", file=sys.stderr)
                 break
-            dead = [n for n, ok in _alive_nodes(logdir).items() if not ok]
-            if dead:
-                print(f"\nharvest: node {dead[0]} died:\n{_tail(logdir / (dead[0] + '.log'))}", file=sys.stderr)
+            problem = graph_problem(logdir)
+            if problem:
+                where = (f"{status.get('stops', '?')} stops reached, {status.get('picked', '?')} fruit picked, "
+                         f"phase {state or '?'}")
+                print(f"\nharvest: the run ends here ({where}): {problem}", file=sys.stderr)
                 break
             if now - t_start > args.timeout:
                 print(f"\nharvest: timed out after {args.timeout:.0f} s wall", file=sys.stderr)
@@ -234,7 +274,7 @@ def monitor(args: argparse.Namespace) -> int:
         if args.summary:
             summary = {"status": status, "events": counts, "rtf": rtf[0], "sim_time_s": sim_time[0],
                        "wall_s": time.monotonic() - t0, "processes": process_stats(logdir),
-                       "perception": perception}
+                       "perception": perception, "supervisor": supervisor_state(logdir)}
             Path(args.summary).write_text(json.dumps(summary) + "\n")
         node.destroy_node()
         rclpy.try_shutdown()

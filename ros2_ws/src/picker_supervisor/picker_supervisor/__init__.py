@@ -1,0 +1,1 @@
+"""Process supervision of the picker graph (see supervisor_node)."""
