@@ -155,7 +155,11 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
     capture_x: list[float] = []  # and the robot's x (m)
     while t < t_max and mgr.phase != Phase.DONE:
         world.t = t
-        if isinstance(world, StowingStandIn):
+        if hasattr(world, "arm_report"):
+            report = world.arm_report()
+            if report is not None:
+                mgr.on_arm_phase(t, *report)
+        elif isinstance(world, StowingStandIn):
             mgr.on_arm_phase(t, world.arm_phase())
         silent = odom_gap is not None and odom_gap[0] <= t < odom_gap[1]
         if not silent:
@@ -191,6 +195,8 @@ def run(mgr: HarvestManager, world: StandIn, t_max: float, *, odom_gap: tuple[fl
         if cmd.pick is not None:
             assert world.pending is None, "two goals at once"
             world.arm(t, cmd.pick)
+            if world.pending is not None and world.pending[2] not in ("REFUSED", "SERVER_UNAVAILABLE"):
+                mgr.goal_accepted(t, cmd.pick.fruit_id)  # the stand-in's server takes a goal at once
         if cmd.capture:
             captures.append((t, world.lift))
             capture_speeds.append(abs(world.cmd[0]))

@@ -24,6 +24,7 @@ class ArmGate:
         self._result_ok = False
         self._timed_out = False
         self.timeouts = 0  # results after which the arm was not at rest within arm_idle_timeout_s
+        self.lost = False  # a goal was lost with the arm: nothing moves before it reports at rest again
 
     @property
     def folded(self) -> bool:
@@ -41,6 +42,8 @@ class ArmGate:
     def ready(self, t_s: float, driving: bool = False) -> bool:
         """May the lift move (driving False) or the chassis start a drive (driving True)?"""
         c = self.config
+        if self.lost:
+            return False  # its last phase is stale: the arm may still be in the canopy
         if not c.wait_for_arm_idle or self.phase is None or self.phase in ARM_IDLE_PHASES:
             return True
         if driving and c.drive_while_stowing and self._result_ok and self.phase == ARM_STOWING:

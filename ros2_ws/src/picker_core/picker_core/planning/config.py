@@ -94,6 +94,21 @@ class HarvestParams:
         "cancel a Pick goal after this (s)", range=(1.0, 3600.0)))
     reach_check: bool = field(default=True, metadata=param(
         "check every goal with the arm IK before sending it (UNREACHABLE otherwise)"))
+    # ---- liveness of the arm/pick server (picker_core.planning.picks)
+    goal_accept_timeout_s: float = field(default=5.0, metadata=param(
+        "a goal the server neither accepts nor refuses within this is lost (ARM_LOST, s)", range=(0.5, 120.0)))
+    arm_lost_grace_s: float = field(default=3.0, metadata=param(
+        "an accepted goal the arm's servo_state stops naming for this long is lost (ARM_LOST: the arm restarted; "
+        "s)", range=(0.5, 60.0)))
+    arm_silent_timeout_s: float = field(default=15.0, metadata=param(
+        "no arm/servo_state at all for this long while a goal is out: the goal is lost (ARM_LOST, s); longer "
+        "than a stall the arm rides through", range=(1.0, 600.0)))
+    max_arm_losses: int = field(default=2, metadata=param(
+        "goals of one fruit lost with the arm before it is failed as ARM_LOST (a loss is no attempt)",
+        range=(1, 20)))
+    max_refusals: int = field(default=20, metadata=param(
+        "goals of one fruit the server refuses (busy: recovering) before it is failed as REJECTED",
+        range=(1, 1000)))
     # ---- the arm (picker_core.planning.arm_gate)
     wait_for_arm_idle: bool = field(default=True, metadata=param(
         "move the lift or start a drive only once arm/servo_state says the arm is at rest ('idle'/'done')"))
@@ -203,7 +218,8 @@ class HarvestConfig(HarvestParams):
                 f"stereo_max_observation_range_m must be >= 0, got {self.stereo_max_observation_range_m}")
         for name in ("max_observation_range_m", "lift_tolerance_m", "lift_timeout_s", "survey_timeout_s",
                      "odom_timeout_s", "pick_timeout_s", "server_retry_s", "drive_timeout_margin_s",
-                     "late_array_timeout_s", "arm_idle_timeout_s"):
+                     "late_array_timeout_s", "arm_idle_timeout_s", "goal_accept_timeout_s", "arm_lost_grace_s",
+                     "arm_silent_timeout_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise PlanningConfigError(f"{name} must be finite and > 0, got {v}")

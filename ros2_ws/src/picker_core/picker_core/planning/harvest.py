@@ -104,6 +104,7 @@ class HarvestManager:
         self._drive_budget_s = math.inf
         self._drive_released = True  # the drive may move (the arm allowed it)
         self._premove: tuple[float, float] | None = None  # (lift m, waist rad) while driving to planned picks
+        self._resume_survey = False  # restored mid-survey (persist.restore): survey again where it stands
 
     # ------------------------------------------------------------------ state
     @property
@@ -178,7 +179,10 @@ class HarvestManager:
             phase=self.phase.value, tally=self.tally, leg=self.current_leg, s=self.aisle_s, target_s=self._target_s,
             odom_ok=self._odom_ok, current_fruit=None if self.picks.pending is None else self.picks.pending.fruit_id,
             queue=self.picks.queue, repositions=self.stop_planner.repositions, arm_phase=self.arm.phase,
-            arm_wait_timeouts=self.arm.timeouts, fruit_map=self.fruit_map)
+            arm_wait_timeouts=self.arm.timeouts, fruit_map=self.fruit_map,
+            liveness={"arm_lost": self.picks.wait_arm_since is not None, "held_lost": self.picks.held_lost,
+                      "arm_losses": sum(self.picks.arm_losses.values()),
+                      "refusals": sum(self.picks.refusals.values())})
 
     # ------------------------------------------------------------------ inputs
     def start(self, t_s: float) -> tuple[bool, str]:
@@ -250,13 +254,28 @@ class HarvestManager:
         self.tally.late_arrays += int(late)
         return len(report.created) + len(report.updated)
 
-    def on_arm_phase(self, t_s: float, phase: str) -> None:
-        """The arm's latest arm/servo_state phase."""
+    def on_arm_phase(self, t_s: float, phase: str, fruit_id: str = "") -> None:
+        """The arm's latest arm/servo_state: its phase and the fruit of the goal it runs ('' between goals)."""
         self.arm.on_phase(phase)
+        self.picks.on_arm_report(t_s, phase, fruit_id)
 
-    def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str) -> None:
-        """Result of the goal for `fruit_id`: a Pick result code name, or one of NOT_AN_ATTEMPT."""
-        self.picks.check_result(fruit_id)
+    def goal_sent(self, fruit_id: str, goal_id: str) -> None:
+        """The node sent the outstanding goal under this UUID (hex): a restarted planner asks for its result."""
+        self.picks.goal_sent(fruit_id, goal_id)
+
+    def goal_accepted(self, t_s: float, fruit_id: str) -> None:
+        self.picks.goal_accepted(t_s, fruit_id)
+
+    def on_pick_result(self, t_s: float, fruit_id: str, code: str, message: str, goal_id: str = "") -> None:
+        """Result of the goal for `fruit_id`: a Pick result code name, or one of NOT_AN_ATTEMPT. A result of a
+        goal given up as lost (`goal_id`) still counts when it is an OK; any other mismatch is a PlanningError."""
+        pend = self.picks.pending
+        if (pend is None or pend.fruit_id != fruit_id or (goal_id and pend.goal_id and goal_id != pend.goal_id)):
+            if goal_id and self.picks.late_result(t_s, goal_id, fruit_id, code, message):
+                self.survey.picked_since = True
+                return
+            self.picks.check_result(fruit_id)
+            raise PlanningError(f"pick result of goal {goal_id} for {fruit_id!r}: not the outstanding goal")
         self.arm.on_result(t_s, code == "OK")
         if self.picks.on_result(t_s, fruit_id, code, message) == "OK":
             self.survey.picked_since = True
@@ -268,6 +287,7 @@ class HarvestManager:
         self.tally.phase_time_s[self.phase.value] += dt
         self._odom_ok = self._t_odom is not None and t_s - self._t_odom <= self.config.odom_timeout_s
         cancel = self.picks.take_cancel()
+        self.arm.lost = self.picks.wait_arm_since is not None
         if self._needs_begin and self._odom_ok:
             self._needs_begin = False
             self._begin(t_s)
@@ -313,7 +333,12 @@ class HarvestManager:
     def _begin(self, t_s: float) -> None:
         """Start or resume: re-drive to the current target, or to the first aisle."""
         assert self._pose is not None
-        if self._target_s is not None and self.current_leg is not None:
+        leg = self.current_leg
+        if self._resume_survey and leg is not None and leg.aisle is not None:
+            self._resume_survey = False  # it had arrived (and counted the stop) before the restart
+            self._start_survey(t_s)
+            return
+        if self._target_s is not None and leg is not None:
             self._start_drive(t_s, self._target_s, self._picks_on_arrival)  # resume
             return
         first = self.legs[0].line

@@ -4,9 +4,17 @@ Order: Shi's (right A..B, then left D..C, as the stop rule gives it) or the shor
 where the arm is (`optimised`, needs a joint map). One goal at a time; before it is sent the reach check
 (when given) tests it, and a refused fruit goes to the stop planner (left for later, a stop of its own, or
 UNREACHABLE). A retryable failure is tried again at once from the same stop, up to the fruit map's
-max_attempts; PLANNER_CANCELED and SERVER_UNAVAILABLE are no attempt (the latter retried after
-server_retry_s). A goal outstanding longer than pick_timeout_s is cancelled (TIMEOUT).
-Only ripe tracks are ever sent (FruitMap.pickable). Tests: tests/unit/test_planning_harvest.py.
+max_attempts; PLANNER_CANCELED, SERVER_UNAVAILABLE and REFUSED (the server would not take the goal) are no
+attempt (the latter two retried after server_retry_s). A goal outstanding longer than pick_timeout_s is
+cancelled (TIMEOUT).
+Liveness: the arm names its goal's fruit in every arm/servo_state. A goal lost with the arm (no answer to
+it within goal_accept_timeout_s, servo_state naming another fruit or none for arm_lost_grace_s: a new arm
+process, no servo_state at all for arm_silent_timeout_s, a cancel nobody asked for) ends as ARM_LOST: logged,
+not counted against max_attempts (max_arm_losses per fruit), and the fruit is tried again once the arm
+reports at rest again. A goal lost while the fruit was held (detach, store, release) waits for that report:
+an arm whose start-up recovery stored a held fruit (recover_* phases) picked it. A late OK of a lost goal
+still counts. Only ripe tracks are ever sent (FruitMap.pickable). Tests: tests/unit/test_planning_harvest.py,
+tests/unit/test_planning_liveness.py.
 """
 
 from __future__ import annotations
@@ -25,9 +33,11 @@ from picker_core.planning.fruit_map import RIPE, FruitMap, TrackStatus
 from picker_core.planning.status import Tally
 from picker_core.planning.stop_rule import JointMap, choose_lift, optimised_order
 from picker_core.planning.stops import Relocation, StopPlanner
+from picker_core.servo.pick_fsm import ARM_AT_REST, ARM_HOME, ARM_RECOVER_RELEASE, ARM_RECOVER_STORE, HELD_PHASES
 
-# Results that do not count as an attempt: the planner itself cancelled (stop), or the server was absent.
-NOT_AN_ATTEMPT = ("PLANNER_CANCELED", "SERVER_UNAVAILABLE")
+# Results that do not count as an attempt: the planner itself cancelled (stop), the server was absent or would
+# not take the goal, or the goal was lost with the arm.
+NOT_AN_ATTEMPT = ("PLANNER_CANCELED", "SERVER_UNAVAILABLE", "REFUSED", "ARM_LOST")
 
 ReachCheck = Callable[[NDArray[np.float64]], "str | None"]
 # base_link target -> the joint vector the arm will pre-position to (lift, waist, ...), None if unreachable
@@ -52,6 +62,15 @@ class Pending:
     t_sent: float
     cancel_reason: str = ""  # set when the planner cancels (stop or timeout)
     cancel_sent: bool = False
+    goal_id: str = ""  # the action goal's UUID (hex), once the node sent it
+    t_accepted: float = math.nan  # when the server accepted it (NaN: not yet)
+    t_named: float = math.nan  # latest arm/servo_state naming this fruit
+    t_unnamed: float = math.nan  # first servo_state since then naming another fruit or none
+    last_phase: str = ""  # the arm's phase in its latest report naming this fruit
+
+    @property
+    def accepted(self) -> bool:
+        return math.isfinite(self.t_accepted)
 
 
 @dataclass(frozen=True)
@@ -84,6 +103,15 @@ class PickQueue:
         self.pending: Pending | None = None
         self._blocked_until = 0.0
         self._request: PickRequest | None = None
+        self.arm_losses: dict[str, int] = {}  # goals lost with the arm, per fruit
+        self.refusals: dict[str, int] = {}  # goals refused by the server, per fruit
+        self.lost_goals: dict[str, str] = {}  # goal id -> fruit of every goal given up as lost (late results)
+        self.wait_arm_since: float | None = None  # a goal was lost then: send none before the arm is at rest
+        self.held_lost: str | None = None  # a fruit whose goal was lost while held, until the arm is back
+        self._t_recovery = -math.inf  # latest servo_state of a recovery storing a held fruit
+        self._t_held_named = -math.inf  # when the arm last named the goal lost with its fruit held
+        self._t_report = -math.inf  # latest arm/servo_state
+        self._arm_names_goals = False  # the arm's servo_state names its goal's fruit (arm_servo does)
 
     def take_request(self) -> PickRequest | None:
         """The goal to send now (once)."""
@@ -159,8 +187,11 @@ class PickQueue:
         if self.pending is not None:
             if t_s - self.pending.t_sent > c.pick_timeout_s and not self.pending.cancel_reason:
                 self.pending.cancel_reason = "TIMEOUT"
+            lost = self.lost_reason(t_s)
+            if lost is not None:
+                self.lose(t_s, lost)
             return False
-        if t_s < self._blocked_until:
+        if t_s < self._blocked_until or self.wait_arm_since is not None:
             return False
         while self.queue:
             fid = self.queue.pop(0)
@@ -211,12 +242,22 @@ class PickQueue:
         pend = self.pending
         assert pend is not None
         self.pending = None
-        if code == "CANCELED" and pend.cancel_reason:
-            code = pend.cancel_reason
+        if code == "CANCELED":
+            if pend.cancel_reason:
+                code = pend.cancel_reason
+            else:  # nobody asked for it: the server ended the goal as it went down
+                code, message = "ARM_LOST", f"canceled by the server ({message})"
+        if code == "ARM_LOST":
+            self._lost(t_s, pend, message)
+            return None
         if code in NOT_AN_ATTEMPT:
-            if code == "SERVER_UNAVAILABLE":
+            if code in ("SERVER_UNAVAILABLE", "REFUSED"):
                 self._blocked_until = t_s + self.config.server_retry_s
-                self.queue.insert(0, fruit_id)
+                n = self.refusals[fruit_id] = self.refusals.get(fruit_id, 0) + int(code == "REFUSED")
+                if n > self.config.max_refusals:
+                    self._fail(t_s, fruit_id, "REJECTED", f"refused {n} times ({message})")
+                else:
+                    self.queue.insert(0, fruit_id)
             self.tally.message = f"{fruit_id}: {code} ({message})"
             return None
         if code not in PICK_CODES:
@@ -230,3 +271,112 @@ class PickQueue:
             self.tally.failed(code)
         self.tally.message = f"{fruit_id}: {code} ({message})"
         return code
+
+    # ------------------------------------------------------------------ liveness
+    def goal_sent(self, fruit_id: str, goal_id: str) -> None:
+        """The node sent the outstanding goal with this UUID (hex)."""
+        if self.pending is not None and self.pending.fruit_id == fruit_id:
+            self.pending.goal_id = goal_id
+
+    def goal_accepted(self, t_s: float, fruit_id: str) -> None:
+        if self.pending is not None and self.pending.fruit_id == fruit_id and not self.pending.accepted:
+            self.pending.t_accepted = t_s
+
+    def on_arm_report(self, t_s: float, phase: str, fruit_id: str) -> None:
+        """One arm/servo_state: its phase and the fruit of the goal it runs ('' between goals)."""
+        self._t_report = t_s
+        self._arm_names_goals = self._arm_names_goals or bool(fruit_id)
+        pend = self.pending
+        if pend is not None:
+            if fruit_id and fruit_id == pend.fruit_id:
+                pend.t_named, pend.t_unnamed, pend.last_phase = t_s, math.nan, phase
+            elif not math.isfinite(pend.t_unnamed):
+                pend.t_unnamed = t_s
+        if phase in (ARM_RECOVER_STORE, ARM_RECOVER_RELEASE):
+            self._t_recovery = t_s
+        if self.wait_arm_since is None or t_s <= self.wait_arm_since:
+            return
+        if phase in (ARM_HOME, ARM_AT_REST):
+            self._arm_back(t_s)
+
+    def lost_reason(self, t_s: float) -> str | None:
+        """Why the outstanding goal is lost with the arm, None while it is not."""
+        pend, c = self.pending, self.config
+        if pend is None or pend.cancel_reason:
+            return None  # a goal being canceled ends with its cancel
+        if not pend.accepted:
+            if t_s - pend.t_sent > c.goal_accept_timeout_s:
+                return f"no answer to the goal within {c.goal_accept_timeout_s:.0f} s"
+            return None
+        if self._arm_names_goals and math.isfinite(pend.t_unnamed) and t_s - pend.t_unnamed > c.arm_lost_grace_s:
+            return f"arm/servo_state no longer names it ({t_s - pend.t_unnamed:.1f} s): the arm restarted"
+        silent = t_s - max(self._t_report, pend.t_accepted)
+        if math.isfinite(self._t_report) and silent > c.arm_silent_timeout_s:  # an arm without servo_state: no rule
+            return f"arm/servo_state silent for {silent:.1f} s"
+        return None
+
+    def lose(self, t_s: float, reason: str) -> None:
+        """Give the outstanding goal up as lost with the arm."""
+        pend = self.pending
+        assert pend is not None
+        self.pending = None
+        self._lost(t_s, pend, reason)
+
+    def _lost(self, t_s: float, pend: Pending, reason: str) -> None:
+        if pend.goal_id:
+            self.lost_goals[pend.goal_id] = pend.fruit_id
+        self.wait_arm_since = t_s
+        if pend.last_phase in HELD_PHASES:
+            self._t_held_named = pend.t_named
+            self.held_lost = pend.fruit_id  # settled when the arm is back: did its recovery store a fruit?
+            self.tally.message = f"{pend.fruit_id}: goal lost during {pend.last_phase} ({reason}); waiting for the arm"
+            return
+        self._arm_lost(t_s, pend.fruit_id, reason)
+
+    def _arm_lost(self, t_s: float, fruit_id: str, reason: str) -> None:
+        n = self.arm_losses[fruit_id] = self.arm_losses.get(fruit_id, 0) + 1
+        self.tally.attempts_log.append((t_s, fruit_id, "ARM_LOST", reason))
+        if n >= self.config.max_arm_losses:
+            self._fail(t_s, fruit_id, "ARM_LOST", f"lost with the arm {n} times ({reason})", log=False)
+            return
+        if fruit_id not in self.queue:
+            self.queue.insert(0, fruit_id)
+        self.tally.message = f"{fruit_id}: ARM_LOST ({reason}); tried again once the arm is back"
+
+    def _fail(self, t_s: float, fruit_id: str, code: str, message: str, log: bool = True) -> None:
+        tr = self.fruit_map[fruit_id]
+        if tr.status == TrackStatus.PENDING:
+            self.fruit_map.record_attempt(fruit_id, False, f"{code}: {message}", retryable=False)
+            self.tally.failed(code)
+        if log:
+            self.tally.attempts_log.append((t_s, fruit_id, code, message))
+        self.tally.message = f"{fruit_id}: {code} ({message})"
+
+    def _arm_back(self, t_s: float) -> None:
+        """The arm reports at rest after a loss: settle a fruit lost while held, send goals again."""
+        self.wait_arm_since = None
+        fid, self.held_lost = self.held_lost, None
+        if fid is None or fid not in self.fruit_map or self.fruit_map[fid].status != TrackStatus.PENDING:
+            return
+        if self._t_recovery > self._t_held_named:  # a recovery stored a held fruit since: this one
+            self.fruit_map.record_attempt(fid, True, "OK: stored by the arm's start-up recovery")
+            self.tally.attempts_log.append((t_s, fid, "OK", "stored by the arm's start-up recovery"))
+            self.tally.message = f"{fid}: stored by the arm's start-up recovery"
+        else:
+            self._arm_lost(t_s, fid, "the arm came back without the fruit it held")
+
+    def late_result(self, t_s: float, goal_id: str, fruit_id: str, code: str, message: str) -> bool:
+        """A result of a goal given up as lost: an OK still picked its fruit. True when it was applied."""
+        if self.lost_goals.get(goal_id) != fruit_id or code != "OK" or fruit_id not in self.fruit_map:
+            return False
+        del self.lost_goals[goal_id]
+        if self.pending is not None and self.pending.fruit_id == fruit_id:
+            return False  # tried again already: that goal's own result decides
+        if self.fruit_map[fruit_id].status != TrackStatus.PENDING:
+            return False
+        self.fruit_map.record_attempt(fruit_id, True, f"OK: {message} (late result of a lost goal)")
+        self.tally.attempts_log.append((t_s, fruit_id, "OK", f"{message} (late result of a lost goal)"))
+        self.queue = [f for f in self.queue if f != fruit_id]
+        if self.held_lost == fruit_id:
+            self.held_lost = None
+        return True

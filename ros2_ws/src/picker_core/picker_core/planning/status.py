@@ -29,7 +29,8 @@ class Tally:
 
 def status_document(*, phase: str, tally: Tally, leg: Leg | None, s: float | None, target_s: float | None,
                     odom_ok: bool, current_fruit: str | None, queue: list[str], repositions: int,
-                    arm_phase: str | None, arm_wait_timeouts: int, fruit_map: FruitMap) -> dict[str, object]:
+                    arm_phase: str | None, arm_wait_timeouts: int, fruit_map: FruitMap,
+                    liveness: dict[str, object] | None = None) -> dict[str, object]:
     """The planner/status object (without its stamp, which the node adds)."""
     counts = fruit_map.counts()
     total = sum(tally.phase_time_s.values())
@@ -61,4 +62,5 @@ def status_document(*, phase: str, tally: Tally, leg: Leg | None, s: float | Non
         "failed_by_reason": dict(tally.failed_by_reason),
         "phase_time_s": {k: round(v, 3) for k, v in tally.phase_time_s.items()},
         "driving_share": (tally.phase_time_s["drive"] / total) if total > 0 else 0.0,
+        "liveness": dict(liveness or {}),
     }

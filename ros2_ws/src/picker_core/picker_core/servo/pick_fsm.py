@@ -11,7 +11,9 @@ result once finished. Failure codes are the Pick.action constants:
 - LOST_TARGET: the target left the hand camera for > lost_timeout twice (one re-run of the rotation stage).
 - TIMEOUT: a move or the servo took too long. GRIP_FAILED: no HOLDING after contact (or a gripper FAULT).
 - DROPPED: the gripper lost the fruit during detach/store. CANCELED: `cancel()`.
-The gripper is armed when the servo starts, so the beam closes it (gripper node) at contact.
+The gripper is armed when the servo starts, so the beam closes it (gripper node) at contact. A gripper that
+goes silent (`gripper_state` None: its node restarting) stops the grasp and release clocks, for at most
+gripper_lost_timeout_s; the release is requested again every release_retry_s until the gripper says OPEN.
 """
 
 from __future__ import annotations
@@ -65,6 +67,13 @@ MOVE_PHASES = (PickPhase.PRE_POSITION, PickPhase.DETACH, PickPhase.STORE, PickPh
 ARM_STOWING = PickPhase.RETREAT.value  # the stow after a pick that ended at release
 ARM_HOME = "idle"  # at rest, folded in the home (travel) pose
 ARM_AT_REST = PickPhase.DONE.value  # at rest elsewhere: a cancel held it, or a stow timed out
+# arm_servo's start-up recovery (picker_core.servo.recovery): a fruit found held is stored, then the arm stows.
+ARM_RECOVER_STORE = "recover_store"  # carrying a fruit found in the gripper to the bin
+ARM_RECOVER_RELEASE = "recover_release"  # releasing it over the bin
+ARM_RECOVER_RETREAT = "recover_retreat"  # backing out of the canopy (and stowing) from where it was found
+ARM_RECOVERY_PHASES = (ARM_RECOVER_STORE, ARM_RECOVER_RELEASE, ARM_RECOVER_RETREAT)
+# Pick phases during which the fruit is in the gripper (a pick lost then ends with the fruit held).
+HELD_PHASES = (PickPhase.DETACH.value, PickPhase.STORE.value, PickPhase.RELEASE.value)
 
 
 @dataclass(frozen=True)
@@ -106,6 +115,8 @@ class SequencerParams(SequencerTuning):
     position_tolerance: float = 0.01
     move_timeout_margin_s: float = 3.0  # a move may take this much longer than planned
     release_timeout_s: float = 2.0
+    release_retry_s: float = 1.0  # request the release again this often until the gripper says OPEN
+    gripper_lost_timeout_s: float = 15.0  # the gripper silent this long during grasp or release: give up
     max_reruns: int = 1
     stall_resend_s: float = 0.4  # joints still for this long during a move -> send the trajectory again
     max_resends: int = 2
@@ -233,6 +244,9 @@ class PickSequencer:
         self._release_requested = False
         self._contact_q: FloatArray | None = None
         self.result: tuple[int, str] | None = None
+        self._t_tick = math.nan
+        self._t_release_request = -math.inf
+        self._gripper_silent_s = 0.0  # in the current phase
 
     @property
     def q_pre(self) -> FloatArray:
@@ -255,6 +269,15 @@ class PickSequencer:
         self.phase = phase
         self._entered = False
         self._t_phase = t
+        self._gripper_silent_s = 0.0
+
+    def _wait_for_gripper(self, t: float, dt: float, gripper_state: int | None) -> bool:
+        """While the gripper is silent the phase's clock stands still (True); bounded by gripper_lost_timeout_s."""
+        if gripper_state is not None:
+            return False
+        self._gripper_silent_s += dt
+        self._t_phase += dt
+        return True
 
     def _move(
         self, t: float, q: FloatArray, target_fn: Callable[[], FloatArray], nxt: PickPhase
@@ -280,6 +303,8 @@ class PickSequencer:
         """One control step at time t (s)."""
         if self.result is not None:
             return PickOutputs(self.phase, result=self.result)
+        dt = 0.0 if not math.isfinite(self._t_tick) else max(0.0, t - self._t_tick)
+        self._t_tick = t
         if inp.q is None:
             return PickOutputs(self.phase, joint_velocity=np.zeros(5))
         q = as_joint_vector(inp.q)
@@ -293,6 +318,10 @@ class PickSequencer:
             # (another topic) must not be able to overtake the detach trajectory that follows.
             if inp.gripper_state == G_HOLDING:
                 self._goto(PickPhase.DETACH, t)
+                return PickOutputs(self.phase)
+            if self._wait_for_gripper(t, dt, inp.gripper_state):
+                if self._gripper_silent_s > self.params.gripper_lost_timeout_s:
+                    return self._finish(GRIP_FAILED, f"gripper silent for {self._gripper_silent_s:.1f} s after contact")
                 return PickOutputs(self.phase)
             if inp.gripper_state == G_FAULT or t - self._t_phase > self.params.grasp_timeout_s:
                 return self._finish(
@@ -319,11 +348,20 @@ class PickSequencer:
         if ph == PickPhase.RELEASE:
             if not self._release_requested:
                 self._release_requested = True
+                self._t_release_request = t
                 return PickOutputs(self.phase, release_gripper=True)
-            if inp.gripper_state == G_OPEN or t - self._t_phase > self.params.release_timeout_s:
+            silent = self._wait_for_gripper(t, dt, inp.gripper_state)
+            lost = self._gripper_silent_s > self.params.gripper_lost_timeout_s
+            timed_out = not silent and t - self._t_phase > self.params.release_timeout_s
+            if inp.gripper_state == G_OPEN or lost or timed_out:
                 if self.params.stow_after_pick:
-                    return self._finish(OK, "picked and stored (arm over the bin)")
+                    how = " (gripper silent: the release is not confirmed)" if lost else ""
+                    return self._finish(OK, f"picked and stored (arm over the bin){how}")
                 self._goto(PickPhase.RETREAT, t)
+                return PickOutputs(self.phase)
+            if inp.gripper_state in (G_HOLDING, None) and t - self._t_release_request >= self.params.release_retry_s:
+                self._t_release_request = t  # the first request may have been lost (a gripper restarting)
+                return PickOutputs(self.phase, release_gripper=True)
             return PickOutputs(self.phase)
         if ph == PickPhase.RETREAT:
             out = self._move(
