@@ -4,7 +4,7 @@
 #          [--controller shi_p|mehta_exp|mehta_tsmc] [--global stereo|fixed|both] [--rtf X]
 #          [--aisles N] [--aisle-length M] [--set PARAM=VALUE]... [--param NODE:NAME=VALUE]...
 #          [--realism ideal|lab|field]
-#          [--timeout S] [--no-record] [--run NAME]
+#          [--timeout S] [--no-record] [--no-respawn] [--run NAME]
 #   Defaults: greenhouse_tomato stereo + mehta_tsmc, citrus_tree both (fixed + stereo) + mehta_tsmc,
 #   lab_* stereo + shi_p.
 #   --set overrides a scenario parameter, e.g. --set arrangement=2 for lab_hanger, or a realism dial,
@@ -16,13 +16,17 @@
 #   --rtf 1 (default) paces the simulator to real time; --rtf 0 free-runs it (all nodes follow /clock, but
 #   a simulator faster than real time outruns the controllers: more sim seconds per fruit).
 #   --timeout S: wall seconds for the harvest (default 1800).
+#   The nodes run under the run's supervisor (scripts/start_node.sh --respawn): a node that dies is started
+#   again and the harvest rides through (the planner resumes from log/RUN/planner_state.json, the recorder
+#   goes on in a new split of the bag); the simulator is --required: its death ends the run, the bag is
+#   kept and evaluated. --no-respawn: any node's death ends the run.
 # Exit code 0 only when the run completed (every planned stop visited); 2 on bad arguments.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 die() { echo "harvest.sh: $*" >&2; exit 2; }
 SCENARIO=greenhouse_tomato; SEED=0; CONTROLLER=""; GLOBAL=""; RTF=1; RECORD=1; RUN=""; TIMEOUT=1800
-AISLES=""; AISLE_LEN=""; SET=(); RSET=(); REALISM=""
+AISLES=""; AISLE_LEN=""; SET=(); RSET=(); REALISM=""; RESPAWN=1
 declare -A NODE_PARAMS=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -42,8 +46,9 @@ while [ $# -gt 0 ]; do
                || die "--param needs NODE:NAME=VALUE with NODE a node of the graph, got '${2:-}'"
              NODE_PARAMS[${2%%:*}]+="${2#*:}"$'\n'; shift 2 ;;
     --no-record) RECORD=0; shift ;;
+    --no-respawn) RESPAWN=0; shift ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (try --help)" ;;
   esac
 done
@@ -70,6 +75,7 @@ if [ -z "${PICKER_KEEP_DOMAIN:-}" ]; then
 fi
 LOGDIR="log/$RUN"; BAG="bags/$RUN"
 mkdir -p "$LOGDIR"
+rm -f "$LOGDIR/planner_state.json"  # a run name used again starts a new harvest
 cleanup() {
   ./scripts/stop_all.sh --run "$RUN" > /dev/null 2>&1 || true
 }
@@ -84,11 +90,14 @@ node_params() {
   done <<< "${NODE_PARAMS[$1]:-}"
   [ ${#out[@]} -eq 0 ] || printf '%s\n' "${out[@]}"
 }
-run_node() {  # NODE ARGS...: start_node.sh with the node's --param options appended
+SUPERVISION=(); SIM_SUPERVISION=()
+[ "$RESPAWN" = 1 ] && SUPERVISION=(--respawn) && SIM_SUPERVISION=(--required)
+run_node() {  # NODE ARGS...: start_node.sh (supervised) with the node's --param options appended
   local node="$1"; shift
-  local extra=()
+  local extra=() how=("${SUPERVISION[@]+"${SUPERVISION[@]}"}")
+  [ "$node" = sim_bridge ] && how=("${SIM_SUPERVISION[@]+"${SIM_SUPERVISION[@]}"}")
   mapfile -t extra < <(node_params "$node")
-  ./scripts/start_node.sh "$node" "$@" "${extra[@]+"${extra[@]}"}" > /dev/null
+  ./scripts/start_node.sh "${how[@]+"${how[@]}"}" "$node" "$@" "${extra[@]+"${extra[@]}"}" > /dev/null
 }
 
 OVR=""
@@ -114,7 +123,8 @@ SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF" -p "global_ca
 echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLLER, global $GLOBAL, realism $REALISM, rtf $RTF, domain $ROS_DOMAIN_ID)"
 run_node sim_bridge "${SIM_ARGS[@]}"
 if [ "$RECORD" = 1 ]; then
-  ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
+  ./scripts/start_node.sh "${SUPERVISION[@]+"${SUPERVISION[@]}"}" recorder -p "output:=$ROOT/$BAG" \
+    -p use_sim_time:=true -p resume_split:=true > /dev/null
 fi
 case "$GLOBAL" in
   stereo) run_node stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" ;;
@@ -124,7 +134,8 @@ case "$GLOBAL" in
 esac
 run_node gripper -p use_sim_time:=true
 run_node arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER"
-run_node chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}"
+run_node chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" \
+  -p "state_file:=$ROOT/$LOGDIR/planner_state.json"
 
 set +e
 python -m picker_eval.harvest_run --run "$RUN" --logdir "$LOGDIR" --timeout "$TIMEOUT" \
@@ -134,6 +145,9 @@ set -e
 cleanup
 trap - EXIT
 if [ "$RECORD" = 1 ] && [ -d "$BAG" ]; then
+  # A recorder killed for the last time left a split without summary, or metadata.yaml missing it.
+  python -m picker_bag.splits "$BAG" || ./scripts/bag_recover.sh "$BAG" \
+    || echo "harvest.sh: bag_recover.sh could not repair $BAG" >&2
   ./scripts/evaluate.sh "$BAG" --quiet || echo "harvest.sh: report failed (bag kept at $BAG)" >&2
   python -m picker_eval.harvest_run --print-summary "$BAG/report/metrics.json" --run "$RUN" \
     --logdir "$LOGDIR" || true

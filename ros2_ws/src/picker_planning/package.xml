@@ -6,6 +6,8 @@
   <maintainer email="picker@example.org">Global-Local Picker developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>unique_identifier_msgs</exec_depend>
   <exec_depend>picker_common</exec_depend>
   <exec_depend>picker_core</exec_depend>
   <exec_depend>picker_interfaces</exec_depend>

@@ -17,6 +17,8 @@ Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_contro
             at most at status_rate_hz).
 Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
 Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
+With `state_file` the harvest is saved there (picker_planning.state_file) and a planner started again with
+the same file resumes it: the aisle where it was, the fruit map, the outstanding goal (its result asked for).
 """
 
 from __future__ import annotations
@@ -46,7 +48,8 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from picker_planning import messages as m
-from picker_planning.pick_client import PickClient
+from picker_planning.pick_client import PickClient, new_goal_id
+from picker_planning.state_file import StateFile
 
 ACTIVE = (Phase.DRIVE, Phase.SURVEY, Phase.PICK)
 SOURCE_TOPICS = {"stereo": "global/stereo/fruits", "fixed": "global/fixed/fruits"}
@@ -64,6 +67,8 @@ class NodeParams:
     autostart: bool = field(default=False, metadata=param("start harvesting without planner/start"))
     robot_config_dir: str = field(default="", metadata=param(
         "directory of robot.yaml (empty: the installed config, picker_core.resources)"))
+    state_file: str = field(default="", metadata=param(
+        "save the harvest here and resume from it at start-up (empty: no state kept)"))
 
 
 class ChassisPlannerNode(Node):
@@ -102,7 +107,9 @@ class ChassisPlannerNode(Node):
         self.create_subscription(ServoState, "arm/servo_state", self._on_servo_state, qos.STATE)
         for src in cfg.sources:
             self.create_subscription(FruitArray, SOURCE_TOPICS[src], self._fruit_callback(src), qos.STATE)
-        self.picks = PickClient(self, self._deliver)
+        self.picks = PickClient(self, self._deliver, lambda fid: self.manager.goal_accepted(self._now(), fid))
+        self.state = StateFile(p.state_file)
+        self._restored = not p.state_file  # restored once the clock runs (ROS time is 0 before /clock)
         # Optional: a camera that renders on request (the simulator) gets a capture call per survey view; a
         # streaming camera has no such service and the survey simply waits for its next frame.
         self.capture_clients = {src: self.create_client(Trigger, CAPTURE_SERVICES[src]) for src in cfg.sources}
@@ -143,7 +150,7 @@ class ChassisPlannerNode(Node):
             self.manager.on_lift(self._now(), self._lift_now, self._waist_now)
 
     def _on_servo_state(self, msg: ServoState) -> None:
-        self.manager.on_arm_phase(self._now(), str(msg.phase))
+        self.manager.on_arm_phase(self._now(), str(msg.phase), str(msg.fruit_id))
 
     def _fruit_callback(self, source: str) -> Callable[[FruitArray], None]:
         return lambda msg: self._on_fruits(source, msg)
@@ -176,14 +183,37 @@ class ChassisPlannerNode(Node):
         response.success, response.message = self.manager.stop(self._now())
         return response
 
-    def _deliver(self, fruit_id: str, code: str, message: str) -> None:
+    def _deliver(self, fruit_id: str, code: str, message: str, goal_id: str) -> None:
         try:
-            self.manager.on_pick_result(self._now(), fruit_id, code, message)
+            self.manager.on_pick_result(self._now(), fruit_id, code, message, goal_id)
         except PlanningError as exc:  # e.g. a late result of a goal the planner no longer waits for
             self.get_logger().warn(f"Pick result ignored: {exc}")
+        self._save(force=True)
+
+    def _save(self, force: bool = False) -> None:
+        if self._restored:  # never overwrite the file before it was read
+            self.state.save(self.manager, force)
+
+    def _restore(self, t_s: float) -> None:
+        self._restored = True
+        try:
+            resumed = self.state.load(self.manager, t_s)
+        except PlanningError as exc:
+            self.get_logger().error(f"not resumed, starting afresh: {exc}")
+            return
+        if resumed is None:
+            return
+        pend = self.manager.picks.pending
+        if pend is not None and pend.goal_id:
+            self.picks.resume(pend.fruit_id, pend.goal_id)
+        self._publish_path()
+        self.get_logger().warn(f"resumed from {self.p.state_file}: {resumed}")
 
     # ------------------------------------------------------------------ control step
     def _on_control(self) -> None:
+        if not self._restored and self._now() > 0.0:
+            self._restore(self._now())
+        self.picks.poll()
         cmd = self.manager.step(self._now())
         if cmd.phase in ACTIVE or self._last_phase in ACTIVE:
             self.pub_cmd.publish(m.twist(cmd.v, cmd.w, self.p.base_frame, self._stamp()))  # and one zero at the end
@@ -206,6 +236,7 @@ class ChassisPlannerNode(Node):
             self.get_logger().info(f"{self._last_phase.value} -> {cmd.phase.value}: {self.manager.message}")
             self._last_phase = cmd.phase
             self._publish_status()
+            self._save(force=True)
 
     def _capture(self, cmd: Command) -> None:
         for src in cmd.capture:
@@ -228,7 +259,10 @@ class ChassisPlannerNode(Node):
                                                 self._stamp()))
 
     def _send_goal(self, req: PickRequest) -> None:
-        if not self.picks.send(req.fruit_id, m.pick_goal(req, self.p.base_frame, self._stamp())):
+        goal_id = new_goal_id()
+        self.manager.goal_sent(req.fruit_id, goal_id)
+        self._save(force=True)  # before it is out: a restart asks the arm about this goal
+        if not self.picks.send(req.fruit_id, m.pick_goal(req, self.p.base_frame, self._stamp()), goal_id):
             self.get_logger().warn("arm/pick not available: retrying", throttle_duration_sec=5.0)
             return
         lift = "?" if req.lift_hint is None else f"{req.lift_hint:.2f}"
@@ -240,6 +274,7 @@ class ChassisPlannerNode(Node):
         self.pub_path.publish(m.path_msg(self.manager.legs, self.p.map_frame, self._stamp()))
 
     def _publish_status(self) -> None:
+        self._save()
         st = self.manager.status()
         st["stamp"] = self._now()
         self.pub_status.publish(String(data=json.dumps(st, sort_keys=True)))
