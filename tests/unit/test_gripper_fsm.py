@@ -360,6 +360,7 @@ def test_every_legal_edge_is_reachable() -> None:
         lambda r: (r.to_closing(), r.move_fingers(1.0, 0.4), r.move_fingers(0.0, 0.4), r.arm(True)),
         lambda r: (r.to_holding(), r.move_fingers(1.0, 0.4)),
         lambda r: (r.to_holding(), r.release(), r.move_fingers(0.3, 2.0)),
+        lambda r: r.log.extend(r.fsm.resume(r.t, 0.5)),  # a restarted node finds a fruit held
     ]
     for run in scenarios:
         r = Rig()
@@ -482,3 +483,16 @@ def test_gripper_geometry_takes_robot_yaml_only_for_nan() -> None:
     with pytest.raises(ParameterError, match="'finger_travel_m': must be > 0"):
         GripperGeometry(-1.0).resolved(robot)
     assert validate(GripperGeometry, {}).finger_travel_m != validate(GripperGeometry, {}).finger_travel_m  # NaN
+
+
+def test_a_restarted_node_resumes_holding_a_fruit_and_opens_on_nothing() -> None:
+    """GripperFsm.resume: fingers resting closed on something hold a fruit (closed stays closed); fully
+    closed (nothing between them) or open: OPEN."""
+    held = GripperFsm(GripperFsmConfig(), 10.0)
+    (tr,) = held.resume(10.0, 0.55)
+    assert held.state == GripperState.HOLDING and tr.kind == "resumed_holding" and held.command_closure == 1.0
+    assert held.request_release(10.1).accepted  # and it can be released as usual
+    for closure in (0.0, 0.9, 0.02):
+        fsm = GripperFsm(GripperFsmConfig(), 10.0)
+        fsm.resume(10.0, closure)
+        assert fsm.state == GripperState.OPEN and fsm.command_closure == 0.0

@@ -4,6 +4,7 @@ bad-input rules, and the whole Pick state machine."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -352,3 +353,49 @@ def test_a_lost_trajectory_is_sent_again() -> None:
         sent += out.trajectory is not None
     assert sent == 3  # the first one and two re-sends (SequencerParams.max_resends)
     assert seq.phase == PickPhase.PRE_POSITION and seq.result is None
+
+
+def test_a_gripper_restarting_during_grasp_and_release_is_waited_for_and_the_release_requested_again() -> None:
+    """gripper/state silent (None) for 5 s after contact, longer than grasp_timeout_s, then HOLDING: the
+    grasp goes on; the first release request is lost (the gripper stays HOLDING): it is sent again."""
+    params = SequencerParams(stow_after_pick=True)
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07, params)
+    robot = FakeRobot(GEOM.mid_configuration())
+    t, t_contact, releases_seen = 0.0, None, 0
+    out = None
+    for k in range(2000):
+        inp = inputs(robot, t, beam=seq.phase == PickPhase.SERVO and k > 20)
+        if seq.phase == PickPhase.GRASP:
+            t_contact = t if t_contact is None else t_contact
+            silent = t - t_contact < 5.0
+            inp = replace(inp, gripper_state=None if silent else G_HOLDING)
+        out = seq.tick(t, inp)
+        if out.release_gripper:
+            releases_seen += 1
+            out = replace(out, release_gripper=releases_seen >= 2)  # the first request never arrives
+        robot.apply(out)
+        if seq.phase in (PickPhase.DETACH, PickPhase.STORE) or (seq.phase == PickPhase.RELEASE and releases_seen < 2):
+            robot.gripper = G_HOLDING
+        if out.result is not None:
+            break
+        t += DT
+    assert out is not None and out.result is not None and out.result[0] == OK, out.result
+    assert releases_seen == 2 and robot.releases == 1
+
+
+def test_a_gripper_that_never_comes_back_fails_the_grasp_after_the_bound() -> None:
+    params = SequencerParams(stow_after_pick=True)
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07, params)
+    robot = FakeRobot(GEOM.mid_configuration())
+    t, out = 0.0, None
+    for k in range(3000):
+        inp = inputs(robot, t, beam=seq.phase == PickPhase.SERVO and k > 20)
+        if seq.phase == PickPhase.GRASP:
+            inp = replace(inp, gripper_state=None)
+        out = seq.tick(t, inp)
+        robot.apply(out)
+        if out.result is not None:
+            break
+        t += DT
+    assert out is not None and out.result is not None and out.result[0] == GRIP_FAILED
+    assert "silent" in out.result[1]

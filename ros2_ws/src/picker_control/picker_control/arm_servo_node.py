@@ -18,7 +18,11 @@ or "done" (at rest elsewhere, e.g. held by a cancel). A client may drive off dur
 for "idle" before moving the lift; a goal during the stow starts from where the arm is.
 Goals: position in header.frame_id, which must be base_link (or empty). A target the IK cannot reach is
 accepted and finished at once with UNREACHABLE before anything moves (so the client gets the code); a goal
-while another pick runs is rejected. Cancel works in every phase.
+while another pick runs, or during the start-up recovery, is rejected. Cancel works in every phase.
+At start-up the node finds the arm and the gripper as they are (picker_core.servo.recovery): a fruit held is
+carried to the bin and released, an arm in the canopy backs out, then it stows; servo_state says
+recover_retreat / recover_store / recover_release meanwhile. A gripper/state older than GRIPPER_STALE_S
+counts as unknown (its node restarting): the pick waits for it (picker_core.servo.pick_fsm).
 """
 
 from __future__ import annotations
@@ -30,25 +34,26 @@ import time
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Duration
 from picker_common import qos
 from picker_common.images import camera_from_info, image_to_rgb
 from picker_common.node_main import run_node
 from picker_common.params import declare_params
-from picker_core.kinematics import JOINT_NAMES, UnreachableError, joint_vector
+from picker_core.kinematics import UnreachableError, joint_vector
 from picker_core.servo.arm_config import ArmConfig, load_arm_robot
 from picker_core.servo.features import hand_features
 from picker_core.servo.pick_fsm import ARM_STOWING, CANCELED, OK, UNREACHABLE, PickOutputs
+from picker_core.servo.recovery import StartupRecovery
 from picker_core.servo.session import ArmRest, FeedbackThrottle, IdleStep, PickRun, ServoReport, goal_problem
 from picker_interfaces.action import Pick
-from picker_interfaces.msg import GripperState, ServoState
+from picker_interfaces.msg import GripperState
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState, Range
-from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import SetBool, Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from picker_control.arm_outputs import ArmOutputs
+
+GRIPPER_STALE_S = 1.5  # gripper/state comes on change and at 2 Hz: older than this, its node is down
 
 
 class ArmServoNode(Node):
@@ -62,9 +67,12 @@ class ArmServoNode(Node):
         self._q: np.ndarray | None = None
         # Hand camera model: robot.yaml's until camera_info arrives (the laws take the model at goal time).
         self._camera = self.robot.hand_camera
-        self._beam_blocked = False
+        self._beam_blocked: bool | None = None
         self._gripper_state: int | None = None
+        self._t_gripper = -math.inf
         self._run: PickRun | None = None
+        self._recovery: StartupRecovery | None = None  # created at the first control step with a clock
+        self._recovering = True
         self._rest = ArmRest(self.robot.geom, self.arm.sequencer.stow_after_pick)
         sensors, control = ReentrantCallbackGroup(), MutuallyExclusiveCallbackGroup()
         self.create_subscription(JointState, "joint_states", self._on_joints, qos.STATE, callback_group=sensors)
@@ -76,13 +84,7 @@ class ArmServoNode(Node):
                                  callback_group=sensors)
         self.create_subscription(Range, "gripper/photoelectric", self._on_beam, qos.SENSOR, callback_group=control)
         self.create_subscription(GripperState, "gripper/state", self._on_gripper, qos.STATE, callback_group=sensors)
-        self.pub_cmd = self.create_publisher(Float64MultiArray, "arm_controller/commands", qos.COMMAND)
-        self.pub_traj = self.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
-        self.pub_state = self.create_publisher(ServoState, "arm/servo_state", qos.STATE)
-        self.cli_arm = self.create_client(SetBool, "gripper/arm", callback_group=sensors)
-        self.cli_release = self.create_client(Trigger, "gripper/release", callback_group=sensors)
-        service = self.arm.node.hand_camera_enable_service
-        self.cli_camera = self.create_client(SetBool, service, callback_group=sensors) if service else None
+        self.out = ArmOutputs(self, self.arm.law.controller, sensors, self.arm.node.hand_camera_enable_service)
         self.create_timer(self.period, self._on_timer, callback_group=control)
         self.action = ActionServer(self, Pick, "arm/pick", execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT,
@@ -137,16 +139,21 @@ class ArmServoNode(Node):
             self._beam_blocked = blocked
             servoing = self._run is not None and self._run.servoing
         if blocked and servoing:
-            self._publish_velocity(np.zeros(5))  # stop at once; the control step confirms the contact
+            self.out.velocity(np.zeros(5))  # stop at once; the control step confirms the contact
 
     def _on_gripper(self, msg: GripperState) -> None:
         with self._lock:
             self._gripper_state = int(msg.state)
+            self._t_gripper = self._now()
+
+    def _gripper(self) -> int | None:
+        """The gripper's latest state, None when unknown (never heard, or its node silent: restarting)."""
+        return self._gripper_state if self._now() - self._t_gripper <= GRIPPER_STALE_S else None
 
     def _on_goal(self, goal: Pick.Goal) -> GoalResponse:
         p = goal.target.position
         with self._lock:
-            busy = self._run is not None
+            busy = self._run is not None or self._recovering
         # No TF listener (its /tf traffic costs this node more CPU than the servo): targets come in base_link.
         problem = goal_problem((p.x, p.y, p.z), goal.header.frame_id, self.arm.node.base_frame, busy)
         if problem is not None:
@@ -166,7 +173,7 @@ class ArmServoNode(Node):
             goal_handle.abort()
             self.get_logger().warn(f"pick {fruit.id!r}: {exc}")
             return Pick.Result(success=False, code=UNREACHABLE, message=str(exc), duration=self._now() - t0)
-        self._camera_enable(True)
+        self.out.camera(True)
         with self._lock:
             self._rest.pick_started()
             self._run = run
@@ -175,7 +182,7 @@ class ArmServoNode(Node):
         finally:
             with self._lock:
                 self._run = None
-            self._camera_enable(False)
+            self.out.camera(False)
         self.get_logger().info(f"pick {fruit.id!r}: code {code} ({message})")
         return Pick.Result(success=code == OK, code=code, message=message, duration=self._now() - t0)
 
@@ -199,15 +206,6 @@ class ArmServoNode(Node):
                 return out.result
             time.sleep(min(0.02, self.period))
 
-    def _camera_enable(self, on: bool) -> None:
-        if self.cli_camera is None:
-            return
-        if not self.cli_camera.service_is_ready():
-            self.get_logger().info(f"{self.arm.node.hand_camera_enable_service} not available: assuming the hand "
-                                   "camera streams", once=True)
-            return
-        self.cli_camera.call_async(SetBool.Request(data=on))
-
     def _cancel(self, run: PickRun) -> None:
         with self._step_lock:  # never between a control step's tick and its publication
             with self._lock:
@@ -215,7 +213,36 @@ class ArmServoNode(Node):
                 self._rest.held()
             self._apply(out, run.fruit_id)
 
+    def _recover(self) -> bool:
+        """One step of the start-up recovery; False once it is over (goals are taken from then on)."""
+        t = self._now()
+        if t <= 0.0:
+            return True  # no clock yet
+        with self._lock:
+            if self._recovery is None:
+                self._recovery = StartupRecovery(self.robot.geom, self.arm.sequencer_params(stereo=True), t,
+                                                 store_slot=self._rest.store_slot((0.0, 0.0, 0.0)))
+            rec, decided = self._recovery, self._recovery.held is not None
+            step = rec.step(t, self._q, self._gripper(), self._beam_blocked)
+        if step.trajectory is not None:
+            self.out.trajectory(*step.trajectory)
+        if step.release_gripper:
+            self.out.release_gripper()
+        if step.phase is not None:
+            self.out.state(ServoReport.of(None, step.phase, ""))
+        if not decided and rec.held is not None:
+            self.get_logger().warn(f"start-up: {rec.message}")
+        if rec.finished is None:
+            return True
+        with self._lock:
+            self._rest.stowed, self._recovering = rec.finished == "home", False
+        (self.get_logger().info if rec.finished == "home" else self.get_logger().error)(
+            f"start-up recovery {rec.finished}: {rec.message}; taking goals")
+        return False
+
     def _on_timer(self) -> None:
+        if self._recovering and self._recover():
+            return
         with self._lock:
             run = self._run
             if run is None:
@@ -223,7 +250,7 @@ class ArmServoNode(Node):
             elif run.seq.result is not None:
                 return
             else:
-                inp = run.inputs(self._q, self._beam_blocked, self._gripper_state)
+                inp = run.inputs(self._q, bool(self._beam_blocked), self._gripper())
         if run is None:
             self._apply_idle(idle)
             return
@@ -242,54 +269,25 @@ class ArmServoNode(Node):
 
     def _apply_idle(self, idle: IdleStep) -> None:
         if idle.trajectory is not None:
-            self._send_trajectory(*idle.trajectory)
+            self.out.trajectory(*idle.trajectory)
         if idle.stow_timed_out:
             self.get_logger().warn("stow: the arm did not reach the home pose in time")
         if idle.phase is not None:
-            self._publish_state(ServoReport.of(None, idle.phase, ""))
+            self.out.state(ServoReport.of(None, idle.phase, ""))
 
     def _apply(self, out: PickOutputs, fruit_id: str, phase: str | None = None) -> None:
         """Publish a control step's commands; `phase` overrides the published servo_state's."""
         if out.stop_motion:
-            # An empty trajectory cancels a running one; on the same topic, so it cannot overtake it.
-            self.pub_traj.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
+            self.out.stop_motion()
         if out.trajectory is not None:
-            self._send_trajectory(*out.trajectory)
+            self.out.trajectory(*out.trajectory)
         if out.joint_velocity is not None:
-            self._publish_velocity(out.joint_velocity)
+            self.out.velocity(out.joint_velocity)
         if out.arm_gripper is not None:
-            self._call(self.cli_arm, SetBool.Request(data=bool(out.arm_gripper)), "gripper/arm")
+            self.out.arm_gripper(bool(out.arm_gripper))
         if out.release_gripper:
-            self._call(self.cli_release, Trigger.Request(), "gripper/release")
-        self._publish_state(ServoReport.of(out, phase, fruit_id))
-
-    def _send_trajectory(self, target: np.ndarray, duration: float) -> None:
-        sec = int(duration)
-        point = JointTrajectoryPoint(positions=[float(v) for v in target],
-                                     time_from_start=Duration(sec=sec, nanosec=int((duration - sec) * 1e9)))
-        msg = JointTrajectory(joint_names=list(JOINT_NAMES), points=[point])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_traj.publish(msg)
-
-    def _publish_velocity(self, qd: np.ndarray) -> None:
-        self.pub_cmd.publish(Float64MultiArray(data=[float(v) for v in qd]))
-
-    def _call(self, client: Any, request: Any, name: str) -> None:
-        if not client.service_is_ready():
-            self.get_logger().warn(f"{name} is not available", throttle_duration_sec=2.0)
-            return
-        client.call_async(request).add_done_callback(lambda f: self._on_service_done(f, name))
-
-    def _on_service_done(self, future: Any, name: str) -> None:
-        res = future.result()
-        if res is not None and not res.success:
-            self.get_logger().warn(f"{name} refused: {res.message}")
-
-    def _publish_state(self, r: ServoReport) -> None:
-        msg = ServoState(controller=self.arm.law.controller, **dataclasses.asdict(r))
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "hand_camera_optical_frame"
-        self.pub_state.publish(msg)
+            self.out.release_gripper()
+        self.out.state(ServoReport.of(out, phase, fruit_id))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,11 +9,14 @@ Publishes:  gripper/command (std_msgs/Float64, 0 open .. 1 closed; on change and
             gripper/events (picker_interfaces/Event: armed, closing, grasped, grasp_failed, released, ...).
 Services:   gripper/arm (std_srvs/SetBool), gripper/release (std_srvs/Trigger).
 Everything comes from the node's own sensors; no simulator truth is used.
+Start-up: nothing is commanded before the first finger reading (at most `resume_wait_s`): a node started
+again while the fingers hold a fruit resumes HOLDING (GripperFsm.resume) instead of opening them.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 from picker_common import qos
@@ -56,6 +59,9 @@ class GripperParams:
         "timeout evaluation rate (Hz)", range=(1.0, 500.0)))
     warn_throttle_s: float = field(default=2.0, metadata=param(
         "minimum interval between repeated bad-input warnings (s)", range=(0.1, 60.0)))
+    resume_wait_s: float = field(default=3.0, metadata=param(
+        "at start-up, wait this long (s, wall) for the fingers' position before commanding them open",
+        range=(0.0, 60.0)))
 
 
 def _robot_gripper_geometry(config_dir: str) -> tuple[float, float]:
@@ -82,6 +88,8 @@ class GripperNode(Node):
         self.fsm = GripperFsm(fsm_cfg, self._now())
         self._last_command: float | None = None
         self._last_beam: bool | None = None
+        self._resumed = False  # the fingers' state is known (or the wait is over): commands may go out
+        self._t_started = time.monotonic()
 
         self.pub_command = self.create_publisher(Float64, "gripper/command", qos.COMMAND)
         self.pub_state = self.create_publisher(GripperState, "gripper/state", qos.STATE)
@@ -92,8 +100,6 @@ class GripperNode(Node):
         self.create_service(Trigger, "gripper/release", self._on_release)
         self.create_timer(1.0 / self.p.tick_rate_hz, self._on_tick)
         self.create_timer(1.0 / self.p.state_rate_hz, self._on_periodic)
-        self._publish_command(force=True)
-        self._publish_state()
         self.get_logger().info(
             f"gripper ready: finger travel {self.finger_travel_m:.3f} m, "
             f"trigger {self.trigger_distance_m:.3f} m, debounce {fsm_cfg.debounce_count}"
@@ -128,12 +134,16 @@ class GripperNode(Node):
             self._publish_state()
 
     def _publish_command(self, force: bool = False) -> None:
+        if not self._resumed:
+            return
         cmd = self.fsm.command_closure
         if force or cmd != self._last_command:
             self.pub_command.publish(Float64(data=cmd))
             self._last_command = cmd
 
     def _publish_state(self) -> None:
+        if not self._resumed:
+            return  # a state before the fingers are known could tell arm_servo the gripper is empty
         msg = GripperState()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.state = int(self.fsm.state)
@@ -173,12 +183,24 @@ class GripperNode(Node):
             self.get_logger().warn(f"joint_states fingers dropped: {exc}",
                                    throttle_duration_sec=self.p.warn_throttle_s)
             return
+        if not self._resumed:
+            self._resumed = True
+            self._handle(self._guarded(self.fsm.resume, closure))
+            self.get_logger().info(f"start-up: fingers at closure {closure:.2f}: {self.fsm.state.name}")
+            self._publish_command(force=True)
+            self._publish_state()
+            return
         self._handle(self._guarded(self.fsm.on_fingers, closure))
 
     def _on_tick(self) -> None:
         self._handle(self._guarded(self.fsm.tick))
 
     def _on_periodic(self) -> None:
+        if not self._resumed and time.monotonic() - self._t_started >= self.p.resume_wait_s:
+            self._resumed = True
+            self.get_logger().warn(f"start-up: no finger position within {self.p.resume_wait_s:.1f} s: OPEN")
+        if not self._resumed:
+            return
         self._publish_command(force=True)
         self._publish_state()
 
@@ -191,9 +213,13 @@ class GripperNode(Node):
         return response
 
     def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if not self._resumed:
+            return self._respond(RequestResult(False, "starting up: finger position not known yet"), response)
         return self._respond(self._guarded(self.fsm.request_arm, bool(request.data)), response)
 
     def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if not self._resumed:
+            return self._respond(RequestResult(False, "starting up: finger position not known yet"), response)
         return self._respond(self._guarded(self.fsm.request_release), response)
 
 

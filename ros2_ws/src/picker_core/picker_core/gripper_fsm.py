@@ -68,6 +68,7 @@ EDGE_KINDS: dict[tuple[GripperState, GripperState], str] = {
     (GripperState.RELEASING, GripperState.FAULT): "release_failed",
     (GripperState.FAULT, GripperState.OPEN): "fault_cleared",
     (GripperState.FAULT, GripperState.ARMED): "armed",
+    (GripperState.OPEN, GripperState.HOLDING): "resumed_holding",  # a restarted node found a fruit held
 }
 
 # Fingers are commanded closed in these states, open in all others.
@@ -312,6 +313,17 @@ class GripperFsm:
         """Time passes without a reading: timeouts."""
         self._advance_time(t_s)
         return self._evaluate(t_s)
+
+    def resume(self, t_s: float, closure: float) -> tuple[Transition, ...]:
+        """Start-up of a (re)started node from the first finger reading: fingers resting closed on something
+        (closure in [contact_closure_min, fruit_closure_max]) hold a fruit: HOLDING, so the fingers stay closed
+        (opening them would drop it); anything else stays OPEN."""
+        tr = self.on_fingers(t_s, closure)
+        c = self.config
+        if self._state == GripperState.OPEN and c.contact_closure_min <= closure <= c.fruit_closure_max:
+            return (*tr, self._enter(t_s, GripperState.HOLDING,
+                                     f"resumed: fingers closed at {closure:.2f} on something (a fruit held)"))
+        return tr
 
     def reset(self, t_s: float, reason: str) -> tuple[Transition, ...]:
         """Back to OPEN after a clock jump or restart (the only way to leave HOLDING without release)."""
