@@ -29,6 +29,9 @@ class RecorderParams:
     )
     exclude: str = field(default="", metadata=param("regex of topics not to record (empty: none)"))
     overwrite: bool = field(default=False, metadata=param("replace an existing bag directory"))
+    resume_split: bool = field(default=False, metadata=param(
+        "when `output` is a bag already (a recorder started again for the same run), repair its interrupted "
+        "splits and record the next split of it (NAME_k.mcap); at the end metadata.yaml lists every split"))
     discovery_period_s: float = field(
         default=0.25, metadata=param("graph polling period for new topics (s)", range=(0.02, 10.0))
     )

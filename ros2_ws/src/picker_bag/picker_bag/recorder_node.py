@@ -5,6 +5,9 @@ Usage (what `scripts/record.sh` runs; `ros2 run picker_bag recorder` takes the s
 or with ROS parameters only (what `scripts/start_node.sh recorder` passes):
     -p output:=bags/NAME -p topics:=/a,/b -p all_topics:=false -p use_sim_time:=true
 
+With resume_split (what scripts/harvest.sh passes: its supervisor restarts a dead recorder), an existing
+bag is continued in a new split (picker_bag.splits): earlier interrupted splits are repaired first, and the
+closing recorder writes one metadata.yaml over all of them.
 Topics that appear later are found by polling the graph; each is subscribed (raw bytes) once it has a
 publisher, with a QoS that matches every publisher's offer (reliable / transient local only when all
 publishers offer it; `/tf_static` therefore latched). SIGINT/SIGTERM drain the queue and close the bag;
@@ -34,6 +37,7 @@ from picker_bag.node_params import RecorderParams, recorder_overrides, split_lis
 from picker_bag.qos import QosSpec, recorder_min_depth, recorder_request
 from picker_bag.rclpy_conv import message_class, qos_spec_from_rclpy, subscription_qos
 from picker_bag.recorder import RecorderCore, TopicSelection
+from picker_bag.splits import next_split, repair_all, split_files, write_metadata
 from picker_bag.types import InvalidMessageTypeError, TypeRegistry, UnknownMessageTypeError
 from picker_bag.writer import BagWriteError, BagWriter, TopicSpec, WriterOptions
 
@@ -59,7 +63,15 @@ class RecorderNode(Node):
         )
         self.output = Path(self.cfg.output) if self.cfg.output else default_output()
         self.registry = TypeRegistry()
+        self.split = 0
+        if self.cfg.resume_split and self.output.is_dir() and split_files(self.output):
+            repaired = repair_all(self.output)  # before the new split exists: it is never "interrupted"
+            self.split = next_split(self.output)
+            self.get_logger().warn(
+                f"{self.output} exists: recording split {self.split}"
+                + (f" (repaired {', '.join(p.name for p in repaired)})" if repaired else ""))
         options = WriterOptions(
+            split_index=self.split,
             overwrite=self.cfg.overwrite,
             chunk_max_age_s=self.cfg.chunk_max_age_s,
             zstd_level=self.cfg.zstd_level,
@@ -203,6 +215,8 @@ class RecorderNode(Node):
         for sub, _ in self._subs.values():
             self.destroy_subscription(sub)
         summary = self.core.stop()
+        if self.split > 0:
+            write_metadata(self.output)  # one metadata.yaml over every split
         stats = self.core.stats
         line = (
             f"recorder: {summary.path}: {summary.messages} messages on "

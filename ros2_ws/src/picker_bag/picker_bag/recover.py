@@ -7,7 +7,9 @@ record, keeps every chunk that is complete and decompresses with a matching CRC,
 truncated record, and writes a new bag (same topics, types, offered QoS, type hashes and bytes).
 
 In place (default) the damaged file is kept as `<name>.mcap.damaged` beside the rebuilt one; with
-`-o OUT` the input is left untouched. Exit code 0 on success, 2 when nothing can be recovered.
+`-o OUT` the input is left untouched. A bag of several splits (a recorder restarted into it,
+picker_bag.splits) is repaired split by split and gets one metadata.yaml over all of them.
+Exit code 0 on success, 2 when nothing can be recovered.
 (The genuine `ros2 bag reindex` and `pymcap-cli recover` also read such files.)
 """
 
@@ -27,7 +29,7 @@ from rosbags.rosbag2.metadata import parse_qos
 
 from .qos import from_rosbags
 from .types import TypeRegistry
-from .writer import RESERVE_NAME, BagSummary, BagWriter, TopicSpec, WriterOptions
+from .writer import RESERVE_NAME, BagSummary, BagWriter, TopicSpec, WriterOptions, split_file_name
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x03, 0x04, 0x05, 0x06
@@ -222,7 +224,7 @@ def recover_bag(bag: Path, out: Path | None = None) -> tuple[Path, BagSummary, R
         if not mcaps:
             raise RecoverError(f"{bag}: no .mcap file to recover")
         if len(mcaps) > 1:
-            raise RecoverError(f"{bag}: {len(mcaps)} .mcap files; recover them one by one (give the file)")
+            return _recover_splits(bag, out)
         src, bag_dir = mcaps[0], bag
     else:
         raise RecoverError(f"{bag}: no such bag")
@@ -244,6 +246,33 @@ def recover_bag(bag: Path, out: Path | None = None) -> tuple[Path, BagSummary, R
     finally:
         shutil.rmtree(staging_parent, ignore_errors=True)
     return bag_dir, summary, report
+
+
+def _recover_splits(bag: Path, out: Path | None) -> tuple[Path, BagSummary, RecoverReport]:
+    """A bag of several splits: each interrupted one rebuilt (in `bag`, or copies in `out`), one metadata.yaml."""
+    from .splits import is_complete, repair, split_files, write_metadata
+
+    files = split_files(bag)
+    if len(files) != len(list(bag.glob("*.mcap"))):
+        raise RecoverError(f"{bag}: .mcap files that are not splits NAME.mcap, NAME_k.mcap of this bag")
+    target = bag if out is None else out
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=False)
+        for k, p in enumerate(files):
+            shutil.copyfile(p, out / split_file_name(out, k))
+        files = split_files(out)
+    total = RecoverReport()
+    for p in files:
+        if not is_complete(p):
+            r = repair(p)
+            total.chunks_ok += r.chunks_ok
+            total.chunks_bad += r.chunks_bad
+            total.truncated_at = r.truncated_at if r.truncated_at is not None else total.truncated_at
+    doc = write_metadata(target)["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: int(t["message_count"]) for t in doc["topics_with_message_count"]}
+    total.messages, total.topics = sum(counts.values()), dict(counts)
+    total.chunks_ok = max(total.chunks_ok, 1 if total.messages else 0)
+    return target, BagSummary(path=target, messages_per_topic=counts), total
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,9 @@ What this adds to rosbags' `Writer(path, version=9, storage_plugin=StoragePlugin
 - disk full (ENOSPC/EDQUOT/EFBIG) or an optional size budget: the failing chunk is cut off and the bag is
   closed validly up to the last complete chunk (a small reserve file keeps room for the summary);
 - recording into an existing directory is refused unless `overwrite=True` (and then only if it looks
-  like a bag).
+  like a bag), or unless `split_index` > 0: then the writer adds split k (file NAME_k.mcap) to the bag
+  NAME (a recorder started again for the same run, picker_bag.splits); its own metadata.yaml describes that
+  split only, until picker_bag.splits.write_metadata describes them all.
 Single-threaded by design: `recorder.RecorderCore` feeds it from one thread.
 """
 
@@ -79,6 +81,13 @@ class WriterOptions:
     reserve_bytes: int = 4 << 20
     # Stop (validly) once the .mcap would grow beyond this many bytes; None = until the disk is full.
     max_bytes: int | None = None
+    # > 0: write split k (NAME_k.mcap) into the existing bag directory NAME instead of a new bag.
+    split_index: int = 0
+
+
+def split_file_name(bag: Path, index: int) -> str:
+    """The storage file of split `index` of the bag directory `bag`: NAME.mcap, then NAME_1.mcap, ..."""
+    return f"{bag.name}.mcap" if index == 0 else f"{bag.name}_{index}.mcap"
 
 
 @dataclass(frozen=True)
@@ -159,10 +168,24 @@ class _Rosbag2McapStorage(McapWriter):
     """rosbags' MCAP storage with rosbag2 channel metadata, CRC'd size/age-bounded chunks and cut-back."""
 
     def __init__(self, path: Path, compression: CompressionMode, options: WriterOptions) -> None:
-        super().__init__(path, compression)
+        k = options.split_index
+        if k > 0:  # rosbags names the file after its directory: let it write into a staging one, then move
+            final = path / split_file_name(path, k)
+            if final.exists():
+                raise BagExistsError(f"{final} exists already")
+            staging = path / f".split_{k}"
+            shutil.rmtree(staging, ignore_errors=True)
+            staging.mkdir()
+            super().__init__(staging, compression)
+        else:
+            super().__init__(path, compression)
         self.bio.flush()
         header_end = self.bio.tell()
         self.bio.close()
+        if k > 0:
+            os.replace(self.path, final)
+            staging.rmdir()
+            self.path = final
         self.bio = _FullWriteFile(self.path, header_end, options.max_bytes)  # type: ignore[assignment]
         self._options = options
         if compression == CompressionMode.STORAGE:
@@ -317,16 +340,24 @@ class _Rosbag2Writer(Writer):
     """rosbags' Writer (metadata.yaml v9 + MCAP) with our storage class and options."""
 
     def __init__(self, path: Path, options: WriterOptions) -> None:
-        super().__init__(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        # rosbags refuses an existing directory in its constructor; a split goes into its bag's directory, so
+        # the check is made on a name that does not exist, and open() checks the directory itself.
+        checked = path.with_name(path.name + ".split") if options.split_index > 0 else path
+        super().__init__(checked, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.path, self.metapath = path, path / "metadata.yaml"
         self._options = options
         if options.compress:
             self.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
 
     def open(self) -> None:
-        try:
-            self.path.mkdir(mode=0o755, parents=True)
-        except FileExistsError:
-            raise BagExistsError(f"{self.path} exists already") from None
+        if self._options.split_index > 0:
+            if not self.path.is_dir():
+                raise BagExistsError(f"{self.path}: no bag to add split {self._options.split_index} to")
+        else:
+            try:
+                self.path.mkdir(mode=0o755, parents=True)
+            except FileExistsError:
+                raise BagExistsError(f"{self.path} exists already") from None
         self.storage = _Rosbag2McapStorage(self.path, self.compression_mode, self._options)
 
 
@@ -377,7 +408,8 @@ class BagWriter:
         return tuple(self._connections)
 
     def open(self) -> None:
-        prepare_output_dir(self.path, self._options.overwrite)
+        if self._options.split_index == 0:
+            prepare_output_dir(self.path, self._options.overwrite)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = _Rosbag2Writer(self.path, self._options)
         self._writer.open()
@@ -498,7 +530,7 @@ class BagWriter:
                     ) from exc
         by_id = {c.id: c for c in self._connections.values()}
         counts = {by_id[cid].topic: n for cid, n in writer.counts.items() if cid in by_id}
-        mcap = self.path / f"{self.path.name}.mcap"
+        mcap = storage.path
         return BagSummary(
             path=self.path,
             messages_per_topic=counts,
