@@ -21,5 +21,6 @@
     hand_camera_rate_hz: 30.0   # 320x240; arm_servo drops features older than 0.1 s, so >= 30 Hz while servoing
     cmd_vel_timeout_s: 0.5      # s of sim time without cmd_vel before the chassis stops
     arm_command_timeout_s: 0.2  # s of sim time without arm velocity commands before the arm holds
+    command_max_age_s: 2.0      # s of sim time a stamped cmd_vel / trajectory may be old (or ahead) before it is refused
     publish_map_odom: true      # map -> odom (identity: odometry is exact in the simulation) on /tf
     start_paused: false

@@ -41,6 +41,11 @@ class Watchdog:
         self._last_s = now_s
         self._tripped = False
 
+    @property
+    def last_s(self) -> float | None:
+        """When the latest command came (None: none since the last reset)."""
+        return self._last_s
+
     def reset(self) -> None:
         self._last_s = None
         self._tripped = True

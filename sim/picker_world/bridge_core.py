@@ -33,6 +33,7 @@ from picker_world.bridge import (
     plan_trajectory,
 )
 from picker_world.bridge_params import SimBridgeParams, parse_overrides
+from picker_world.safety_audit import SafetyAudit
 from picker_world.world import World
 
 # (camera key, ((world camera name, topic namespace), ...)): the stereo pair is rendered together.
@@ -52,6 +53,7 @@ STEPS_WINDOW = 400  # ticks kept for the achieved physics rate
 DIAG_WINDOW_S = 3.0  # wall seconds over which the achieved physics rate is measured
 RTF_WARN_FRACTION = 0.9  # diagnostics WARN below this fraction of the target real-time factor
 HOLONOMIC = (1, 2, 3, 4)  # cmd_vel components (linear y, z, angular x, y) a differential chassis ignores
+BASE_FRAMES = ("", "base_link")  # frames a cmd_vel may be given in (empty: base_link)
 
 
 @dataclass(frozen=True)
@@ -145,6 +147,8 @@ class SimBridgeCore:
         self.hand_camera_enabled = False
         self.steps_window: deque[tuple[float, int]] = deque(maxlen=STEPS_WINDOW)
         self.capture_requested: dict[str, bool] = {k: False for k in CAPTURE_KEYS}
+        # A command may wait for at most one tick's catch-up before the watchdogs run.
+        self.audit = SafetyAudit(grace_s=MAX_CATCH_UP_PER_TICK_S + 2.0 * w.time_step)
 
     # ---- commands ----------------------------------------------------------------------------------
 
@@ -162,10 +166,22 @@ class SimBridgeCore:
             return [Notice(f"{what}: clamped to the limits: {', '.join(names)}")]
         return []
 
-    def cmd_vel(self, twist: Sequence[float], wall: float) -> list[Notice]:
-        """twist = (linear x, y, z, angular x, y, z) in base_link (m/s, rad/s)."""
+    def _check_stamp(self, what: str, stamp_s: float) -> None:
+        """CommandRejected for a stamped command from too long ago or the future (0 = unstamped: now)."""
+        if stamp_s == 0.0:
+            return
+        age, limit = self.world.time_s - stamp_s, self.cfg.command_max_age_s
+        if not math.isfinite(age) or abs(age) > limit:
+            when = "in the future" if age < 0 else "old"
+            raise CommandRejected("stamp", f"{what} stamped {abs(age):.3f} s {when} (more than {limit} s)")
+
+    def cmd_vel(self, twist: Sequence[float], wall: float, frame: str = "", stamp_s: float = 0.0) -> list[Notice]:
+        """twist = (linear x, y, z, angular x, y, z) in base_link (m/s, rad/s), stamped `stamp_s` (sim s)."""
         try:
             v = finite_vector(twist, 6, "cmd_vel")
+            if frame not in BASE_FRAMES:
+                raise CommandRejected("frame", f"cmd_vel in frame {frame!r}, expected base_link")
+            self._check_stamp("cmd_vel", stamp_s)
         except CommandRejected as exc:
             return self._reject("cmd_vel", exc, wall)
         out = []
@@ -194,10 +210,15 @@ class SimBridgeCore:
         return out
 
     def trajectory(
-        self, names: Sequence[str], times_s: Sequence[float], positions: Sequence[Sequence[float]], wall: float
+        self, names: Sequence[str], times_s: Sequence[float], positions: Sequence[Sequence[float]], wall: float,
+        stamp_s: float = 0.0,
     ) -> list[Notice]:
-        """A joint trajectory (time_from_start per point, s); no points: cancel and hold the arm."""
+        """A joint trajectory (time_from_start per point, s) stamped `stamp_s`; no points: cancel and hold."""
         w = self.world
+        try:
+            self._check_stamp("arm_controller/joint_trajectory", stamp_s)
+        except CommandRejected as exc:
+            return self._reject("arm_controller/joint_trajectory", exc, wall)
         if not times_s:
             self.plan = None
             w.hold_arm()
@@ -264,15 +285,19 @@ class SimBridgeCore:
             return []
         w = self.world
         n = min(self.pacer.steps_due(wall, w.time_s), self.max_steps_per_tick)
+        notices: list[Notice] = []
         for _ in range(n):
             if self.plan is not None:
                 w.command_joint_positions(self.plan.sample(w.time_s))
+            for text in self.audit.check(w, w.time_s, self.arm_dog.last_s, self.arm_dog.timeout_s,
+                                         self.cmd_vel_dog.last_s, self.cmd_vel_dog.timeout_s):
+                notices.append(Notice(f"unsafe command executed: {text}", ("unsafe_command", "", text)))
             w.step()
             if self.clock_gate.due(w.time_s):
                 on_clock(w.time_s)
         self.steps_window.append((wall, n))
         self.pacer.record(wall, w.time_s)
-        return self._check_watchdogs(wall)
+        return notices + self._check_watchdogs(wall)
 
     def _check_watchdogs(self, wall: float) -> list[Notice]:
         w, out = self.world, []
@@ -353,6 +378,7 @@ class SimBridgeCore:
             "sim_time_s": self.world.time_s,
             "paused": self.paused,
             "renderer": self.world.renderer_name,
+            "unsafe_commands": self.audit.unsafe_commands,
         }
         for cam, ms in self.render_ms.items():
             vals[f"render_ms_median.{cam}"] = statistics.median(ms) if ms else math.nan

@@ -72,6 +72,11 @@ class SimBridgeParams:
     cmd_vel_timeout_s: float = field(
         default=0.5, metadata=param("chassis watchdog (s, sim)", range=(0.05, 10.0))
     )
+    command_max_age_s: float = field(
+        default=2.0, metadata=param(
+            "a stamped command (cmd_vel, joint trajectory) stamped more than this before or after now is refused "
+            "(s, sim; a zero stamp is taken as now; generous: a loaded machine delays commands)", range=(0.05, 60.0))
+    )
     arm_command_timeout_s: float = field(
         default=0.2, metadata=param("arm velocity watchdog (s, sim)", range=(0.02, 10.0))
     )

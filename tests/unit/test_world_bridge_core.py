@@ -131,3 +131,43 @@ def test_diagnostics_and_message_helpers(core: SimBridgeCore) -> None:
     assert stamp_parts(1.9999999999) == (2, 0)
     q = yaw_quaternion(math.pi / 2)
     assert q == pytest.approx((0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)))
+
+
+def test_cmd_vel_in_another_frame_or_stamped_long_ago_is_refused(core: SimBridgeCore) -> None:
+    for _ in range(10):
+        core.advance(0.0, lambda t: None)
+    now = core.world.time_s
+    assert now > 0.1
+    cases = (("map", 0.0), ("odom", now), ("base_link", now - 5.0), ("", now + 5.0))
+    for k, (frame, stamp) in enumerate(cases):  # 10 s of wall apart: no warning is throttled
+        notes = core.cmd_vel([0.2, 0, 0, 0, 0, 0], wall=100.0 + 10.0 * k, frame=frame, stamp_s=stamp)
+        assert notes and notes[0].event is not None and notes[0].event[0] == "command_rejected", (frame, stamp)
+        assert core.world.chassis.state.v_cmd == 0.0
+    assert core.cmd_vel([0.2, 0, 0, 0, 0, 0], wall=200.0, frame="base_link", stamp_s=now - 0.1) == []
+    assert core.world.chassis.state.v_cmd == pytest.approx(0.2)
+    stale = core.trajectory(["waist_joint"], [0.5], [[0.3]], wall=300.0, stamp_s=now - 30.0)
+    assert stale[0].event is not None and "stamped" in stale[0].event[2] and core.plan is None
+
+
+def test_the_audit_counts_what_the_actuators_would_execute_unsafely(core: SimBridgeCore) -> None:
+    """Through the bridge nothing unsafe reaches the actuators (the count stays 0 under bad commands); an
+    actuator state set around the bridge's checks (a stand-in for a bug) is counted, once per episode."""
+    w = core.world
+    for bad in ([math.nan] * 5, [1e9] * 5, [0.0] * 3):
+        core.arm_velocity(bad, wall=0.0)
+    core.cmd_vel([1e9, 0, 0, 0, 0, math.inf], wall=0.0)
+    core.gripper(-5.0, wall=0.0)
+    core.arm_velocity([0.0, 0.1, 0.0, 0.0, 0.0], wall=0.0)
+    for k in range(100):  # the watchdog stops the stream once it is stale
+        core.advance(float(k), lambda t: None)
+    assert core.audit.unsafe_commands == 0 and core.diagnostics().values["unsafe_commands"] == 0
+    w.arm.state.mode, w.arm.state.qd_cmd = "velocity", np.array([0.0, 0.2, 0.0, 0.0, 0.0])  # no command behind it
+    notes = []
+    for k in range(20):
+        notes += core.advance(200.0 + k, lambda t: None)
+    kinds = [n.event[0] for n in notes if n.event is not None]
+    assert kinds.count("unsafe_command") == 1 and core.audit.unsafe_commands == 1
+    assert "old" in core.audit.log[0][1]
+    w.gripper.closure_cmd = 3.0
+    core.advance(300.0, lambda t: None)
+    assert core.audit.unsafe_commands == 2

@@ -7,12 +7,15 @@ per-camera sim-time rates; the hand camera also only while enabled through hand_
 gripper/photoelectric (sensor_msgs/Range, REP 117 fixed-distance: range -inf = beam blocked, +inf =
 clear), sim/fruits and sim/events (ground truth, for evaluation only) and diagnostics (achieved
 real-time factor).
-Subscribes cmd_vel (TwistStamped, watchdog cmd_vel_timeout_s), arm_controller/commands (5 joint velocities,
-watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels),
+Subscribes cmd_vel (TwistStamped in base_link, watchdog cmd_vel_timeout_s), arm_controller/commands (5 joint
+velocities, watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels;
+stamped commands more than command_max_age_s from now are refused),
 gripper/command (0 open .. 1 closed). Services sim/reset (Trigger; sim time restarts at 0), sim/pause
 (SetBool), hand_camera/enable (SetBool), stereo/capture and fixed_camera/capture (Trigger: one frame
 now). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected with a throttled
-warning and a `command_rejected` event; out-of-range values are clamped with a warning.
+warning and a `command_rejected` event; out-of-range values are clamped with a warning. What the actuators
+execute is audited every physics step (picker_world.safety_audit): an unsafe command is an `unsafe_command`
+event, and the diagnostics count them (`unsafe_commands`).
 Parameters: picker_world.bridge_params.SimBridgeParams (config/sim_bridge.yaml).
 """
 
@@ -105,7 +108,8 @@ class SimBridge(Node):
     def on_cmd_vel(self, msg: TwistStamped) -> None:
         t = msg.twist
         twist = [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]
-        self.report(self.core.cmd_vel(twist, time.monotonic()))
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.report(self.core.cmd_vel(twist, time.monotonic(), msg.header.frame_id, stamp))
 
     def on_arm_velocity(self, msg: Float64MultiArray) -> None:
         self.report(self.core.arm_velocity(msg.data, time.monotonic()))
@@ -113,7 +117,8 @@ class SimBridge(Node):
     def on_trajectory(self, msg: JointTrajectory) -> None:
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
         positions = [list(p.positions) for p in msg.points]
-        self.report(self.core.trajectory(list(msg.joint_names), times, positions, time.monotonic()))
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.report(self.core.trajectory(list(msg.joint_names), times, positions, time.monotonic(), stamp))
 
     def on_gripper(self, msg: Float64) -> None:
         self.report(self.core.gripper(msg.data, time.monotonic()))
