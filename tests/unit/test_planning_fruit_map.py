@@ -187,6 +187,17 @@ def test_low_confidence_and_nan_detections_are_ignored() -> None:
     assert rep.ignored == 2 and len(m) == 1
 
 
+def test_detections_no_camera_gives_are_ignored() -> None:
+    """A stage outside the three, a size no fruit has, a confidence above 1 (a fuzzed or corrupt array)."""
+    m = FruitMap()
+    bad = [Observation((1.0, -0.4, 0.8), 7, 0.9, 0.9, 0.07, "stereo", 1.0),
+           Observation((1.2, -0.4, 0.8), RIPE, 0.9, 0.9, 5.0, "stereo", 1.0),
+           Observation((1.4, -0.4, 0.8), RIPE, 0.9, 0.9, 0.0, "stereo", 1.0),
+           Observation((1.6, -0.4, 0.8), RIPE, 0.9, 1.5, 0.07, "stereo", 1.0)]
+    rep = m.ingest(0.0, [*bad, ob(2.0), Observation((2.5, -0.4, 0.8), RIPE, 0.9, 0.9, float("nan"), "fixed", 1.0)])
+    assert rep.ignored == 4 and len(m) == 2
+
+
 def test_at_most_two_attempts_then_failed() -> None:
     m = FruitMap()
     m.ingest(0.0, [ob(1.0)])

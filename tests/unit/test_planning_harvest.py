@@ -503,6 +503,12 @@ def test_fruit_arrays_outside_a_survey_or_stale_are_ignored() -> None:
     assert mgr.on_fruits(t, "stereo", t, False, far, [RIPE], [0.9], [0.9], [0.07]) == 0  # beyond 3.0 m
     mid = np.array([[2.7, -0.4, 0.8]])  # 2.7 m ahead of the arm base: the stereo pair's range still
     assert mgr.on_fruits(t, "stereo", t, False, mid, [RIPE], [0.9], [0.9], [0.07]) == 1
+    n = 257  # no camera view holds this many fruit
+    with pytest.raises(PlanningError, match="not a camera view"):
+        mgr.on_fruits(t, "stereo", t, False, np.tile(mid, (n, 1)), [RIPE] * n, [0.9] * n, [0.9] * n, [0.07] * n)
+    with pytest.raises(PlanningError, match="unknown arm phase"):
+        mgr.on_arm_phase(t, "\x00" * 1000)
+    mgr.on_arm_phase(t, "idle")
 
 
 def test_config_validation() -> None:

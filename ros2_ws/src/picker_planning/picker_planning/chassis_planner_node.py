@@ -40,6 +40,7 @@ from picker_core.planning.errors import PlanningError
 from picker_core.planning.fruit_map import FusionConfig
 from picker_core.planning.harvest import Command, HarvestManager, HarvestParams, Phase, PickRequest
 from picker_core.planning.robot_model import ArmModel, PlannerRobot, drive_config, harvest_config
+from picker_core.stamp_order import StampOrder
 from picker_interfaces.msg import FruitArray, ServoState
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -95,6 +96,7 @@ class ChassisPlannerNode(Node):
         self._lift_now: float | None = None
         self._waist_now: float | None = None
         self._tracks_revision = -1
+        self._order = StampOrder()  # odom, joint_states and servo_state out of order are dropped
 
         self.pub_cmd = self.create_publisher(TwistStamped, "cmd_vel", qos.COMMAND)
         self.pub_traj = self.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
@@ -108,8 +110,7 @@ class ChassisPlannerNode(Node):
         for src in cfg.sources:
             self.create_subscription(FruitArray, SOURCE_TOPICS[src], self._fruit_callback(src), qos.STATE)
         self.picks = PickClient(self, self._deliver, lambda fid: self.manager.goal_accepted(self._now(), fid))
-        self.state = StateFile(p.state_file)
-        self._restored = not p.state_file  # restored once the clock runs (ROS time is 0 before /clock)
+        self.state = StateFile(p.state_file)  # read once the clock runs (ROS time is 0 before /clock)
         # Optional: a camera that renders on request (the simulator) gets a capture call per survey view; a
         # streaming camera has no such service and the survey simply waits for its next frame.
         self.capture_clients = {src: self.create_client(Trigger, CAPTURE_SERVICES[src]) for src in cfg.sources}
@@ -132,7 +133,19 @@ class ChassisPlannerNode(Node):
     def _stamp(self):  # noqa: ANN202 - builtin_interfaces/Time
         return self.get_clock().now().to_msg()
 
+    def _in_order(self, stream: str, msg) -> bool:  # noqa: ANN001 - any stamped message
+        if self._order.accept(stream, m.stamp_s(msg.header.stamp), self._now()):
+            return True
+        self.get_logger().warn(f"{stream} stamped before the previous one dropped", throttle_duration_sec=5.0)
+        return False
+
     def _on_odom(self, msg: Odometry) -> None:
+        if msg.header.frame_id not in ("odom", self.p.map_frame) or msg.child_frame_id not in ("", self.p.base_frame):
+            self.get_logger().warn(f"odom {msg.header.frame_id!r} -> {msg.child_frame_id!r} dropped (expected odom "
+                                   f"-> {self.p.base_frame})", throttle_duration_sec=5.0)
+            return
+        if not self._in_order("odom", msg):
+            return
         pp = msg.pose.pose
         try:
             self.manager.on_odom(self._now(), Pose2D(pp.position.x, pp.position.y, m.yaw_of(pp.orientation)),
@@ -141,7 +154,7 @@ class ChassisPlannerNode(Node):
             self.get_logger().warn(f"odom dropped: {exc}", throttle_duration_sec=2.0)
 
     def _on_joints(self, msg: JointState) -> None:
-        if len(msg.position) != len(msg.name):
+        if len(msg.position) != len(msg.name) or not self._in_order("joint_states", msg):
             return
         if "waist_joint" in msg.name:
             self._waist_now = float(msg.position[msg.name.index("waist_joint")])
@@ -150,7 +163,12 @@ class ChassisPlannerNode(Node):
             self.manager.on_lift(self._now(), self._lift_now, self._waist_now)
 
     def _on_servo_state(self, msg: ServoState) -> None:
-        self.manager.on_arm_phase(self._now(), str(msg.phase), str(msg.fruit_id))
+        if not self._in_order("arm/servo_state", msg):
+            return
+        try:
+            self.manager.on_arm_phase(self._now(), str(msg.phase), str(msg.fruit_id))
+        except PlanningError as exc:
+            self.get_logger().warn(f"arm/servo_state dropped: {exc}", throttle_duration_sec=5.0)
 
     def _fruit_callback(self, source: str) -> Callable[[FruitArray], None]:
         return lambda msg: self._on_fruits(source, msg)
@@ -188,31 +206,15 @@ class ChassisPlannerNode(Node):
             self.manager.on_pick_result(self._now(), fruit_id, code, message, goal_id)
         except PlanningError as exc:  # e.g. a late result of a goal the planner no longer waits for
             self.get_logger().warn(f"Pick result ignored: {exc}")
-        self._save(force=True)
-
-    def _save(self, force: bool = False) -> None:
-        if self._restored:  # never overwrite the file before it was read
-            self.state.save(self.manager, force)
-
-    def _restore(self, t_s: float) -> None:
-        self._restored = True
-        try:
-            resumed = self.state.load(self.manager, t_s)
-        except PlanningError as exc:
-            self.get_logger().error(f"not resumed, starting afresh: {exc}")
-            return
-        if resumed is None:
-            return
-        pend = self.manager.picks.pending
-        if pend is not None and pend.goal_id:
-            self.picks.resume(pend.fruit_id, pend.goal_id)
-        self._publish_path()
-        self.get_logger().warn(f"resumed from {self.p.state_file}: {resumed}")
+        self.state.save(self.manager, force=True)
 
     # ------------------------------------------------------------------ control step
     def _on_control(self) -> None:
-        if not self._restored and self._now() > 0.0:
-            self._restore(self._now())
+        if not self.state.read and self._now() > 0.0:
+            goal = self.state.resume(self.manager, self._now(), self.get_logger())
+            if goal is not None:
+                self.picks.resume(*goal)
+            self._publish_path()
         self.picks.poll()
         cmd = self.manager.step(self._now())
         if cmd.phase in ACTIVE or self._last_phase in ACTIVE:
@@ -236,7 +238,7 @@ class ChassisPlannerNode(Node):
             self.get_logger().info(f"{self._last_phase.value} -> {cmd.phase.value}: {self.manager.message}")
             self._last_phase = cmd.phase
             self._publish_status()
-            self._save(force=True)
+            self.state.save(self.manager, force=True)
 
     def _capture(self, cmd: Command) -> None:
         for src in cmd.capture:
@@ -261,7 +263,7 @@ class ChassisPlannerNode(Node):
     def _send_goal(self, req: PickRequest) -> None:
         goal_id = new_goal_id()
         self.manager.goal_sent(req.fruit_id, goal_id)
-        self._save(force=True)  # before it is out: a restart asks the arm about this goal
+        self.state.save(self.manager, force=True)  # before it is out: a restart asks the arm about this goal
         if not self.picks.send(req.fruit_id, m.pick_goal(req, self.p.base_frame, self._stamp()), goal_id):
             self.get_logger().warn("arm/pick not available: retrying", throttle_duration_sec=5.0)
             return
@@ -274,7 +276,7 @@ class ChassisPlannerNode(Node):
         self.pub_path.publish(m.path_msg(self.manager.legs, self.p.map_frame, self._stamp()))
 
     def _publish_status(self) -> None:
-        self._save()
+        self.state.save(self.manager)
         st = self.manager.status()
         st["stamp"] = self._now()
         self.pub_status.publish(String(data=json.dumps(st, sort_keys=True)))

@@ -24,6 +24,22 @@ class StateFile:
         self.min_period_s = min_period_s
         self._last_text = ""
         self._t_written = -1e9
+        self.read = self.path is None  # nothing is written before the file was read (or there is none)
+
+    def resume(self, manager: HarvestManager, t_s: float, log: Any) -> tuple[str, str] | None:
+        """Read the file into `manager` (once the clock runs); (fruit, goal id) of the outstanding goal whose
+        result the new planner must ask for, else None. An unusable file is reported and left alone."""
+        self.read = True
+        try:
+            resumed = self.load(manager, t_s)
+        except PlanningError as exc:
+            log.error(f"not resumed, starting afresh: {exc}")
+            return None
+        if resumed is None:
+            return None
+        log.warn(f"resumed from {self.path}: {resumed}")
+        pend = manager.picks.pending
+        return (pend.fruit_id, pend.goal_id) if pend is not None and pend.goal_id else None
 
     def load(self, manager: HarvestManager, t_s: float) -> str | None:
         """Restore `manager` from the file; what it resumes (for the log), None without a file. PlanningError
@@ -39,7 +55,7 @@ class StateFile:
         return persist.restore(manager, doc, t_s)
 
     def save(self, manager: HarvestManager, force: bool = False) -> None:
-        if self.path is None:
+        if self.path is None or not self.read:
             return
         now = time.monotonic()
         if not force and now - self._t_written < self.min_period_s:

@@ -215,8 +215,10 @@ class FruitMap:
 
     def _valid(self, o: Observation) -> bool:
         vals = (*o.position, o.ripeness, o.confidence, o.range_m, *(o.origin or ()))
-        if not (all(math.isfinite(v) for v in vals) and o.confidence >= self.config.min_confidence):
+        if not (all(math.isfinite(v) for v in vals) and self.config.min_confidence <= o.confidence <= 1.0):
             return False
+        if o.stage not in STAGE_NAMES or not (math.isnan(o.diameter) or 0.0 < o.diameter < 1.0):
+            return False  # a stage no camera gives, a size no fruit has
         return o.origin is None or math.dist(o.position, o.origin) > 1e-6
 
     def ingest(self, t_s: float, frame: Sequence[Observation]) -> IngestReport:

@@ -36,11 +36,13 @@ from picker_core.planning.status import Tally, status_document
 from picker_core.planning.stop_rule import JointMap
 from picker_core.planning.stops import Action, StopPlanner
 from picker_core.planning.survey import Surveys, observations
+from picker_core.servo.pick_fsm import ARM_PHASES
 
 __all__ = ["ARM_IDLE_PHASES", "NOT_AN_ATTEMPT", "PICK_CODES", "SOURCES", "ArmPrePose", "Command", "HarvestConfig",
            "HarvestManager", "HarvestParams", "Phase", "PickRequest", "ReachCheck"]
 
 MAX_DECISIONS_PER_STEP = 8  # decisions chained within one step (survey done -> plan -> drive), capped
+MAX_FRUITS_PER_ARRAY = 256  # a camera view holds a few dozen fruit: an array this long is garbage
 ON_LINE_M = 0.05  # a robot this close to the first aisle's line, heading along it, backs up to its start
 
 
@@ -248,6 +250,8 @@ class HarvestManager:
         n = len(np.asarray(positions, dtype=float).reshape(-1, 3))
         if not (len(stages) == len(ripeness) == len(confidence) == len(diameter) == n):
             raise PlanningError("fruit array fields have different lengths")
+        if n > MAX_FRUITS_PER_ARRAY:
+            raise PlanningError(f"fruit array of {n} fruit (more than {MAX_FRUITS_PER_ARRAY}): not a camera view")
         obs = observations(self.config, source, pose, in_map, positions, stages, ripeness, confidence, diameter)
         report = self.fruit_map.ingest(t_s, obs)
         got[source] = got.get(source, 0) + 1
@@ -255,7 +259,10 @@ class HarvestManager:
         return len(report.created) + len(report.updated)
 
     def on_arm_phase(self, t_s: float, phase: str, fruit_id: str = "") -> None:
-        """The arm's latest arm/servo_state: its phase and the fruit of the goal it runs ('' between goals)."""
+        """The arm's latest arm/servo_state: its phase and the fruit of the goal it runs ('' between goals);
+        PlanningError for a phase the arm never says."""
+        if phase not in ARM_PHASES:
+            raise PlanningError(f"unknown arm phase {phase[:40]!r}")
         self.arm.on_phase(phase)
         self.picks.on_arm_report(t_s, phase, fruit_id)
 

@@ -74,6 +74,8 @@ ARM_RECOVER_RETREAT = "recover_retreat"  # backing out of the canopy (and stowin
 ARM_RECOVERY_PHASES = (ARM_RECOVER_STORE, ARM_RECOVER_RELEASE, ARM_RECOVER_RETREAT)
 # Pick phases during which the fruit is in the gripper (a pick lost then ends with the fruit held).
 HELD_PHASES = (PickPhase.DETACH.value, PickPhase.STORE.value, PickPhase.RELEASE.value)
+# Every phase arm/servo_state can say (a pick's, its servo loop's, at rest, recovering): anything else is garbage.
+ARM_PHASES = frozenset((*(p.value for p in PickPhase), *(p.value for p in Phase), ARM_HOME, *ARM_RECOVERY_PHASES))
 
 
 @dataclass(frozen=True)
