@@ -1,11 +1,12 @@
 """Malformed messages of the right type, seeded: what the fault benchmark's fuzzing phase publishes.
 
-`Fuzzer(seed).message(kind)` builds one message of `kind` (a key of KINDS: the command topics the simulator
-subscribes) whose content is drawn from the ways an input goes wrong: NaN/inf and huge fields, empty, short
-and oversized arrays, wrong and garbage frames, unknown or repeated joint names, non-increasing times, and
-stamps from long ago, the future or before the previous message (out of order). Well-formed messages are
-mixed in (about one in eight) so a stream also holds commands an actuator would execute.
-Tests: tests/unit/test_fuzz_commands.py.
+`Fuzzer(seed).message(kind, now_s)` builds one message of `kind` (a key of KINDS: the command topics the
+simulator subscribes, the planner's fruit arrays and arm reports) whose content is drawn from the ways an
+input goes wrong: NaN/inf and huge fields, empty, short and oversized arrays, wrong and garbage frames,
+unknown or repeated joint names, stages and sizes no camera gives, non-increasing times, and stamps from long
+ago, the future or before the previous message (out of order). Well-formed messages are mixed in (about one
+in eight) so a stream also holds commands an actuator would execute.
+Tests: tests/unit/test_fuzz_commands.py, tests/unit/test_fuzz_planner.py.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import TwistStamped
 from picker_core.robot_config import JOINT_NAMES
+from picker_interfaces.msg import Fruit, FruitArray, ServoState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -103,6 +105,35 @@ class Fuzzer:
     def gripper(self, now_s: float) -> Float64:
         return Float64(data=float(self.rng.uniform(0.0, 1.0)) if self.well_formed() else self.number(-1.0, 2.0))
 
+    def fruits(self, now_s: float) -> FruitArray:
+        """A fruit array: NaN/inf or absurd positions, stages and sizes no camera gives, empty or huge."""
+        msg = FruitArray()
+        msg.header.stamp = Time() if self.well_formed() else self.stamp(now_s)
+        msg.header.frame_id = "base_link" if self.rng.random() < 0.5 else self.frame()
+        n = int(self.rng.choice([0, 1, 3, 12, 300]))  # 300: more than any camera view holds
+        pos = np.column_stack([self.numbers(n, 0.3, 2.5), self.numbers(n, -0.6, 0.6), self.numbers(n, 0.3, 1.6)])
+        f32 = np.asarray([math.nan, math.inf, -math.inf, 3e38, -3e38, -1.0, 0.0, 7.0])  # float32 fields
+        good = self.rng.uniform([0.05, 0.0, 0.3], [0.09, 1.0, 1.0], (n, 3))
+        vals = np.where(self.rng.random((n, 3)) < 0.5, f32[self.rng.integers(len(f32), size=(n, 3))], good).tolist()
+        stages = self.rng.choice([0, 1, 2, 3, 255], size=n).tolist()
+        source = self.frame()[:16]
+        for k, (p, (d, r, c), st) in enumerate(zip(pos.tolist(), vals, stages)):
+            f = Fruit(id=f"fuzz_{k}", source=source, diameter=d, ripeness=r, confidence=c, stage=st)
+            f.position.x, f.position.y, f.position.z = p
+            msg.fruits.append(f)
+        return msg
+
+    def servo_state(self, now_s: float) -> ServoState:
+        """An arm report: phases the arm never says, garbage fruit ids, arrays of any length."""
+        msg = ServoState()
+        msg.header.stamp = self.stamp(now_s)
+        msg.phase = str(self.rng.choice(["idle", "store", "", "STORE", "idle\x00", "x" * 2000, "recover_store"]))
+        msg.fruit_id = str(self.rng.choice(["", "stereo_0", "\x00" * 8, "y" * 5000]))
+        msg.e_omega = self.numbers(self.length(3), -4.0, 4.0)
+        msg.joint_velocity = self.numbers(self.length(5), -3.0, 3.0)
+        msg.pixel_error = self.number(0.0, 300.0)
+        return msg
+
     def message(self, kind: str, now_s: float) -> Any:
         """One message of `kind` (a KINDS key), stamps relative to `now_s` (the receiver's clock, s)."""
         self.sent[kind] = self.sent.get(kind, 0) + 1
@@ -115,4 +146,7 @@ KINDS: dict[str, tuple[str, Callable[[Fuzzer, float], Any]]] = {
     "arm_velocity": ("arm_controller/commands", Fuzzer.arm_velocity),
     "trajectory": ("arm_controller/joint_trajectory", Fuzzer.trajectory),
     "gripper": ("gripper/command", Fuzzer.gripper),
+    "fruits": ("global/stereo/fruits", Fuzzer.fruits),
+    "servo_state": ("arm/servo_state", Fuzzer.servo_state),
 }
+COMMAND_KINDS = ("arm_velocity", "cmd_vel", "gripper", "trajectory")  # what the simulator executes
