@@ -17,6 +17,8 @@ Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_contro
             at most at status_rate_hz).
 Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
 Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
+With `state_file` the harvest is saved there (picker_planning.state_file) and a planner started again with
+the same file resumes it: the aisle where it was, the fruit map, the outstanding goal (its result asked for).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from picker_core.planning.errors import PlanningError
 from picker_core.planning.fruit_map import FusionConfig
 from picker_core.planning.harvest import Command, HarvestManager, HarvestParams, Phase, PickRequest
 from picker_core.planning.robot_model import ArmModel, PlannerRobot, drive_config, harvest_config
+from picker_core.stamp_order import StampOrder
 from picker_interfaces.msg import FruitArray, ServoState
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -46,7 +49,8 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from picker_planning import messages as m
-from picker_planning.pick_client import PickClient
+from picker_planning.pick_client import PickClient, new_goal_id
+from picker_planning.state_file import StateFile
 
 ACTIVE = (Phase.DRIVE, Phase.SURVEY, Phase.PICK)
 SOURCE_TOPICS = {"stereo": "global/stereo/fruits", "fixed": "global/fixed/fruits"}
@@ -64,6 +68,8 @@ class NodeParams:
     autostart: bool = field(default=False, metadata=param("start harvesting without planner/start"))
     robot_config_dir: str = field(default="", metadata=param(
         "directory of robot.yaml (empty: the installed config, picker_core.resources)"))
+    state_file: str = field(default="", metadata=param(
+        "save the harvest here and resume from it at start-up (empty: no state kept)"))
 
 
 class ChassisPlannerNode(Node):
@@ -90,6 +96,7 @@ class ChassisPlannerNode(Node):
         self._lift_now: float | None = None
         self._waist_now: float | None = None
         self._tracks_revision = -1
+        self._order = StampOrder()  # odom, joint_states and servo_state out of order are dropped
 
         self.pub_cmd = self.create_publisher(TwistStamped, "cmd_vel", qos.COMMAND)
         self.pub_traj = self.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
@@ -102,7 +109,8 @@ class ChassisPlannerNode(Node):
         self.create_subscription(ServoState, "arm/servo_state", self._on_servo_state, qos.STATE)
         for src in cfg.sources:
             self.create_subscription(FruitArray, SOURCE_TOPICS[src], self._fruit_callback(src), qos.STATE)
-        self.picks = PickClient(self, self._deliver)
+        self.picks = PickClient(self, self._deliver, lambda fid: self.manager.goal_accepted(self._now(), fid))
+        self.state = StateFile(p.state_file)  # read once the clock runs (ROS time is 0 before /clock)
         # Optional: a camera that renders on request (the simulator) gets a capture call per survey view; a
         # streaming camera has no such service and the survey simply waits for its next frame.
         self.capture_clients = {src: self.create_client(Trigger, CAPTURE_SERVICES[src]) for src in cfg.sources}
@@ -125,7 +133,19 @@ class ChassisPlannerNode(Node):
     def _stamp(self):  # noqa: ANN202 - builtin_interfaces/Time
         return self.get_clock().now().to_msg()
 
+    def _in_order(self, stream: str, msg) -> bool:  # noqa: ANN001 - any stamped message
+        if self._order.accept(stream, m.stamp_s(msg.header.stamp), self._now()):
+            return True
+        self.get_logger().warn(f"{stream} stamped before the previous one dropped", throttle_duration_sec=5.0)
+        return False
+
     def _on_odom(self, msg: Odometry) -> None:
+        if msg.header.frame_id not in ("odom", self.p.map_frame) or msg.child_frame_id not in ("", self.p.base_frame):
+            self.get_logger().warn(f"odom {msg.header.frame_id!r} -> {msg.child_frame_id!r} dropped (expected odom "
+                                   f"-> {self.p.base_frame})", throttle_duration_sec=5.0)
+            return
+        if not self._in_order("odom", msg):
+            return
         pp = msg.pose.pose
         try:
             self.manager.on_odom(self._now(), Pose2D(pp.position.x, pp.position.y, m.yaw_of(pp.orientation)),
@@ -134,7 +154,7 @@ class ChassisPlannerNode(Node):
             self.get_logger().warn(f"odom dropped: {exc}", throttle_duration_sec=2.0)
 
     def _on_joints(self, msg: JointState) -> None:
-        if len(msg.position) != len(msg.name):
+        if len(msg.position) != len(msg.name) or not self._in_order("joint_states", msg):
             return
         if "waist_joint" in msg.name:
             self._waist_now = float(msg.position[msg.name.index("waist_joint")])
@@ -143,7 +163,12 @@ class ChassisPlannerNode(Node):
             self.manager.on_lift(self._now(), self._lift_now, self._waist_now)
 
     def _on_servo_state(self, msg: ServoState) -> None:
-        self.manager.on_arm_phase(self._now(), str(msg.phase))
+        if not self._in_order("arm/servo_state", msg):
+            return
+        try:
+            self.manager.on_arm_phase(self._now(), str(msg.phase), str(msg.fruit_id))
+        except PlanningError as exc:
+            self.get_logger().warn(f"arm/servo_state dropped: {exc}", throttle_duration_sec=5.0)
 
     def _fruit_callback(self, source: str) -> Callable[[FruitArray], None]:
         return lambda msg: self._on_fruits(source, msg)
@@ -176,14 +201,21 @@ class ChassisPlannerNode(Node):
         response.success, response.message = self.manager.stop(self._now())
         return response
 
-    def _deliver(self, fruit_id: str, code: str, message: str) -> None:
+    def _deliver(self, fruit_id: str, code: str, message: str, goal_id: str) -> None:
         try:
-            self.manager.on_pick_result(self._now(), fruit_id, code, message)
+            self.manager.on_pick_result(self._now(), fruit_id, code, message, goal_id)
         except PlanningError as exc:  # e.g. a late result of a goal the planner no longer waits for
             self.get_logger().warn(f"Pick result ignored: {exc}")
+        self.state.save(self.manager, force=True)
 
     # ------------------------------------------------------------------ control step
     def _on_control(self) -> None:
+        if not self.state.read and self._now() > 0.0:
+            goal = self.state.resume(self.manager, self._now(), self.get_logger())
+            if goal is not None:
+                self.picks.resume(*goal)
+            self._publish_path()
+        self.picks.poll()
         cmd = self.manager.step(self._now())
         if cmd.phase in ACTIVE or self._last_phase in ACTIVE:
             self.pub_cmd.publish(m.twist(cmd.v, cmd.w, self.p.base_frame, self._stamp()))  # and one zero at the end
@@ -206,6 +238,7 @@ class ChassisPlannerNode(Node):
             self.get_logger().info(f"{self._last_phase.value} -> {cmd.phase.value}: {self.manager.message}")
             self._last_phase = cmd.phase
             self._publish_status()
+            self.state.save(self.manager, force=True)
 
     def _capture(self, cmd: Command) -> None:
         for src in cmd.capture:
@@ -228,7 +261,10 @@ class ChassisPlannerNode(Node):
                                                 self._stamp()))
 
     def _send_goal(self, req: PickRequest) -> None:
-        if not self.picks.send(req.fruit_id, m.pick_goal(req, self.p.base_frame, self._stamp())):
+        goal_id = new_goal_id()
+        self.manager.goal_sent(req.fruit_id, goal_id)
+        self.state.save(self.manager, force=True)  # before it is out: a restart asks the arm about this goal
+        if not self.picks.send(req.fruit_id, m.pick_goal(req, self.p.base_frame, self._stamp()), goal_id):
             self.get_logger().warn("arm/pick not available: retrying", throttle_duration_sec=5.0)
             return
         lift = "?" if req.lift_hint is None else f"{req.lift_hint:.2f}"
@@ -240,6 +276,7 @@ class ChassisPlannerNode(Node):
         self.pub_path.publish(m.path_msg(self.manager.legs, self.p.map_frame, self._stamp()))
 
     def _publish_status(self) -> None:
+        self.state.save(self.manager)
         st = self.manager.status()
         st["stamp"] = self._now()
         self.pub_status.publish(String(data=json.dumps(st, sort_keys=True)))
