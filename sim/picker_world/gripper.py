@@ -85,7 +85,9 @@ class Gripper:
         if held is not None:
             assert held.grasp_tool_T_fruit is not None
             contact = self.contact(held.grasp_tool_T_fruit[:3, 3], float(np.mean(held.spec.axes_m)) / 2.0)
-            if target + OPEN_TOLERANCE_M < min(contact):  # opening: let go
+            # Opening: let go once either finger leaves the fruit (nothing pinches it then). A fruit that
+            # touches one open finger (contact 0) is let go by the other (test_world_fruit.py, off centre).
+            if target + OPEN_TOLERANCE_M < max(contact):
                 fruits.release(held)
             else:
                 targets = [min(target, contact[0] + CONTACT_MARGIN_M), min(target, contact[1] + CONTACT_MARGIN_M)]

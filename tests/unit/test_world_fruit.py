@@ -224,3 +224,17 @@ def test_save_restore_round_trip(world: World) -> None:
     # It still works after the restore: the grasp happens again.
     world.command_gripper(1.0)
     assert [e.kind for e in run(world, 0.6)] == ["fruit_grasped"]
+
+
+def test_opening_releases_a_fruit_grasped_off_centre(world: World) -> None:
+    """A fruit 1.7 cm off the palm centre along the finger axis (a servo that ends a little off) touches the
+    open right finger when it is grasped; opening the hand must still let go of it: once the left finger
+    leaves it, nothing pinches it (seen in a harvest: the fruit stayed in the hand and blocked every later
+    grasp)."""
+    fruit_ahead_of_palm(world, 0.004, lateral_m=0.05 - 0.0325 - 0.00005, d=0.065)
+    world.command_gripper(1.0)
+    assert [e.kind for e in run(world, 0.6)] == ["fruit_grasped"]
+    world.command_gripper(0.0)
+    events = run(world, 0.5)
+    assert [e.kind for e in events] == ["fruit_released"]
+    assert state(world).state == ATTACHED
