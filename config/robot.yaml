@@ -26,6 +26,10 @@ arm:
   elbow_range: [-2.2689, -1.0472]    # [-130, -60] deg
   wrist_range: [-1.3963, 1.3963]     # [-80, 80] deg
   max_joint_speed: [0.5, 1.5, 1.2, 1.5, 2.0]   # lift m/s, then rad/s; order lift, waist, shoulder, elbow, wrist
+  # Acceleration limits (lift m/s^2, then rad/s^2; same order). Source: the drives reach their speed limit
+  # from rest in 0.15 s (sim/picker_world/robot.py ARM_ACCEL_TIME_S, the ideal world's setpoint generator),
+  # i.e. max_joint_speed / 0.15; tests/unit/test_motion_bound.py holds the two equal.
+  max_joint_accel: [3.3333, 10.0, 8.0, 10.0, 13.3333]
 gripper:
   finger_travel: 0.045      # m per finger from open to fully closed
   finger_speed: 0.15        # m/s

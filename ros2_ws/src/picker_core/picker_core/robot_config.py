@@ -65,6 +65,7 @@ class ArmConfig:
     elbow_range: tuple[float, float]
     wrist_range: tuple[float, float]
     max_joint_speed: tuple[float, float, float, float, float]
+    max_joint_accel: tuple[float, float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -197,4 +198,6 @@ def load_robot_config(config_dir: str | Path | None = None) -> RobotConfig:
             raise RobotConfigError(f"robot.{name}", f"joint range [{a}, {b}] is empty")
     if any(v <= 0 for v in cfg.arm.max_joint_speed):
         raise RobotConfigError("robot.arm.max_joint_speed", "speed limits must be > 0")
+    if any(v <= 0 for v in cfg.arm.max_joint_accel):
+        raise RobotConfigError("robot.arm.max_joint_accel", "acceleration limits must be > 0")
     return cfg
