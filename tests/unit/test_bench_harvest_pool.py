@@ -25,6 +25,21 @@ def test_pooled_success_is_fruit_over_fruit_not_the_mean_of_rates() -> None:
     assert p["seeds"] == [0, 1, 2] and p["runs"] == 3 and p["completed"] is True
 
 
+def test_pooled_bound_weights_each_run_by_its_fruit_and_sums_collateral() -> None:
+    runs = [_run(0, 17, 17, 6.0, kinematic_bound_s=4.0, kinematic_bound_fruit=17, collateral_fruit=1,
+                 phase_breakdown_s={"servo": 1.0, "drive": 2.0}),
+            _run(1, 20, 10, 8.0, kinematic_bound_s=3.0, kinematic_bound_fruit=10, collateral_fruit=0,
+                 phase_breakdown_s={"servo": 2.0}),
+            _run(2, 3, 0, None)]  # no fruit: no bound, no weight
+    p = pooled(runs)
+    bound = (17 * 4.0 + 10 * 3.0) / 27
+    assert p["kinematic_bound_s"] == pytest.approx(bound)
+    assert p["cycle_over_bound"] == pytest.approx(((17 * 6.0 + 10 * 8.0) / 27) / bound)
+    assert p["collateral_fruit"] == 1
+    assert p["phase_breakdown_s"] == pytest.approx({"servo": (17 * 1.0 + 10 * 2.0) / 27, "drive": 17 * 2.0 / 27})
+    assert pooled([_run(0, 3, 0, None)])["cycle_over_bound"] is None
+
+
 def test_pooled_marks_an_incomplete_run_and_refuses_nothing() -> None:
     p = pooled([_run(0, 17, 17, 10.0), _run(1, 20, 5, 12.0, completed=False)])
     assert p["completed"] is False

@@ -259,6 +259,13 @@ def _html(bag: Path, metrics: dict[str, Any], plots: list[tuple[str, str]]) -> s
     rang_table = _table(
         rang_rows, ["source", "estimates", "matched", "mean cm", "median cm", "p90 cm", "max cm"]
     )
+    timing, bound = metrics.get("timing") or {}, metrics.get("bound") or {}
+    time_table = _table(
+        [[k, v] for k, v in (timing.get("groups_per_fruit_s") or {}).items()]
+        + [[f"bound: {k}", v] for k, v in (bound.get("phase_bound_per_fruit_s") or {}).items()]
+        + [["bound: aisle drive", bound.get("drive_bound_per_fruit_s")]],
+        ["where the cycle goes (s per fruit)", "value"],
+    )
     absent = [k for k, v in metrics["present"].items() if not v]
     imgs = "".join(
         f'<figure><img src="{n}" alt="{html.escape(c)}"><figcaption>{html.escape(c)}</figcaption></figure>'
@@ -275,6 +282,7 @@ img{{max-width:100%}}figure{{margin:1em 0}}figcaption{{font-size:13px;color:#555
 Topics absent from the bag: {html.escape(", ".join(absent) or "none")}.
 Ground truth (sim/fruits, sim/events) is used here for evaluation only.</p>
 <h2>Harvest</h2>{summary}
+<h2>Time per fruit and the kinematic bound</h2>{time_table}
 <h2>Fruit</h2>{fruit_table}
 <h2>Ranging against ground truth</h2>{rang_table}
 <h2>Plots</h2>{imgs}

@@ -91,6 +91,8 @@ def print_summary(metrics_path: Path, run_summary: Path | None = None) -> int:
     print(f"  success rate      {g('success_rate', '{:.3f}')}  ({g('picked')} picked of "
           f"{g('fruits_ripe_reachable')} ripe reachable)")
     print(f"  mean cycle        {g('mean_cycle_s', '{:.2f}')} s per picked fruit (sim time, incl. driving)")
+    print(f"  kinematic bound   {g('kinematic_bound_s', '{:.2f}')} s per fruit, cycle/bound "
+          f"{g('cycle_over_bound', '{:.2f}')}, collateral fruit {g('collateral_fruit')}")
     print(f"  unripe picked     {g('unripe_picked')}")
     print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
     missed = m.get("missed") or {}

@@ -29,6 +29,7 @@ from .run_data import (
     RunData,
     norm_topic,
 )
+from .timing import breakdown, kinematic_bound
 
 
 def _stats(values: Iterable[float]) -> dict[str, float | int | None]:
@@ -380,18 +381,36 @@ def missed_fruit(data: RunData) -> dict[str, Any]:
     return {"available": True, "fruit": rows, "by_reason": dict(by_reason)}
 
 
+def speed_figures(harvest: dict[str, Any], bound: dict[str, Any]) -> dict[str, Any]:
+    """The harvest's kinematic bound per fruit, its cycle over that bound, and the collateral fruit (moved by
+    the robot but never sent: knocked off, dropped from a neighbour's pick)."""
+    per_fruit = bound.get("kinematic_bound_s")
+    cycle = harvest.get("mean_cycle_s")
+    return {
+        "kinematic_bound_s": per_fruit,
+        "kinematic_bound_fruit": bound.get("fruit", 0),
+        "cycle_over_bound": cycle / per_fruit if cycle is not None and per_fruit else None,
+        "collateral_fruit": sum(int(v) for v in (harvest.get("collateral") or {}).values()),
+    }
+
+
 def analyse(data: RunData) -> dict[str, Any]:
     """All metrics of a run (JSON-serialisable; NaN where unknown)."""
     timelines = fruit_timelines(data)
     cycles = cycle_times(data, timelines)
     rang = ranging(data)
+    harvest = harvest_summary(data, timelines, cycles)
+    bound = kinematic_bound(data, timelines)
+    harvest.update(speed_figures(harvest, bound))
     present = {k: any(data.counts.get(t, 0) or data.counts.get("/" + norm_topic(t), 0) for t in ts)
                for k, ts in TOPICS.items()}  # fmt: skip
     return {
         "bag": {"duration_s": data.duration_s, "messages": sum(data.counts.values()), "topics": data.counts},
         "present": present,
-        "harvest": harvest_summary(data, timelines, cycles),
+        "harvest": harvest,
         "cycle_times": cycles,
+        "timing": breakdown(data, timelines),
+        "bound": bound,
         "missed": missed_fruit(data),
         "fruits": timelines,
         "ranging": {

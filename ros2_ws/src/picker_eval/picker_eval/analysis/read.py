@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from picker_core.robot_config import JOINT_NAMES
 from picker_core.transforms import quaternion_to_matrix
 
 from .run_data import TOPICS, BagAnalysisError, Estimate, FruitTruth, RunData, norm_topic
@@ -161,6 +162,10 @@ def _ingest(data: RunData, key: str, topic: str, msg: Any, log_ns: int, start_ns
     elif key == "odom":
         p = msg.pose.pose
         data.odom.append((t_s, float(p.position.x), float(p.position.y), _pose_yaw(p.orientation)))
+    elif key == "joints":
+        q = dict(zip(msg.name, msg.position))
+        if all(n in q for n in JOINT_NAMES):
+            data.joints.append((t_s, tuple(float(q[n]) for n in JOINT_NAMES)))
     elif key == "tf":
         static = norm_topic(topic) == "tf_static"
         for tr in msg.transforms:

@@ -33,6 +33,7 @@ TOPICS = {
     "servo": ("arm/servo_state",),
     "gripper": ("gripper/state",),
     "odom": ("odom",),
+    "joints": ("joint_states",),
     "tf": ("/tf", "/tf_static"),
     "status": ("planner/status",),
     "tracks": ("planner/tracks",),
@@ -91,6 +92,7 @@ class RunData:
     )
     gripper: list[tuple[float, int, str, str]] = field(default_factory=list)
     odom: list[tuple[float, float, float, float]] = field(default_factory=list)
+    joints: list[tuple[float, tuple[float, ...]]] = field(default_factory=list)  # (t, lift..wrist)
     tf_edges: dict[str, list[tuple[float, str, NDArray[np.float64], bool]]] = field(
         default_factory=lambda: defaultdict(list)
     )

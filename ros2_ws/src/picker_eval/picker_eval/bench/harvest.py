@@ -4,8 +4,10 @@ Every figure comes from the run's own report (scripts/evaluate.sh on the bag), i
 the simulator; the perception in the loop works from rendered pixels only.
 Default: greenhouse_tomato (one aisle, both sides). `--lab-hanger` adds Shi's Table 5 rig, 5 arrangements.
 `--seeds N` harvests seeds SEED .. SEED+N-1 and pools them (fruit in the bin over ripe reachable fruit of all
-runs; sim seconds over fruit picked), with every run's figures under `per_seed`: one run is one sample, and a
-fruit more or less moves a 17-fruit aisle's success rate by 0.06.
+runs; sim seconds over fruit picked; the kinematic bound the same way, and cycle_over_bound of the pooled
+figures), with every run's figures under `per_seed`: one run is one sample, and a fruit more or less moves a
+17-fruit aisle's success rate by 0.06. Each run's `phase_breakdown_s` is where its cycle went (seconds per fruit
+by phase, picker_eval.analysis.timing); pooled, weighted by fruit picked.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from picker_eval.bench.common import BenchError, parser, run
 from picker_eval.paths import output_dir, run_root
 
 KEYS = ("success_rate", "unripe_picked", "mean_cycle_s", "fruits_ripe_reachable", "picked",
-        "picked_ripe_reachable", "failed_by_reason", "driving_share")
+        "picked_ripe_reachable", "failed_by_reason", "driving_share", "kinematic_bound_s", "kinematic_bound_fruit",
+        "cycle_over_bound", "collateral_fruit")
 
 
 def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -43,6 +46,17 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
         for k, v in (r.get("failed_by_reason") or {}).items():
             reasons[k] = reasons.get(k, 0) + int(v)
 
+    # The bound pools like the cycle: the runs' bounds over the fruit they were computed for.
+    bound_fruit = sum(int(r.get("kinematic_bound_fruit") or 0) for r in runs if r.get("kinematic_bound_s"))
+    bound_s = sum(float(r["kinematic_bound_s"]) * int(r.get("kinematic_bound_fruit") or 0) for r in runs
+                  if r.get("kinematic_bound_s"))
+    bound = bound_s / bound_fruit if bound_fruit else None
+    cycle = cycle_s / picked if picked else None
+    phases: dict[str, float] = {}
+    for r in runs:
+        for k, v in (r.get("phase_breakdown_s") or {}).items():
+            phases[k] = phases.get(k, 0.0) + float(v) * int(r.get("picked") or 0) / max(picked, 1)
+
     def spread(key: str) -> dict[str, float] | None:
         vals = sorted(float(r[key]) for r in runs if r.get(key) is not None)
         if not vals:
@@ -54,13 +68,18 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "seeds": [r.get("seed") for r in runs],
         "success_rate": in_bin / reach if reach else None,
         "unripe_picked": sum(int(r.get("unripe_picked") or 0) for r in runs),
-        "mean_cycle_s": cycle_s / picked if picked else None,
+        "mean_cycle_s": cycle,
+        "kinematic_bound_s": bound,
+        "cycle_over_bound": cycle / bound if cycle is not None and bound else None,
+        "collateral_fruit": sum(int(r.get("collateral_fruit") or 0) for r in runs),
+        "phase_breakdown_s": dict(sorted(phases.items(), key=lambda kv: -kv[1])),
         "fruits_ripe_reachable": reach,
         "picked_ripe_reachable": in_bin,
         "picked": picked,
         "failed_by_reason": reasons,
         "success_rate_per_run": spread("success_rate"),
         "mean_cycle_s_per_run": spread("mean_cycle_s"),
+        "cycle_over_bound_per_run": spread("cycle_over_bound"),
         "rtf": spread("rtf"),
         "completed": all(bool(r.get("completed")) for r in runs),
     }
@@ -91,6 +110,8 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     m = json.loads(metrics_path.read_text())
     h = m.get("harvest", m)
     out.update({k: h.get(k) for k in KEYS})
+    timing = m.get("timing") or {}
+    out["phase_breakdown_s"] = timing.get("groups_per_fruit_s") if timing.get("available") else None
     missed = m.get("missed") or {}
     out["missed_by_reason"] = missed.get("by_reason") if missed.get("available") else None
     try:
