@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from picker_core.kinematics import UnreachableError
+from picker_core.motion.profile import LineProfile, trapezoid_time
 from picker_core.servo.features import HandFeatureParams, hand_features
 from picker_core.servo.laws import make_controller
 from picker_core.servo.loop import LoopParams, Phase, ServoLoop
@@ -22,6 +23,7 @@ from picker_core.servo.pick_fsm import (
     GRIP_FAILED,
     LOST_TARGET,
     OK,
+    JointMove,
     PickInputs,
     PickPhase,
     PickSequencer,
@@ -169,8 +171,8 @@ class FakeRobot:
 
     def apply(self, out) -> None:  # noqa: ANN001
         if out.trajectory is not None:
-            self.q = out.trajectory[0].copy()
-            self.trajectories.append(out.trajectory[0])
+            self.q = out.trajectory.target.copy()
+            self.trajectories.append(out.trajectory.target)
         if out.joint_velocity is not None:
             self.q = self.q + out.joint_velocity * DT
         if out.arm_gripper is not None:
@@ -245,10 +247,10 @@ def test_without_retreat_the_pick_ends_over_the_bin_and_the_stow_goes_home() -> 
     home = home_configuration(GEOM, seq.side, float(q_bin[0]), params.pick)
     np.testing.assert_allclose(stow.target, home)
     first = stow.tick(t, robot.q)
-    assert first is not None and first[1] >= params.min_move_time_s
-    np.testing.assert_allclose(first[0], home)
+    assert first is not None and first.duration_s >= params.min_move_time_s
+    np.testing.assert_allclose(first.target, home)
     assert stow.finished is None
-    robot.q = first[0].copy()
+    robot.q = first.target.copy()
     assert stow.tick(t + DT, robot.q) is None and stow.finished == "home"
     # The next pick starts from wherever the arm is (here over the bin, as when a goal comes during the stow).
     robot2 = FakeRobot(q_bin)
@@ -269,7 +271,7 @@ def test_a_stow_that_never_arrives_times_out_after_resending() -> None:
         sent.append(stow.tick(t, q))
     assert stow.finished == "timeout"
     assert sum(x is not None for x in sent) == 1 + params.max_resends
-    planned = sent[0][1] if sent[0] is not None else math.nan
+    planned = sent[0].duration_s if sent[0] is not None else math.nan
     assert planned + params.move_timeout_margin_s <= t <= planned + params.move_timeout_margin_s + 2 * DT
     assert stow.tick(t + 1.0, None) is None
 
@@ -352,3 +354,28 @@ def test_a_lost_trajectory_is_sent_again() -> None:
         sent += out.trajectory is not None
     assert sent == 3  # the first one and two re-sends (SequencerParams.max_resends)
     assert seq.phase == PickPhase.PRE_POSITION and seq.result is None
+
+
+def test_moves_are_minimum_time_profiles_within_the_joint_limits() -> None:
+    params = SequencerParams()
+    move = JointMove(GEOM, params)
+    q0 = GEOM.mid_configuration()
+    q1 = q0 + np.array([0.05, 0.8, -0.2, 0.1, 0.3])
+    path = move.start(0.0, q0, q1)
+    np.testing.assert_allclose(path.target, q1)
+    assert all(b > a for a, b in zip(path.times_s, path.times_s[1:]))
+    v, a = GEOM.max_speed_array, GEOM.max_accel_array
+    assert a is not None
+    # No faster than the slowest joint's own trapezoid, and not slower than the line profile needs.
+    assert path.duration_s >= max(trapezoid_time(d, vj, aj) for d, vj, aj in zip(q1 - q0, v, a)) - 1e-9
+    assert path.duration_s == pytest.approx(LineProfile.plan(q0, q1, v, a).duration_s)
+    ts = np.array([0.0, *path.times_s])
+    qs = np.array([q0, *path.points])
+    speed = np.abs(np.diff(qs, axis=0)) / np.diff(ts)[:, None]
+    assert np.all(speed <= v * (1 + 1e-9))
+    # A detach-sized move (7 cm pull, the wrist bent 0.35 rad) takes what the limits need, not a fixed floor.
+    short = move.path(q0, q0 + np.array([0.0, 0.0, 0.06, -0.05, 0.35]))
+    assert short.duration_s == pytest.approx(trapezoid_time(0.35, v[4], a[4])) and short.duration_s < 0.45
+    # Slower fractions slow the move down.
+    slow = JointMove(GEOM, SequencerParams(trajectory_speed_fraction=0.5, trajectory_accel_fraction=0.5))
+    assert slow.path(q0, q1).duration_s > 1.5 * path.duration_s

@@ -76,7 +76,7 @@ def run_to_result(run: PickRun, robot_q: np.ndarray, grip: bool = True) -> tuple
         assert error is None
         run.out = out
         if out.trajectory is not None:
-            q = out.trajectory[0].copy()
+            q = out.trajectory.target.copy()
         if out.joint_velocity is not None:
             q = q + out.joint_velocity * DT
         if out.arm_gripper:
@@ -103,8 +103,8 @@ def test_a_pick_over_the_bin_is_followed_by_the_stow_then_idle_at_5_hz() -> None
     first = rest.step(10.0, q)
     assert first.phase == ARM_STOWING and first.trajectory is not None
     home = home_configuration(GEOM, run.seq.side, float(q[0]), run.seq.params.pick)
-    np.testing.assert_allclose(first.trajectory[0], home)
-    arrived = rest.step(10.0 + DT, first.trajectory[0])
+    np.testing.assert_allclose(first.trajectory.target, home)
+    arrived = rest.step(10.0 + DT, first.trajectory.target)
     assert arrived.phase == ARM_HOME and rest.stowed and rest.stow is None  # said at once on arrival
     assert rest.step(10.0 + DT + 0.5 * IDLE_PERIOD_S, home).phase is None
     assert rest.step(10.0 + DT + 1.2 * IDLE_PERIOD_S, home).phase == ARM_HOME

@@ -38,7 +38,7 @@ from picker_common.params import declare_params
 from picker_core.kinematics import JOINT_NAMES, UnreachableError, joint_vector
 from picker_core.servo.arm_config import ArmConfig, load_arm_robot
 from picker_core.servo.features import hand_features
-from picker_core.servo.pick_fsm import ARM_STOWING, CANCELED, OK, UNREACHABLE, PickOutputs
+from picker_core.servo.pick_fsm import ARM_STOWING, CANCELED, OK, UNREACHABLE, JointPath, PickOutputs
 from picker_core.servo.session import ArmRest, FeedbackThrottle, IdleStep, PickRun, ServoReport, goal_problem
 from picker_interfaces.action import Pick
 from picker_interfaces.msg import GripperState, ServoState
@@ -242,7 +242,7 @@ class ArmServoNode(Node):
 
     def _apply_idle(self, idle: IdleStep) -> None:
         if idle.trajectory is not None:
-            self._send_trajectory(*idle.trajectory)
+            self._send_trajectory(idle.trajectory)
         if idle.stow_timed_out:
             self.get_logger().warn("stow: the arm did not reach the home pose in time")
         if idle.phase is not None:
@@ -254,7 +254,7 @@ class ArmServoNode(Node):
             # An empty trajectory cancels a running one; on the same topic, so it cannot overtake it.
             self.pub_traj.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
         if out.trajectory is not None:
-            self._send_trajectory(*out.trajectory)
+            self._send_trajectory(out.trajectory)
         if out.joint_velocity is not None:
             self._publish_velocity(out.joint_velocity)
         if out.arm_gripper is not None:
@@ -263,11 +263,10 @@ class ArmServoNode(Node):
             self._call(self.cli_release, Trigger.Request(), "gripper/release")
         self._publish_state(ServoReport.of(out, phase, fruit_id))
 
-    def _send_trajectory(self, target: np.ndarray, duration: float) -> None:
-        sec = int(duration)
-        point = JointTrajectoryPoint(positions=[float(v) for v in target],
-                                     time_from_start=Duration(sec=sec, nanosec=int((duration - sec) * 1e9)))
-        msg = JointTrajectory(joint_names=list(JOINT_NAMES), points=[point])
+    def _send_trajectory(self, path: JointPath) -> None:
+        points = [JointTrajectoryPoint(positions=[float(v) for v in q], time_from_start=Duration(
+            sec=int(t), nanosec=int((t - int(t)) * 1e9))) for t, q in zip(path.times_s, path.points)]
+        msg = JointTrajectory(joint_names=list(JOINT_NAMES), points=points)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_traj.publish(msg)
 

@@ -71,6 +71,9 @@ class ArmGeometry:
     upper: tuple[float, float, float, float, float]
     max_speed: tuple[float, float, float, float, float]
     palm_offset: float = 0.0
+    # Acceleration limits (m/s^2 lift, rad/s^2; robot.yaml arm.max_joint_accel); None: unknown (moves are
+    # then timed by the speed limits alone).
+    max_accel: tuple[float, float, float, float, float] | None = None
     # Hand camera optical frame in the palm frame (identity: camera at the palm centre, along the approach).
     palm_T_camera: tuple[tuple[float, ...], ...] = field(
         default=((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
@@ -90,6 +93,9 @@ class ArmGeometry:
                 raise KinematicsError(f"{name}: empty range [{lo}, {hi}]")
             if not vmax > 0.0:
                 raise KinematicsError(f"{name}: max speed must be > 0, got {vmax}")
+        if self.max_accel is not None and (len(self.max_accel) != N_JOINTS or not all(
+                math.isfinite(a) and a > 0.0 for a in self.max_accel)):
+            raise KinematicsError(f"max_accel needs 5 finite values > 0, got {self.max_accel}")
         t = np.asarray(self.palm_T_camera, dtype=float)
         if t.shape != (4, 4) or not np.allclose(t[:3, :3] @ t[:3, :3].T, np.eye(3), atol=1e-6):
             raise KinematicsError("palm_T_camera must be a 4x4 rigid transform")
@@ -116,6 +122,7 @@ class ArmGeometry:
             speeds = tuple(float(v) for v in arm["max_joint_speed"])
             if len(speeds) != N_JOINTS:
                 raise KinematicsError(f"arm.max_joint_speed needs 5 values, got {len(speeds)}")
+            accels = arm.get("max_joint_accel")
             return cls(
                 lift_origin_xyz=_vec3(lift["origin_xyz"], "lift.origin_xyz"),
                 arm_base_offset_xyz=_vec3(arm["base_offset_xyz"], "arm.base_offset_xyz"),
@@ -127,6 +134,7 @@ class ArmGeometry:
                 upper=tuple(float(v) for v in upper),  # type: ignore[arg-type]
                 max_speed=speeds,  # type: ignore[arg-type]
                 palm_offset=float(grip.get("palm_offset", 0.0)),
+                max_accel=None if accels is None else tuple(float(v) for v in accels),  # type: ignore[arg-type]
             )
         except KeyError as exc:
             raise KinematicsError(f"robot config is missing key {exc}") from exc
@@ -146,6 +154,7 @@ class ArmGeometry:
             upper=robot.joint_upper,  # type: ignore[arg-type]
             max_speed=arm.max_joint_speed,
             palm_offset=robot.gripper.palm_offset,
+            max_accel=arm.max_joint_accel,
         )
 
     @classmethod
@@ -170,6 +179,10 @@ class ArmGeometry:
     @property
     def max_speed_array(self) -> FloatArray:
         return np.asarray(self.max_speed, dtype=float)
+
+    @property
+    def max_accel_array(self) -> FloatArray | None:
+        return None if self.max_accel is None else np.asarray(self.max_accel, dtype=float)
 
     @property
     def camera_T(self) -> FloatArray:

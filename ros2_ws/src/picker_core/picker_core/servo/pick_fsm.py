@@ -5,8 +5,9 @@ With `SequencerParams.stow_after_pick` (the default) the pick ends at RELEASE (t
 the caller either starts the next pick from there (its pre-position move goes straight from over the bin)
 or stows the arm with `StowMove` while the chassis drives on: the retreat no longer adds to every pick.
 Every `tick(t, inputs)` returns the commands of that control step: a joint trajectory to send (once, on
-entering a move phase), joint velocities (servo phases; zeros while holding), gripper requests, and the
-result once finished. Failure codes are the Pick.action constants:
+entering a move phase: the minimum-time move along the straight joint-space line at the joints' speed and
+acceleration limits, picker_core.motion.profile, sampled into points), joint velocities (servo phases;
+zeros while holding), gripper requests, and the result once finished. Failure codes are the Pick.action constants:
 - UNREACHABLE: raised as UnreachableError by the constructor (IK of pre-position and contact), before moving.
 - LOST_TARGET: the target left the hand camera for > lost_timeout twice (one re-run of the rotation stage).
 - TIMEOUT: a move or the servo took too long. GRIP_FAILED: no HOLDING after contact (or a gripper FAULT).
@@ -26,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from picker_core.camera import PinholeCamera
 from picker_core.kinematics import ArmGeometry, as_joint_vector
+from picker_core.motion.profile import LineProfile
 from picker_core.params import param
 from picker_core.servo.laws import ServoController
 from picker_core.servo.loop import LoopParams, LoopStep, Phase, ServoLoop
@@ -75,6 +77,10 @@ class SequencerTuning:
     trajectory_speed_fraction: float = field(
         default=1.0, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
     )
+    trajectory_accel_fraction: float = field(
+        default=1.0, metadata=param("trajectory acceleration / max joint acceleration (robot.yaml)",
+                                    range=(0.05, 1.0))
+    )
     grasp_timeout_s: float = field(
         default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0))
     )
@@ -102,7 +108,10 @@ class SequencerParams(SequencerTuning):
 
     pick: PickParams = field(default_factory=PickParams)
     loop: LoopParams = field(default_factory=LoopParams)
-    min_move_time_s: float = 0.5
+    # The profile times every move (a short one is short); this only keeps a move from being sent as an
+    # instant jump.
+    min_move_time_s: float = 0.05
+    trajectory_sample_s: float = 0.05  # points every this long along a move's profile
     position_tolerance: float = 0.01
     move_timeout_margin_s: float = 3.0  # a move may take this much longer than planned
     release_timeout_s: float = 2.0
@@ -122,9 +131,26 @@ class PickInputs:
 
 
 @dataclass(frozen=True)
+class JointPath:
+    """A joint trajectory to send: `points` (JOINT_NAMES order) at `times_s` since its start (increasing,
+    > 0); the last point is the target."""
+
+    times_s: tuple[float, ...]
+    points: tuple[FloatArray, ...]
+
+    @property
+    def target(self) -> FloatArray:
+        return self.points[-1]
+
+    @property
+    def duration_s(self) -> float:
+        return self.times_s[-1]
+
+
+@dataclass(frozen=True)
 class PickOutputs:
     phase: PickPhase
-    trajectory: tuple[FloatArray, float] | None = None  # (joint targets, duration s): send once
+    trajectory: JointPath | None = None  # send once
     joint_velocity: FloatArray | None = None  # servo phases: command this (zeros = stop)
     arm_gripper: bool | None = None  # call gripper/arm with this value
     release_gripper: bool = False  # call gripper/release
@@ -147,21 +173,36 @@ class JointMove:
         self._resends = 0
         self._last_progress: tuple[float, FloatArray] = (math.nan, np.zeros(5))
 
-    def duration(self, q_from: FloatArray, q_to: FloatArray) -> float:
-        """Planned time (s): the slowest joint at `trajectory_speed_fraction` of its speed limit."""
-        speeds = self.params.trajectory_speed_fraction * self.geom.max_speed_array
-        return max(self.params.min_move_time_s, float(np.max(np.abs(q_to - q_from) / speeds)))
+    def path(self, q_from: FloatArray, q_to: FloatArray) -> JointPath:
+        """The move's trajectory: the minimum-time profile on the joint-space line at the speed and
+        acceleration fractions of the limits (without known accelerations: the slowest joint at its speed
+        limit throughout, one point)."""
+        p = self.params
+        speeds = p.trajectory_speed_fraction * self.geom.max_speed_array
+        accels = self.geom.max_accel_array
+        if accels is None:
+            dur = max(p.min_move_time_s, float(np.max(np.abs(q_to - q_from) / speeds)))
+            return JointPath((dur,), (q_to.copy(),))
+        prof = LineProfile.plan(q_from, q_to, speeds, p.trajectory_accel_fraction * accels)
+        if prof.duration_s < p.min_move_time_s:
+            return JointPath((p.min_move_time_s,), (q_to.copy(),))
+        times, points = prof.points(p.trajectory_sample_s)
+        return JointPath(tuple(times), tuple(points))
 
-    def start(self, t: float, q: FloatArray, target: FloatArray) -> tuple[FloatArray, float]:
-        """Begin the move at time t (s); returns the trajectory to send: (joint targets, duration s)."""
-        dur = self.duration(q, target)
+    def duration(self, q_from: FloatArray, q_to: FloatArray) -> float:
+        """Planned time of the move (s)."""
+        return self.path(q_from, q_to).duration_s
+
+    def start(self, t: float, q: FloatArray, target: FloatArray) -> JointPath:
+        """Begin the move at time t (s); returns the trajectory to send."""
+        path = self.path(q, target)
         self.target = target.copy()
-        self._deadline = t + dur + self.params.move_timeout_margin_s
+        self._deadline = t + path.duration_s + self.params.move_timeout_margin_s
         self._resends = 0
         self._last_progress = (t, q.copy())
-        return target.copy(), dur
+        return path
 
-    def update(self, t: float, q: FloatArray) -> tuple[str, tuple[FloatArray, float] | None]:
+    def update(self, t: float, q: FloatArray) -> tuple[str, JointPath | None]:
         """("arrived" | "timeout" | "moving", trajectory to send again or None)."""
         assert self.target is not None, "JointMove.update before start"
         if float(np.max(np.abs(q - self.target))) <= self.params.position_tolerance:
@@ -174,7 +215,7 @@ class JointMove:
         elif t - t_seen > self.params.stall_resend_s and self._resends < self.params.max_resends:
             self._resends += 1
             self._last_progress = (t, q.copy())
-            return "moving", (self.target.copy(), self.duration(q, self.target))
+            return "moving", self.path(q, self.target)
         return "moving", None
 
 
@@ -189,7 +230,7 @@ class StowMove:
         self._started = False
         self.finished: str | None = None  # "home" | "timeout"
 
-    def tick(self, t: float, q: ArrayLike | None) -> tuple[FloatArray, float] | None:
+    def tick(self, t: float, q: ArrayLike | None) -> JointPath | None:
         """One control step; returns a trajectory to send (once, or again after a stall) or None."""
         if self.finished is not None or q is None:
             return None

@@ -32,6 +32,7 @@ from picker_core.servo.pick_fsm import (
     ARM_STOWING,
     CANCELED,
     OK,
+    JointPath,
     PickInputs,
     PickOutputs,
     PickPhase,
@@ -117,7 +118,7 @@ class PickRun:
 class IdleStep:
     """One control step without a pick: a stow trajectory to send, the servo_state phase to publish."""
 
-    trajectory: tuple[FloatArray, float] | None = None
+    trajectory: JointPath | None = None
     phase: str | None = None  # None: publish nothing this step
     stow_timed_out: bool = False
 
