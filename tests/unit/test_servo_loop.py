@@ -10,8 +10,9 @@ import pytest
 from picker_core.kinematics import UnreachableError
 from picker_core.motion.profile import LineProfile, trapezoid_time
 from picker_core.servo.features import HandFeatureParams, hand_features
-from picker_core.servo.laws import make_controller
+from picker_core.servo.laws import gains_with, make_controller
 from picker_core.servo.loop import LoopParams, Phase, ServoLoop
+from picker_core.servo.mapping import achieved_camera_twist
 from picker_core.servo.pick import PickParams, home_configuration, plan_for_target
 from picker_core.servo.pick_fsm import (
     CANCELED,
@@ -379,3 +380,55 @@ def test_moves_are_minimum_time_profiles_within_the_joint_limits() -> None:
     # Slower fractions slow the move down.
     slow = JointMove(GEOM, SequencerParams(trajectory_speed_fraction=0.5, trajectory_accel_fraction=0.5))
     assert slow.path(q0, q1).duration_s > 1.5 * path.duration_s
+
+
+def test_the_approach_brakes_to_the_blind_speed_before_contact() -> None:
+    params = LoopParams()
+    loop = ServoLoop(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, params, contact_depth_m=0.045,
+                     fruit_radius_m=0.035)
+    # Constant deceleration down to blind_speed at the margin before the contact depth; no cap beyond.
+    at_margin = 0.045 + params.approach_brake_margin_m
+    assert loop.approach_speed_cap(at_margin) == pytest.approx(params.blind_speed)
+    assert loop.approach_speed_cap(0.03) == pytest.approx(params.blind_speed)
+    assert loop.approach_speed_cap(at_margin + 0.05) == pytest.approx(
+        math.sqrt(params.blind_speed**2 + 2 * params.approach_decel_mps2 * 0.05))
+    off = ServoLoop(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, LoopParams(approach_decel_mps2=0.0))
+    assert off.approach_speed_cap(0.05) == math.inf
+    # The apparent size ranges the fruit: a 3.5 cm radius filling a disc of radius fx * 0.035 / 0.10 px is 10 cm off.
+    r_px = HAND.fx * 0.035 / 0.10
+    feats = ImageFeatures(u=HAND.cx, v=HAND.cy, area=math.pi * r_px**2)
+    assert loop.size_depth(feats) == pytest.approx(0.10)
+
+
+def run_approach(gains: dict[str, float], params: LoopParams) -> tuple[Phase, float, KinematicRig, list[float]]:
+    """mehta_tsmc from the pre-position to the beam on the rig: (phase, time, rig, the camera's speed along its
+    optical axis at every step, m/s)."""
+    rig = KinematicRig(GEOM, HAND, FRUIT, 0.035, pre_position())
+    law = make_controller("mehta_tsmc", HAND, gains_with("mehta_tsmc", gains))
+    loop = ServoLoop(GEOM, HAND, law, ESTIMATE, params, contact_depth_m=0.045, fruit_radius_m=0.035)
+    loop.start(0.0)
+    anchor, t, speeds, phase = loop.predicted_uv(rig.q), 0.0, [], loop.phase
+    rng = np.random.default_rng(0)
+    for _ in range(int(6.0 / DT)):
+        ho = hand_features(rig.image(rng, 2.0), HAND, HandFeatureParams(), anchor, 0.07, t)
+        if ho.features is not None:
+            anchor = (ho.features.u, ho.features.v)
+        st = loop.step(t, rig.q, DT, ho.features, t, rig.beam_blocked(), ho.fills_view)
+        phase = st.phase
+        if phase in (Phase.CONTACT, Phase.LOST, Phase.TIMEOUT):
+            break
+        speeds.append(float(achieved_camera_twist(GEOM, rig.q, st.joint_velocity)[2]))
+        rig.step(st.joint_velocity, DT)
+        t += DT
+    return phase, t, rig, speeds
+
+
+def test_a_fast_approach_meets_the_beam_at_the_blind_speed() -> None:
+    """The law far out at its fastest, the last centimetres braked: the camera meets the beam no faster than
+    the blind speed, and the approach takes about half the time of the slow law without the brake."""
+    params = LoopParams()
+    phase, t, rig, speeds = run_approach({}, params)
+    assert phase == Phase.CONTACT and not rig.contact().knocked
+    assert speeds[-1] <= params.blind_speed * 1.05 and max(speeds) > 4 * params.blind_speed
+    slow_phase, t_slow, _rig, _ = run_approach({"lam_z": 0.25}, LoopParams(blind_speed=0.03, approach_decel_mps2=0.0))
+    assert slow_phase == Phase.CONTACT and t < 0.6 * t_slow, f"fast approach {t:.2f} s vs slow {t_slow:.2f} s"

@@ -216,7 +216,9 @@ class MehtaTsmcGains:
 
     lam_w: float = 3.0
     alpha1: float = 0.5
-    lam_z: float = 0.25
+    # 1.0: the approach from a 13 cm standoff in ~0.5 s; the loop's braking profile
+    # (LoopTimeouts.approach_decel_mps2) slows it to the blind speed before the beam.
+    lam_z: float = 1.0
     alpha2: float = 0.5
     lam_xy: float = 10.0
     alpha3: float = 0.5

@@ -11,6 +11,12 @@ saturated joint velocities and a record for arm/servo_state. Phases:
   image, the last centimetres) the arm keeps approaching straight along the optical axis (BLIND) for at
   most blind_timeout; so it does once the camera has passed the global estimate's depth
   (min_estimate_depth) with the fruit still in view (an estimate short in depth).
+- Approach speed: a law's speed along the optical axis is capped by a braking profile (constant
+  deceleration `approach_decel_mps2`) that comes down to blind_speed `approach_brake_margin_m` before the
+  contact depth (fruit radius + beam distance), so the arm arrives at the beam no faster than the blind
+  approach however fast the law runs further out (0: no cap). The depth it brakes on is the nearer of the
+  global estimate's and the fruit's apparent size in the hand image (Mehta eq. 6-7 with the goal's
+  diameter): a short global estimate or a leaf that hides part of the fruit each only brake earlier.
 - CONTACT when the photoelectric beam is blocked; TIMEOUT after servo_timeout.
 Safety: hand camera silent for more than camera_timeout -> zero velocities; every command is speed- and
 range-saturated (never above config/robot.yaml's limits).
@@ -19,7 +25,7 @@ range-saturated (never above config/robot.yaml's limits).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -51,7 +57,8 @@ TERMINAL = (Phase.CONTACT, Phase.LOST, Phase.TIMEOUT)
 
 @dataclass(frozen=True)
 class LoopTimeouts:
-    """The loop's time limits a deployment tunes (s); the arm_servo node declares them as its parameters."""
+    """The loop's time limits and approach speeds a deployment tunes; the arm_servo node declares them as its
+    parameters."""
 
     camera_timeout_s: float = field(
         default=0.3, metadata=param("hand camera silence -> zero velocity (s)", range=(0.05, 5.0))
@@ -62,6 +69,19 @@ class LoopTimeouts:
     servo_timeout_s: float = field(
         default=20.0, metadata=param("servo stage time limit (s)", range=(1.0, 120.0))
     )
+    # The speed the arm meets the beam with: the stop (beam -> zero velocity) takes a few ms to tens of ms.
+    blind_speed: float = field(
+        default=0.05, metadata=param("approach speed once the fruit fills the hand view (m/s)",
+                                     range=(0.005, 0.2))
+    )
+    approach_decel_mps2: float = field(
+        default=1.5, metadata=param("braking profile that caps the approach speed before contact (m/s^2; "
+                                    "0 = no cap)", range=(0.0, 10.0))
+    )
+    approach_brake_margin_m: float = field(
+        default=0.01, metadata=param("the braking profile reaches blind_speed this far before the contact "
+                                     "depth the global estimate predicts (m)", range=(0.0, 0.1))
+    )
 
 
 @dataclass(frozen=True)
@@ -71,7 +91,6 @@ class LoopParams(LoopTimeouts):
     rotation_tol_rad: float = 0.01
     rotation_timeout_s: float = 3.0
     max_feature_age_s: float = 0.1  # features older than this (their image stamp) do not move the arm
-    blind_speed: float = 0.03
     blind_timeout_s: float = 2.0
     min_estimate_depth_m: float = 0.002  # the estimate this close (or behind the camera): blind approach
     mapping: MappingParams = field(default_factory=MappingParams)
@@ -99,8 +118,14 @@ class ServoLoop:
         controller: ServoController,
         fruit_base: ArrayLike,
         params: LoopParams | None = None,
+        contact_depth_m: float = 0.045,
+        fruit_radius_m: float = 0.035,
     ) -> None:
+        """`contact_depth_m`: the fruit centre's depth in the hand camera when the beam trips (its radius
+        plus the beam distance), where the approach brake aims; `fruit_radius_m` ranges it by size."""
         self.geom = geom
+        self.contact_depth_m = float(contact_depth_m)
+        self.fruit_radius_m = float(fruit_radius_m)
         self.camera = camera
         self.controller = controller
         self.params = params or LoopParams()
@@ -234,7 +259,32 @@ class ServoLoop:
         if cmd.camera_twist is not None:
             z = float(cmd.depth_estimate) if math.isfinite(cmd.depth_estimate) else float(est_cam[2])
             target = self.camera.ray(feats.uv)[0] * max(z, 1e-3)
+            cmd = self._braked(cmd, min(float(est_cam[2]), self.size_depth(feats)))
         return self._joint_step(t, qa, dt, cmd, target, note)
+
+    def size_depth(self, feats: ImageFeatures) -> float:
+        """The fruit centre's depth (m) from its apparent size in the hand image (inf if unknown)."""
+        if not (feats.area > 0.0 and self.fruit_radius_m > 0.0):
+            return math.inf
+        r_px = math.sqrt(feats.area / math.pi)
+        return self.camera.fx * self.fruit_radius_m / r_px
+
+    def approach_speed_cap(self, depth_m: float) -> float:
+        """The fastest approach along the optical axis (m/s) with the global estimate `depth_m` ahead."""
+        p = self.params
+        if p.approach_decel_mps2 <= 0.0:
+            return math.inf
+        room = max(0.0, depth_m - self.contact_depth_m - p.approach_brake_margin_m)
+        return math.sqrt(p.blind_speed**2 + 2.0 * p.approach_decel_mps2 * room)
+
+    def _braked(self, cmd: ServoCommand, depth_m: float) -> ServoCommand:
+        assert cmd.camera_twist is not None
+        cap = self.approach_speed_cap(depth_m)
+        if cmd.camera_twist[2] <= cap:
+            return cmd
+        twist = cmd.camera_twist.copy()
+        twist[2] = cap
+        return replace(cmd, camera_twist=twist)
 
     def _joint_step(
         self, t: float, q: FloatArray, dt: float, cmd: ServoCommand, target_cam: FloatArray | None, note: str

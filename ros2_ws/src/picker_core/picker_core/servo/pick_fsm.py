@@ -33,6 +33,7 @@ from picker_core.servo.laws import ServoController
 from picker_core.servo.loop import LoopParams, LoopStep, Phase, ServoLoop
 from picker_core.servo.pick import (
     PickParams,
+    contact_standoff,
     detach_configuration,
     home_configuration,
     plan_for_target,
@@ -265,7 +266,9 @@ class PickSequencer:
         # Raises UnreachableError before anything moves.
         self.plan = plan_for_target(geom, self.target, diameter_m, self.params.pick)
         self.side = side_of(geom, self.target)
-        self.loop = ServoLoop(geom, camera, controller, self.target, self.params.loop)
+        contact = contact_standoff(diameter_m, self.params.pick)
+        self.loop = ServoLoop(geom, camera, controller, self.target, self.params.loop, contact_depth_m=contact,
+                              fruit_radius_m=contact - self.params.pick.beam_distance_m)
         self.phase = PickPhase.PRE_POSITION
         self._entered = False
         self._t_phase = math.nan
