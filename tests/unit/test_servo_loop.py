@@ -9,9 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from picker_core.kinematics import UnreachableError
+from picker_core.motion.profile import LineProfile, trapezoid_time
 from picker_core.servo.features import HandFeatureParams, hand_features
-from picker_core.servo.laws import make_controller
+from picker_core.servo.laws import gains_with, make_controller
 from picker_core.servo.loop import LoopParams, Phase, ServoLoop
+from picker_core.servo.mapping import achieved_camera_twist
 from picker_core.servo.pick import PickParams, home_configuration, plan_for_target
 from picker_core.servo.pick_fsm import (
     CANCELED,
@@ -23,6 +25,7 @@ from picker_core.servo.pick_fsm import (
     GRIP_FAILED,
     LOST_TARGET,
     OK,
+    JointMove,
     PickInputs,
     PickPhase,
     PickSequencer,
@@ -170,8 +173,8 @@ class FakeRobot:
 
     def apply(self, out) -> None:  # noqa: ANN001
         if out.trajectory is not None:
-            self.q = out.trajectory[0].copy()
-            self.trajectories.append(out.trajectory[0])
+            self.q = out.trajectory.target.copy()
+            self.trajectories.append(out.trajectory.target)
         if out.joint_velocity is not None:
             self.q = self.q + out.joint_velocity * DT
         if out.arm_gripper is not None:
@@ -246,10 +249,10 @@ def test_without_retreat_the_pick_ends_over_the_bin_and_the_stow_goes_home() -> 
     home = home_configuration(GEOM, seq.side, float(q_bin[0]), params.pick)
     np.testing.assert_allclose(stow.target, home)
     first = stow.tick(t, robot.q)
-    assert first is not None and first[1] >= params.min_move_time_s
-    np.testing.assert_allclose(first[0], home)
+    assert first is not None and first.duration_s >= params.min_move_time_s
+    np.testing.assert_allclose(first.target, home)
     assert stow.finished is None
-    robot.q = first[0].copy()
+    robot.q = first.target.copy()
     assert stow.tick(t + DT, robot.q) is None and stow.finished == "home"
     # The next pick starts from wherever the arm is (here over the bin, as when a goal comes during the stow).
     robot2 = FakeRobot(q_bin)
@@ -270,7 +273,7 @@ def test_a_stow_that_never_arrives_times_out_after_resending() -> None:
         sent.append(stow.tick(t, q))
     assert stow.finished == "timeout"
     assert sum(x is not None for x in sent) == 1 + params.max_resends
-    planned = sent[0][1] if sent[0] is not None else math.nan
+    planned = sent[0].duration_s if sent[0] is not None else math.nan
     assert planned + params.move_timeout_margin_s <= t <= planned + params.move_timeout_margin_s + 2 * DT
     assert stow.tick(t + 1.0, None) is None
 
@@ -399,3 +402,80 @@ def test_a_gripper_that_never_comes_back_fails_the_grasp_after_the_bound() -> No
         t += DT
     assert out is not None and out.result is not None and out.result[0] == GRIP_FAILED
     assert "silent" in out.result[1]
+
+
+def test_moves_are_minimum_time_profiles_within_the_joint_limits() -> None:
+    params = SequencerParams()
+    move = JointMove(GEOM, params)
+    q0 = GEOM.mid_configuration()
+    q1 = q0 + np.array([0.05, 0.8, -0.2, 0.1, 0.3])
+    path = move.start(0.0, q0, q1)
+    np.testing.assert_allclose(path.target, q1)
+    assert all(b > a for a, b in zip(path.times_s, path.times_s[1:]))
+    v, a = GEOM.max_speed_array, GEOM.max_accel_array
+    assert a is not None
+    # No faster than the slowest joint's own trapezoid, and not slower than the line profile needs.
+    assert path.duration_s >= max(trapezoid_time(d, vj, aj) for d, vj, aj in zip(q1 - q0, v, a)) - 1e-9
+    assert path.duration_s == pytest.approx(LineProfile.plan(q0, q1, v, a).duration_s)
+    ts = np.array([0.0, *path.times_s])
+    qs = np.array([q0, *path.points])
+    speed = np.abs(np.diff(qs, axis=0)) / np.diff(ts)[:, None]
+    assert np.all(speed <= v * (1 + 1e-9))
+    # A detach-sized move (7 cm pull, the wrist bent 0.35 rad) takes what the limits need, not a fixed floor.
+    short = move.path(q0, q0 + np.array([0.0, 0.0, 0.06, -0.05, 0.35]))
+    assert short.duration_s == pytest.approx(trapezoid_time(0.35, v[4], a[4])) and short.duration_s < 0.45
+    # Slower fractions slow the move down.
+    slow = JointMove(GEOM, SequencerParams(trajectory_speed_fraction=0.5, trajectory_accel_fraction=0.5))
+    assert slow.path(q0, q1).duration_s > 1.5 * path.duration_s
+
+
+def test_the_approach_brakes_to_the_blind_speed_before_contact() -> None:
+    params = LoopParams()
+    loop = ServoLoop(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, params, contact_depth_m=0.045,
+                     fruit_radius_m=0.035)
+    # Constant deceleration down to blind_speed at the margin before the contact depth; no cap beyond.
+    at_margin = 0.045 + params.approach_brake_margin_m
+    assert loop.approach_speed_cap(at_margin) == pytest.approx(params.blind_speed)
+    assert loop.approach_speed_cap(0.03) == pytest.approx(params.blind_speed)
+    assert loop.approach_speed_cap(at_margin + 0.05) == pytest.approx(
+        math.sqrt(params.blind_speed**2 + 2 * params.approach_decel_mps2 * 0.05))
+    off = ServoLoop(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, LoopParams(approach_decel_mps2=0.0))
+    assert off.approach_speed_cap(0.05) == math.inf
+    # The apparent size ranges the fruit: a 3.5 cm radius filling a disc of radius fx * 0.035 / 0.10 px is 10 cm off.
+    r_px = HAND.fx * 0.035 / 0.10
+    feats = ImageFeatures(u=HAND.cx, v=HAND.cy, area=math.pi * r_px**2)
+    assert loop.size_depth(feats) == pytest.approx(0.10)
+
+
+def run_approach(gains: dict[str, float], params: LoopParams) -> tuple[Phase, float, KinematicRig, list[float]]:
+    """mehta_tsmc from the pre-position to the beam on the rig: (phase, time, rig, the camera's speed along its
+    optical axis at every step, m/s)."""
+    rig = KinematicRig(GEOM, HAND, FRUIT, 0.035, pre_position())
+    law = make_controller("mehta_tsmc", HAND, gains_with("mehta_tsmc", gains))
+    loop = ServoLoop(GEOM, HAND, law, ESTIMATE, params, contact_depth_m=0.045, fruit_radius_m=0.035)
+    loop.start(0.0)
+    anchor, t, speeds, phase = loop.predicted_uv(rig.q), 0.0, [], loop.phase
+    rng = np.random.default_rng(0)
+    for _ in range(int(6.0 / DT)):
+        ho = hand_features(rig.image(rng, 2.0), HAND, HandFeatureParams(), anchor, 0.07, t)
+        if ho.features is not None:
+            anchor = (ho.features.u, ho.features.v)
+        st = loop.step(t, rig.q, DT, ho.features, t, rig.beam_blocked(), ho.fills_view)
+        phase = st.phase
+        if phase in (Phase.CONTACT, Phase.LOST, Phase.TIMEOUT):
+            break
+        speeds.append(float(achieved_camera_twist(GEOM, rig.q, st.joint_velocity)[2]))
+        rig.step(st.joint_velocity, DT)
+        t += DT
+    return phase, t, rig, speeds
+
+
+def test_a_fast_approach_meets_the_beam_at_the_blind_speed() -> None:
+    """The law far out at its fastest, the last centimetres braked: the camera meets the beam no faster than
+    the blind speed, and the approach takes about half the time of the slow law without the brake."""
+    params = LoopParams()
+    phase, t, rig, speeds = run_approach({}, params)
+    assert phase == Phase.CONTACT and not rig.contact().knocked
+    assert speeds[-1] <= params.blind_speed * 1.05 and max(speeds) > 4 * params.blind_speed
+    slow_phase, t_slow, _rig, _ = run_approach({"lam_z": 0.25}, LoopParams(blind_speed=0.03, approach_decel_mps2=0.0))
+    assert slow_phase == Phase.CONTACT and t < 0.6 * t_slow, f"fast approach {t:.2f} s vs slow {t_slow:.2f} s"

@@ -41,7 +41,7 @@ def run(q0: np.ndarray, gripper: int | None, beam: bool | None = None, t_max: fl
         if step.phase is not None and (not phases or phases[-1] != step.phase):
             phases.append(step.phase)
         if step.trajectory is not None:
-            target, dur = step.trajectory
+            target, dur = step.trajectory.target, step.trajectory.duration_s
             if step.phase == "recover_store":
                 run.store_targets.append(target.copy())
             speed = np.abs(target - q) / max(dur, 1e-3)

@@ -1,8 +1,9 @@
 """arm_servo's outputs: command publishers, arm/servo_state, gripper and hand-camera service calls, in one place.
 
-Joint trajectories (one point, all five joints) and joint velocities go to the arm controller; an empty
-trajectory cancels a running one (on the same topic, so it cannot overtake it). Gripper requests are sent
-only while the service is there (a restarting gripper node: a throttled warning, the caller asks again).
+Joint trajectories (all five joints; one point, or a time-optimal profile) and joint velocities go to the
+arm controller; an empty trajectory cancels a running one (on the same topic, so it cannot overtake it).
+Gripper requests are sent only while the service is there (a restarting gripper node: a throttled warning,
+the caller asks again).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration
 from picker_common import qos
 from picker_core.kinematics import JOINT_NAMES
+from picker_core.servo.pick_fsm import JointPath
 from picker_core.servo.session import ServoReport
 from picker_interfaces.msg import ServoState
 from rclpy.node import Node
@@ -38,11 +40,11 @@ class ArmOutputs:
     def stop_motion(self) -> None:
         self.pub_traj.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
 
-    def trajectory(self, target: np.ndarray, duration: float) -> None:
-        sec = int(duration)
-        point = JointTrajectoryPoint(positions=[float(v) for v in target],
-                                     time_from_start=Duration(sec=sec, nanosec=int((duration - sec) * 1e9)))
-        msg = JointTrajectory(joint_names=list(JOINT_NAMES), points=[point])
+    def trajectory(self, path: JointPath) -> None:
+        """A multi-point trajectory (the time-optimal profile of a move), times from its start."""
+        points = [JointTrajectoryPoint(positions=[float(v) for v in q], time_from_start=_duration(t))
+                  for t, q in zip(path.times_s, path.points)]
+        msg = JointTrajectory(joint_names=list(JOINT_NAMES), points=points)
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self.pub_traj.publish(msg)
 
@@ -81,3 +83,8 @@ class ArmOutputs:
         res = future.result()
         if res is not None and not res.success:
             self._node.get_logger().warn(f"{name} refused: {res.message}")
+
+
+def _duration(t_s: float) -> Duration:
+    sec = int(t_s)
+    return Duration(sec=sec, nanosec=min(int((t_s - sec) * 1e9), 999_999_999))

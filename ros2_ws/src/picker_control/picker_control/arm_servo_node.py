@@ -225,7 +225,7 @@ class ArmServoNode(Node):
             rec, decided = self._recovery, self._recovery.held is not None
             step = rec.step(t, self._q, self._gripper(), self._beam_blocked)
         if step.trajectory is not None:
-            self.out.trajectory(*step.trajectory)
+            self.out.trajectory(step.trajectory)
         if step.release_gripper:
             self.out.release_gripper()
         if step.phase is not None:
@@ -269,7 +269,7 @@ class ArmServoNode(Node):
 
     def _apply_idle(self, idle: IdleStep) -> None:
         if idle.trajectory is not None:
-            self.out.trajectory(*idle.trajectory)
+            self.out.trajectory(idle.trajectory)
         if idle.stow_timed_out:
             self.get_logger().warn("stow: the arm did not reach the home pose in time")
         if idle.phase is not None:
@@ -280,7 +280,7 @@ class ArmServoNode(Node):
         if out.stop_motion:
             self.out.stop_motion()
         if out.trajectory is not None:
-            self.out.trajectory(*out.trajectory)
+            self.out.trajectory(out.trajectory)
         if out.joint_velocity is not None:
             self.out.velocity(out.joint_velocity)
         if out.arm_gripper is not None:

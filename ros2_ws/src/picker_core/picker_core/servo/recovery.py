@@ -31,6 +31,7 @@ from picker_core.servo.pick_fsm import (
     G_HOLDING,
     G_OPEN,
     JointMove,
+    JointPath,
     SequencerParams,
 )
 
@@ -46,7 +47,7 @@ RELEASE_WAIT_S = 6.0  # then give up waiting for OPEN (a gripper that never answ
 @dataclass(frozen=True)
 class RecoveryStep:
     phase: str | None  # servo_state phase to publish (None: still waiting for the inputs)
-    trajectory: tuple[FloatArray, float] | None = None
+    trajectory: JointPath | None = None
     release_gripper: bool = False
 
 
