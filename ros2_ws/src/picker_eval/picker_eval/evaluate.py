@@ -259,6 +259,22 @@ def _html(bag: Path, metrics: dict[str, Any], plots: list[tuple[str, str]]) -> s
     rang_table = _table(
         rang_rows, ["source", "estimates", "matched", "mean cm", "median cm", "p90 cm", "max cm"]
     )
+    ind = metrics.get("indicators") or {}
+
+    def kn(group: str, key: str) -> str:
+        r = (ind.get(group) or {}).get(key) or {}
+        if not r.get("n"):
+            return "n/a"
+        lo, hi = r["ci95"]
+        return f"{r['k']}/{r['n']} = {r['rate']:.3f} [{lo:.3f}, {hi:.3f}]"
+
+    bac_table = _table(
+        [[key, kn("attempted", key), kn("in_reach", key)]
+         for key in ("localisation", "detachment", "detachment_of_localised", "harvest", "damage")]
+        + [["harvest over all ripe fruit", "", kn("all_ripe", "harvest")],
+           ["fruit per hour", "", ind.get("fruit_per_hour")]],
+        ["indicator", "over ripe fruit attempted", "over ripe fruit in reach"],
+    )
     absent = [k for k, v in metrics["present"].items() if not v]
     imgs = "".join(
         f'<figure><img src="{n}" alt="{html.escape(c)}"><figcaption>{html.escape(c)}</figcaption></figure>'
@@ -275,6 +291,7 @@ img{{max-width:100%}}figure{{margin:1em 0}}figcaption{{font-size:13px;color:#555
 Topics absent from the bag: {html.escape(", ".join(absent) or "none")}.
 Ground truth (sim/fruits, sim/events) is used here for evaluation only.</p>
 <h2>Harvest</h2>{summary}
+<h2>Bac et al. 2014 indicators (k/n = rate [Wilson 95 % interval])</h2>{bac_table}
 <h2>Fruit</h2>{fruit_table}
 <h2>Ranging against ground truth</h2>{rang_table}
 <h2>Plots</h2>{imgs}

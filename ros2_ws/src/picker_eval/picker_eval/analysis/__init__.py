@@ -7,8 +7,9 @@ is absent is reported as absent): `sim/fruits` (truth, `map` frame), `global/ste
 `odom`, `/tf`, `/tf_static`, `planner/status` (std_msgs/String, one JSON object), `planner/path`,
 `planner/stop_point`, `arm/pick/_action/feedback` and `status`, `/clock`.
 
-`read` decodes a bag into a `RunData` (`run_data`), `frames` puts estimates into the truth frame, `metrics`
-computes every figure. Ground truth is used here for evaluation only.
+`read` decodes a bag into a `RunData` (`run_data`), `frames` puts estimates into the truth frame, `reach`
+judges which fruit the robot's kinematics can pick, `indicators` gives each fruit's outcome and Bac et al.
+2014's indicators, `metrics` computes every figure. Ground truth is used here for evaluation only.
 """
 
 from .metrics import analyse, confusion, cycle_times, fruit_timelines, harvest_summary, ranging, servo_curves

@@ -11,13 +11,12 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .frames import estimates_in_truth_frame
+from .indicators import MISS_GATE_FIXED_M, MISS_GATE_M, FruitOutcome, bac_indicators, fruit_outcomes, outcomes_json
+from .reach import ReachModel
 from .run_data import (
     MATCH_RADIUS_M,
-    REACH_HEIGHT_M,
-    REACH_LATERAL_M,
     STAGE_NAMES,
     STAGE_RIPE,
     STATE_ATTACHED,
@@ -25,7 +24,6 @@ from .run_data import (
     STATE_IN_BIN,
     STATE_NAMES,
     TOPICS,
-    FruitTruth,
     RunData,
     norm_topic,
 )
@@ -102,37 +100,6 @@ def confusion(rang: dict[str, Any]) -> dict[str, Any]:
             "ripe_recall": float(m[2, 2] / m[2, :].sum()) if m[2, :].sum() else None,
         }
     return out
-
-
-def _track_xy(data: RunData) -> NDArray[np.float64] | None:
-    if data.path_xy:
-        return np.array(data.path_xy, dtype=np.float64)
-    if data.odom:
-        return np.array([(o[1], o[2]) for o in data.odom], dtype=np.float64)
-    return None
-
-
-def _segment_distance(p: NDArray[np.float64], poly: NDArray[np.float64]) -> float:
-    if len(poly) == 1:
-        return float(np.linalg.norm(p - poly[0]))
-    a, b = poly[:-1], poly[1:]
-    ab = b - a
-    denom = np.maximum((ab * ab).sum(axis=1), 1e-12)
-    s = np.clip(((p - a) * ab).sum(axis=1) / denom, 0.0, 1.0)
-    closest = a + ab * s[:, None]
-    return float(np.min(np.linalg.norm(closest - p, axis=1)))
-
-
-def reachable(data: RunData, fruit: FruitTruth) -> bool | None:
-    """Geometric reachability (Shi eq. 7 box + lift range) against the chassis track; None if no track."""
-    track = _track_xy(data)
-    if track is None or len(track) == 0:
-        return None
-    lateral = _segment_distance(fruit.position[:2], track)
-    return (
-        REACH_LATERAL_M[0] - 0.05 <= lateral <= REACH_LATERAL_M[1] + 0.05
-        and REACH_HEIGHT_M[0] <= fruit.position[2] <= REACH_HEIGHT_M[1]
-    )
 
 
 def _attempt_owners(
@@ -271,16 +238,15 @@ def servo_curves(data: RunData) -> dict[str, dict[str, list[float]]]:
     return {k: dict(v) for k, v in curves.items()}
 
 
-def harvest_summary(
-    data: RunData, timelines: dict[str, dict[str, Any]], cycles: dict[str, Any]
-) -> dict[str, Any]:
+def harvest_summary(data: RunData, timelines: dict[str, dict[str, Any]], cycles: dict[str, Any],
+                    outcomes: dict[str, FruitOutcome], indicators: dict[str, Any]) -> dict[str, Any]:
+    """The run's headline figures: success over ripe fruit in reach (true reach, analysis.reach), over
+    attempted and over all ripe fruit; Bac's indicators beside them (analysis.indicators)."""
     truth = data.truth_last
-    ripe = [f for f in data.truth_first.values() if f.stage == STAGE_RIPE]
-    reach = [reachable(data, f) for f in ripe]
-    ripe_reachable = [f for f, r in zip(ripe, reach) if r is None or r]
-    in_bin_ripe = [
-        f for f in ripe_reachable if truth.get(f.id) is not None and truth[f.id].state == STATE_IN_BIN
-    ]
+    ripe = [f for f in outcomes.values() if f.ripe]
+    in_reach = [f for f in ripe if f.in_reach in (True, None)]
+    attempted = [f for f in ripe if f.attempted]
+    in_bin_reach = [f for f in in_reach if f.harvested]
     unripe_picked = [
         f.id
         for f in data.truth_first.values()
@@ -293,16 +259,29 @@ def harvest_summary(
             (failed if tl["attempted"] else collateral)[tl["reason"]] += 1
     last_status = data.statuses[-1][1] if data.statuses else {}
     in_bin_all = sum(1 for f in truth.values() if f.state == STATE_IN_BIN)
+    out_of_reach: dict[str, int] = defaultdict(int)
+    for f in ripe:
+        if f.in_reach is False:
+            out_of_reach[f.reach_reason.split(" (")[0].split(":")[0] if f.reach_reason else "?"] += 1
+    ind = indicators
     return {
         "fruits_total": len(data.truth_first),
         "fruits_ripe": len(ripe),
-        "fruits_ripe_reachable": len(ripe_reachable),
-        "reachability": "geometric (Shi eq. 7 box, lift range) vs chassis track"
-        if any(r is not None for r in reach)
-        else "no track in bag: every ripe fruit counted",
+        "fruits_ripe_reachable": len(in_reach),
+        "reachability": "kinematic (the arm's reach check from stops along the planner's path)"
+        if ind["reach_judged"] else "no path or track in the bag: every ripe fruit counted",
+        "out_of_reach_by_reason": dict(out_of_reach),
         "picked": in_bin_all,
-        "picked_ripe_reachable": len(in_bin_ripe),
-        "success_rate": (len(in_bin_ripe) / len(ripe_reachable)) if ripe_reachable else None,
+        "picked_ripe_reachable": len(in_bin_reach),
+        "success_rate": (len(in_bin_reach) / len(in_reach)) if in_reach else None,
+        "success_ci95": ind["in_reach"]["harvest"]["ci95"],
+        "success_over_attempted": ind["attempted"]["harvest"]["rate"],
+        "success_over_ripe": ind["all_ripe"]["harvest"]["rate"],
+        "localisation_rate": ind["in_reach"]["localisation"]["rate"],
+        "detachment_rate": ind["in_reach"]["detachment"]["rate"],
+        "damage_rate": ind["in_reach"]["damage"]["rate"],
+        "fruit_per_hour": ind["fruit_per_hour"],
+        "ripe_attempted": len(attempted),
         "unripe_picked": len(unripe_picked),
         "unripe_picked_ids": unripe_picked,
         "attempted": sum(1 for tl in timelines.values() if tl["attempted"]),
@@ -315,12 +294,6 @@ def harvest_summary(
         "driving_share": last_status.get("driving_share"),
         "sim_duration_s": max([t for t, *_ in data.odom] + [t for t, *_ in data.events] or [0.0]),
     }
-
-
-# A planner track within this of a missed fruit is taken as its track: 6 cm for stereo tracks (errors
-# 0.2-0.8 cm), 10 cm for fixed-camera-only ones (size-prior depth: p90 7.7 cm in the citrus canopy).
-MISS_GATE_M = 0.06
-MISS_GATE_FIXED_M = 0.10
 
 
 def _miss_category(track: dict[str, Any]) -> str:
@@ -342,14 +315,12 @@ def _miss_category(track: dict[str, Any]) -> str:
     return status or "unknown"
 
 
-def missed_fruit(data: RunData) -> dict[str, Any]:
-    """Why each ripe reachable fruit that is not in the bin was missed, from the planner's last
+def missed_fruit(data: RunData, outcomes: dict[str, FruitOutcome]) -> dict[str, Any]:
+    """Why each ripe fruit in reach that is not in the bin was missed, from the planner's last
     planner/tracks snapshot (matched by position, evaluation only): never detected (no track within
     MISS_GATE_M), or its track's status and reason."""
-    truth = data.truth_last
-    ripe = [f for f in data.truth_first.values() if f.stage == STAGE_RIPE]
-    missed = [f for f in ripe if reachable(data, f) in (None, True)
-              and not (truth.get(f.id) is not None and truth[f.id].state == STATE_IN_BIN)]
+    missed = [data.truth_first[f.id] for f in outcomes.values()
+              if f.ripe and f.in_reach in (None, True) and not f.harvested]
     doc = data.tracks
     if not doc:
         return {"available": False, "fruit": [f.id for f in missed]}
@@ -380,19 +351,32 @@ def missed_fruit(data: RunData) -> dict[str, Any]:
     return {"available": True, "fruit": rows, "by_reason": dict(by_reason)}
 
 
-def analyse(data: RunData) -> dict[str, Any]:
-    """All metrics of a run (JSON-serialisable; NaN where unknown)."""
+def analyse(data: RunData, reach: ReachModel | None = None) -> dict[str, Any]:
+    """All metrics of a run (JSON-serialisable; NaN where unknown). `reach`: the robot the fruit's reach is
+    judged by (default: robot.yaml through picker_core.resources; not judged when that cannot be loaded)."""
     timelines = fruit_timelines(data)
     cycles = cycle_times(data, timelines)
+    model, model_error = reach, ""
+    if model is None:
+        try:
+            model = ReachModel.load()
+        except (OSError, ValueError) as exc:  # ResourceError, ParameterError: no robot.yaml to judge by
+            model, model_error = None, str(exc)
+    outcomes = fruit_outcomes(data, timelines, model)
+    indicators = bac_indicators(data, outcomes, timelines)
+    if model_error:
+        indicators["reach_error"] = model_error
     rang = ranging(data)
     present = {k: any(data.counts.get(t, 0) or data.counts.get("/" + norm_topic(t), 0) for t in ts)
                for k, ts in TOPICS.items()}  # fmt: skip
     return {
         "bag": {"duration_s": data.duration_s, "messages": sum(data.counts.values()), "topics": data.counts},
         "present": present,
-        "harvest": harvest_summary(data, timelines, cycles),
+        "harvest": harvest_summary(data, timelines, cycles, outcomes, indicators),
+        "indicators": indicators,
+        "fruit_outcomes": outcomes_json(outcomes),
         "cycle_times": cycles,
-        "missed": missed_fruit(data),
+        "missed": missed_fruit(data, outcomes),
         "fruits": timelines,
         "ranging": {
             k: ({kk: vv for kk, vv in v.items() if kk != "samples"} if isinstance(v, dict) else v)

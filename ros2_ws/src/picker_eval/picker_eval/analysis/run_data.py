@@ -16,14 +16,11 @@ STAGE_NAMES = ("unripe", "turning", "ripe")
 STATE_NAMES = {0: "unknown", 1: "attached", 2: "grasped", 3: "detached", 4: "in_bin", 5: "dropped"}
 STAGE_RIPE = 2
 STATE_ATTACHED = 1
+STATE_DETACHED = 3
 STATE_IN_BIN = 4
 STATE_DROPPED = 5
 # An estimate is the same fruit as a truth fruit if their centres are within this distance (m).
 MATCH_RADIUS_M = 0.10
-# Shi eq. 7 pick box relative to the arm base, with the lift's range (config/robot.yaml): a ripe fruit
-# counts as reachable if its lateral distance from the chassis track and its height fit the box.
-REACH_LATERAL_M = (0.30, 0.50)
-REACH_HEIGHT_M = (0.15 + 0.15, 0.15 + 1.2 + 0.45)
 
 TOPICS = {
     "truth": ("sim/fruits",),
