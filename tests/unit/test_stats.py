@@ -6,7 +6,14 @@ import math
 
 import numpy as np
 import pytest
-from picker_core.stats import bootstrap_mean, bootstrap_paired_mean, paired_difference, wilson
+from picker_core.stats import (
+    bootstrap_mean,
+    bootstrap_paired_mean,
+    bootstrap_ratio,
+    independent_difference,
+    paired_difference,
+    wilson,
+)
 
 
 def test_wilson_known_values() -> None:
@@ -73,3 +80,27 @@ def test_bootstrap_paired_mean_sign_and_length_check() -> None:
     assert iv.value == pytest.approx(0.875) and iv.low > 0
     with pytest.raises(ValueError, match="against"):
         bootstrap_paired_mean(a, b[:2])
+
+
+def test_independent_difference_known_value_and_coverage() -> None:
+    # Newcombe 1998 (Stat. Med. 17:873) Table II example (a): 56/70 - 48/80, method 10: 0.0524 to 0.3339.
+    iv = independent_difference(56, 70, 48, 80)
+    assert iv.value == pytest.approx(0.2) and iv.as_list() == pytest.approx([0.0524, 0.3339], abs=1e-3)
+    rng = np.random.default_rng(5)
+    p1, p2, n1, n2, trials = 0.95, 0.85, 60, 55, 1500
+    covered = 0
+    for _ in range(trials):
+        d = independent_difference(int(rng.binomial(n1, p1)), n1, int(rng.binomial(n2, p2)), n2)
+        covered += d.low <= p1 - p2 <= d.high
+    assert 0.92 <= covered / trials <= 0.99
+    assert math.isnan(independent_difference(1, 2, 0, 0).value)
+
+
+def test_bootstrap_ratio_is_the_pooled_rate_and_widens_with_cluster_spread() -> None:
+    same = bootstrap_ratio([18, 18, 18, 18, 18], [20, 20, 20, 20, 20], seed=1)
+    assert same.value == pytest.approx(0.9) and same.low == same.high == pytest.approx(0.9)
+    spread = bootstrap_ratio([20, 20, 10, 20, 20], [20, 20, 20, 20, 20], seed=1)
+    assert spread.value == pytest.approx(0.9) and spread.low < 0.85 and spread.high == pytest.approx(1.0)
+    assert bootstrap_ratio([3], [4]).as_list() == [0.75, 0.75]
+    with pytest.raises(ValueError, match="k_i <= n_i"):
+        bootstrap_ratio([5], [4])

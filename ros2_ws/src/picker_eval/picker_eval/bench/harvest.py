@@ -3,17 +3,21 @@
 Every figure comes from the run's own report (scripts/evaluate.sh on the bag), i.e. from what the nodes did in
 the simulator; the perception in the loop works from rendered pixels only.
 Default: greenhouse_tomato (one aisle, both sides). `--lab-hanger` adds Shi's Table 5 rig, 5 arrangements.
-`--seeds N` harvests seeds SEED .. SEED+N-1 and pools them (fruit in the bin over ripe reachable fruit of all
-runs; sim seconds over fruit picked), with every run's figures under `per_seed`: one run is one sample, and a
-fruit more or less moves a 17-fruit aisle's success rate by 0.06.
+`--seeds N` harvests seeds SEED .. SEED+N-1 and pools them (picker_eval.pooling: fruit in the bin over ripe
+fruit in reach of all runs, with Wilson and seed-bootstrap 95 % intervals; Bac's indicators the same way;
+sim seconds over fruit picked), with every run's figures under `per_seed`: a fruit more or less moves a
+17-fruit aisle's success rate by 0.06.
+`--compare KEY=A,B` harvests the same seeds under two values of one setting (KEY: controller, global,
+realism, or a node parameter NODE:NAME) and reports the second minus the first with Newcombe's paired
+interval over the fruit (the same seed gives the same world and fruit ids); runs alternate A, B per seed.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import re
-import statistics
 import subprocess
 import sys
 from typing import Any
@@ -22,59 +26,59 @@ from picker_core.servo.laws import CONTROLLERS
 
 from picker_eval.bench.common import BenchError, parser, run
 from picker_eval.paths import output_dir, run_root
+from picker_eval.pooling import PoolingError, compare, run_summary
+from picker_eval.pooling import pooled as _pooled
 
-KEYS = ("success_rate", "unripe_picked", "mean_cycle_s", "fruits_ripe_reachable", "picked",
-        "picked_ripe_reachable", "failed_by_reason", "driving_share")
+COMPARE_KEYS = {"controller": "controller", "global": "global_source", "realism": "realism"}
 
 
 def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    """The figures of several seeded runs together: success = fruit in the bin / ripe reachable fruit over
-    all runs, mean_cycle_s = picked-weighted (sim s per fruit over all runs), counts summed, plus the spread
-    of the per-run success rates and cycle times (min, median, max)."""
-    if not runs:
-        raise BenchError("no runs to pool")
-    reach = sum(int(r.get("fruits_ripe_reachable") or 0) for r in runs)
-    in_bin = sum(int(r.get("picked_ripe_reachable") or 0) for r in runs)
-    picked = sum(int(r.get("picked") or 0) for r in runs)
-    cycle_s = sum(float(r["mean_cycle_s"]) * int(r.get("picked") or 0) for r in runs
-                  if r.get("mean_cycle_s") is not None)
-    reasons: dict[str, int] = {}
-    for r in runs:
-        for k, v in (r.get("failed_by_reason") or {}).items():
-            reasons[k] = reasons.get(k, 0) + int(v)
-
-    def spread(key: str) -> dict[str, float] | None:
-        vals = sorted(float(r[key]) for r in runs if r.get(key) is not None)
-        if not vals:
-            return None
-        return {"min": vals[0], "median": statistics.median(vals), "max": vals[-1]}
-
-    return {
-        "runs": len(runs),
-        "seeds": [r.get("seed") for r in runs],
-        "success_rate": in_bin / reach if reach else None,
-        "unripe_picked": sum(int(r.get("unripe_picked") or 0) for r in runs),
-        "mean_cycle_s": cycle_s / picked if picked else None,
-        "fruits_ripe_reachable": reach,
-        "picked_ripe_reachable": in_bin,
-        "picked": picked,
-        "failed_by_reason": reasons,
-        "success_rate_per_run": spread("success_rate"),
-        "mean_cycle_s_per_run": spread("mean_cycle_s"),
-        "rtf": spread("rtf"),
-        "completed": all(bool(r.get("completed")) for r in runs),
-    }
+    """picker_eval.pooling.pooled with a BenchError for nothing to pool."""
+    try:
+        return _pooled(runs)
+    except PoolingError as exc:
+        raise BenchError(str(exc)) from None
 
 
-def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]:  # noqa: ANN001
-    run_name = f"bench_{scenario}_s{seed}_{os.getpid()}"
+
+def parse_compare(spec: str) -> tuple[str, list[str]]:
+    """`KEY=A,B` -> (KEY, [A, B]); KEY one of COMPARE_KEYS or NODE:NAME (a node parameter)."""
+    key, sep, values = spec.partition("=")
+    vals = [v.strip() for v in values.split(",") if v.strip()]
+    if not sep or len(vals) != 2:
+        raise BenchError(f"--compare needs KEY=A,B with two values, got {spec!r}")
+    if key not in COMPARE_KEYS and not re.fullmatch(r"[a-z_]+:[a-z_][a-z0-9_.]*", key):
+        raise BenchError(f"--compare KEY must be one of {', '.join(COMPARE_KEYS)} or NODE:NAME, got {key!r}")
+    if key == "controller" and any(v not in CONTROLLERS for v in vals):
+        raise BenchError(f"--compare controller values must be among {', '.join(CONTROLLERS)}, got {vals}")
+    if key == "global" and any(v not in ("stereo", "fixed", "both") for v in vals):
+        raise BenchError(f"--compare global values must be stereo, fixed or both, got {vals}")
+    return key, vals
+
+
+def _arm_args(args, key: str | None, value: str | None):  # noqa: ANN001, ANN202
+    """args with one setting replaced for a compare arm (a node parameter is appended as --param)."""
+    arm = copy.copy(args)
+    arm.param = list(args.param)
+    if key is not None and value is not None:
+        if key in COMPARE_KEYS:
+            setattr(arm, COMPARE_KEYS[key], value)
+        else:
+            arm.param.append(f"{key}={value}")
+    return arm
+
+
+def _harvest(scenario: str, seed: int, args, extra: list[str], tag: str = "") -> dict[str, Any]:  # noqa: ANN001
+    run_name = f"bench_{scenario}_s{seed}{'_' + tag if tag else ''}_{os.getpid()}"
     law = ["--controller", args.controller] if args.controller else []  # none: the scenario's default
     source = ["--global", args.global_source] if args.global_source else []
     realism = ["--realism", args.realism] if args.realism else []  # none: the scripts' default
+    node_params = [a for spec in args.param for a in ("--param", spec)]
     # harvest.sh writes bags/RUN and log/RUN of its own checkout: the run root's.
     root = run_root()
     cmd = [str(root / "scripts" / "harvest.sh"), "--scenario", scenario, "--seed", str(seed), "--rtf",
-           str(args.rtf), *law, *source, *realism, "--run", run_name, "--timeout", str(args.timeout), *extra]
+           str(args.rtf), *law, *source, *realism, "--run", run_name, "--timeout", str(args.timeout), *extra,
+           *node_params]
     print(f"bench harvest: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, cwd=root, capture_output=True, text=True, timeout=args.timeout + 600)
     metrics_path = output_dir("bags", run_name, root) / "report" / "metrics.json"
@@ -85,14 +89,14 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     out["global_source"] = chosen.group(1) if chosen else args.global_source
     chosen = re.search(r"\brealism (\w+)", proc.stdout)
     out["realism"] = chosen.group(1) if chosen else args.realism
+    if args.param:
+        out["params"] = list(args.param)
     if not metrics_path.is_file():
         tail = (proc.stderr.strip().splitlines() or proc.stdout.strip().splitlines() or ["no output"])[-1]
         raise BenchError(f"{scenario} seed {seed}: no report ({tail})")
     m = json.loads(metrics_path.read_text())
     h = m.get("harvest", m)
-    out.update({k: h.get(k) for k in KEYS})
-    missed = m.get("missed") or {}
-    out["missed_by_reason"] = missed.get("by_reason") if missed.get("available") else None
+    out.update(run_summary(m))
     try:
         summary = json.loads((output_dir("log", run_name, root) / "summary.json").read_text())
         out["rtf"] = summary.get("rtf")
@@ -106,34 +110,48 @@ def _harvest(scenario: str, seed: int, args, extra: list[str]) -> dict[str, Any]
     return out
 
 
+def _batch(args, extra: list[str], tag: str = "") -> dict[str, Any]:  # noqa: ANN001
+    per_seed = [_harvest(args.scenario, args.seed + k, args, extra, tag) for k in range(args.seeds)]
+    res = pooled(per_seed)
+    res["per_seed"] = per_seed
+    for k in ("controller", "global_source", "realism"):
+        res[k] = per_seed[0].get(k)
+    return res
+
+
 def _body(args) -> dict[str, Any]:  # noqa: ANN001
     if not 1 <= args.seeds <= 100:
         raise BenchError(f"--seeds must be in [1, 100], got {args.seeds}")
+    cmp = parse_compare(args.compare) if args.compare else None
     extra = [] if args.aisles is None else ["--aisles", str(args.aisles)]
     if args.aisle_length is not None:
         extra += ["--aisle-length", str(args.aisle_length)]
     for kv in args.set:
         extra += ["--set", kv]
-    node_params = [a for spec in args.param for a in ("--param", spec)]
-    extra += node_params
     res: dict[str, Any] = {"scenario": args.scenario, "controller": args.controller,
                            "global_source": args.global_source, "realism": args.realism, "rtf_target": args.rtf}
     if args.param:
         res["params"] = list(args.param)
+    if cmp is not None:
+        key, values = cmp
+        arms = [_arm_args(args, key, v) for v in values]
+        tags = [re.sub(r"[^A-Za-z0-9]+", "", v)[:16] or f"arm{i}" for i, v in enumerate(values)]
+        runs: list[list[dict[str, Any]]] = [[], []]
+        for k in range(args.seeds):  # A, B per seed: a batch cut short still holds pairs
+            for i in (0, 1):
+                runs[i].append(_harvest(args.scenario, args.seed + k, arms[i], extra, tags[i]))
+        try:
+            res["compare"] = {"key": key, "values": values, **compare(runs[0], runs[1])}
+        except PoolingError as exc:
+            raise BenchError(str(exc)) from None
+        res["per_seed"] = {values[0]: runs[0], values[1]: runs[1]}
+        return res
     if not args.lab_hanger_only:
-        if args.seeds == 1:
-            res.update(_harvest(args.scenario, args.seed, args, extra))
-        else:
-            per_seed = [_harvest(args.scenario, args.seed + k, args, extra) for k in range(args.seeds)]
-            res.update(pooled(per_seed))
-            res["per_seed"] = per_seed
-            res["controller"] = per_seed[0].get("controller")
-            res["global_source"] = per_seed[0].get("global_source")
-            res["realism"] = per_seed[0].get("realism")
+        res.update(_batch(args, extra))
     if args.lab_hanger or args.lab_hanger_only:
         per = []
         for k in range(5):
-            r = _harvest("lab_hanger", args.seed + k, args, ["--set", f"arrangement={k}", *node_params])
+            r = _harvest("lab_hanger", args.seed + k, args, ["--set", f"arrangement={k}"])
             r["arrangement"] = k
             per.append(r)
         res["lab_hanger"] = per
@@ -157,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="a node's ROS parameter, as harvest.sh --param (repeatable)")
     p.add_argument("--seeds", type=int, default=1,
                    help="harvest seeds SEED .. SEED+N-1 and pool them (default 1: one run)")
+    p.add_argument("--compare", default=None, metavar="KEY=A,B",
+                   help="harvest the seeds under two values of KEY (controller, global, realism or NODE:NAME) "
+                        "and report the paired difference second - first")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
     p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")
