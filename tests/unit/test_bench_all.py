@@ -30,40 +30,61 @@ def test_a_file_with_one_marker_is_refused_not_overwritten() -> None:
         bench_all.merge_results_md("# Results\n" + bench_all.BEGIN + "\nnotes\n", "| t |")
 
 
-def test_rows_show_spreads_and_pooled_lab_hanger_and_skip_unselected_benchmarks() -> None:
+def test_rows_show_intervals_spreads_profiles_and_skip_unselected_benchmarks() -> None:
     def run(k: int, reach: int, in_bin: int) -> dict[str, object]:
         return {"seed": k, "arrangement": k, "fruits_ripe_reachable": reach, "picked_ripe_reachable": in_bin,
                 "picked": in_bin, "success_rate": in_bin / reach, "mean_cycle_s": 10.0, "unripe_picked": 0,
                 "failed_by_reason": {}, "completed": True}
 
+    harvest = {"rates": {"success": {"k": 57, "n": 60, "rate": 0.95, "ci95": [0.8629, 0.9829],
+                                     "ci95_seeds": [0.9, 1.0]}},
+               "success_rate_per_run": {"min": 0.85, "median": 0.95, "max": 1.0},
+               "mean_cycle_s": 11.2, "unripe_picked": 0, "rtf": {"min": 0.9, "median": 1.0, "max": 1.01}}
     results = {
-        "harvest": {"success_rate": 0.931, "success_rate_per_run": {"min": 0.85, "median": 0.95, "max": 1.0},
-                    "mean_cycle_s": 11.2, "unripe_picked": 0, "rtf": {"min": 0.9, "median": 1.0, "max": 1.01}},
+        "harvest": {**harvest, "realism": "ideal"},
+        "harvest@field": {**harvest, "rates": {"success": {"k": 40, "n": 50, "rate": 0.8, "ci95": [0.67, 0.89]}}},
         "lab_hanger": {"lab_hanger": [run(0, 4, 3), run(1, 4, 3), run(2, 4, 4), run(3, 4, 4), run(4, 4, 4)]},
+        "grasp": {"success_rate": 0.995, "trials": 400, "false_closes": 0},
     }
     bench_all.derive(results)
-    rows = {(r[0], r[1]): r[2] for r in bench_all.table_rows(results, {"citrus": "no report (timeout)"})}
-    assert rows[("harvest", "greenhouse success per run (min / median / max)")] == "0.85 / 0.95 / 1"
-    assert rows[("harvest", "whole-graph achieved real-time factor (paced at 1.0; median run)")] == "0.9 / 1 / 1.01"
-    assert rows[("lab_hanger", "Shi's hanger (Table 5): red fruit picked, 5 arrangements")] == "0.9"
-    assert rows[("lab_hanger", "... per arrangement 0-4")] == "0.75, 0.75, 1, 1, 1"
-    assert rows[("citrus", "citrus success, fixed camera + stereo, mehta_tsmc (pooled; the default)")] == \
+    rows = bench_all.table_rows(results, {"citrus": "no report (timeout)"})
+    assert rows[0] == ("benchmark", "figure", "default", "field", "paper", "goal")
+    by = {(r[0], r[1]): r[2:4] for r in rows[1:]}
+    assert by[("harvest", "success over ripe fruit in reach (pooled)")] == (
+        "0.950 [0.863, 0.983] (57/60)", "0.800 [0.670, 0.890] (40/50)")
+    assert by[("harvest", "... 95 % interval over seeds (bootstrap)")] == ("[0.900, 1.000]", "n/a")
+    assert by[("harvest", "... per run (min / median / max)")][0] == "0.85 / 0.95 / 1"
+    assert by[("lab_hanger", "red fruit picked (pooled)")][0].startswith("0.900 [") and \
+        by[("lab_hanger", "red fruit picked (pooled)")][0].endswith("(18/20)")
+    assert by[("lab_hanger", "... per arrangement 0-4")] == ("0.75, 0.75, 1, 1, 1", "-")
+    assert by[("grasp", "pick-box vertices success")][0] == "0.995 [0.982, 0.999] (398/400)"
+    assert by[("citrus", "success over ripe fruit in reach (pooled) (fixed camera + stereo)")][0] == \
         "failed: no report (timeout)"
-    assert not any(bench == "stereo" for bench, _ in rows)  # neither run nor failed: not selected
+    assert not any(r[0] == "stereo" for r in rows)  # neither run nor failed: not selected
+    block = bench_all._block(results, {}, "how", "seeds")
+    assert "**Greenhouse tomato harvest" in block and "| figure | ideal (default) | field | paper | goal |" in block
+    assert block.index("**Greenhouse") < block.index("**Shi's hanger") < block.index("**Grasp")
 
 
 def test_from_results_writes_only_the_block_into_the_given_file(tmp_path, monkeypatch) -> None:  # noqa: ANN001
-    res = tmp_path / "results" / "sim"
-    res.mkdir(parents=True)
-    (res / "sim.json").write_text(json.dumps({"rtf": 1.33}))
+    res = tmp_path / "results"
+    (res / "sim").mkdir(parents=True)
+    (res / "sim" / "sim.json").write_text(json.dumps({"rtf": 1.33}))
+    (res / "harvest_lab").mkdir()
+    (res / "harvest_lab" / "harvest.json").write_text(json.dumps(
+        {"realism": "lab", "rates": {"success": {"k": 9, "n": 10, "rate": 0.9, "ci95": [0.596, 0.982]}}}))
+    (res / "harvest_compare").mkdir()  # a comparison is not a profile
+    (res / "harvest_compare" / "harvest.json").write_text(json.dumps({"compare": {}}))
     monkeypatch.setenv("PICKER_ROOT", str(tmp_path))  # the run root whose results/ is read
     md = tmp_path / "RESULTS.md"
     md.write_text("# Results\n\nkept notes\n")
-    assert bench_all.main(["--from-results", "--only", "sim", "record", "--out", str(tmp_path / "o"),
+    assert bench_all.main(["--from-results", "--only", "sim", "record", "harvest", "--out", str(tmp_path / "o"),
                            "--results-md", str(md)]) == 0
     text = md.read_text()
-    assert "| sim | simulator real-time factor, every camera rendering | 1.33 |" in text
-    assert "| record | recorder lost messages | not run |" in text
+    assert "| simulator real-time factor, every camera rendering | 1.33 | - | - | >= 1.0 |" in text
+    assert "| recorder lost messages | not run | - | - | 0 |" in text
+    assert "| success over ripe fruit in reach (pooled) | - | 0.900 [0.596, 0.982] (9/10) |" in text
+    assert "compare" not in text.split("**Greenhouse")[1].split("**")[0]
     assert text.endswith("kept notes\n")
 
 

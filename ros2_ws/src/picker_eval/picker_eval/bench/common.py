@@ -46,12 +46,13 @@ def machine() -> dict[str, Any]:
 
 
 def run(name: str, body: Callable[[argparse.Namespace], dict[str, Any]], p: argparse.ArgumentParser,
-        argv: Sequence[str] | None = None) -> int:
-    """Parse args, run body(args) -> results dict, write results/NAME/NAME.json, print the JSON line."""
+        argv: Sequence[str] | None = None, out_name: Callable[[argparse.Namespace], str] | None = None) -> int:
+    """Parse args, run body(args) -> results dict, write results/DIR/NAME.json (DIR: out_name(args), default
+    NAME), print the JSON line."""
     args = p.parse_args(argv)
     try:
         if args.out is None:
-            args.out = output_dir("results", name)
+            args.out = output_dir("results", out_name(args) if out_name is not None else name)
     except RunRootError as exc:
         print(f"bench {name}: {exc}", file=sys.stderr)
         return 1

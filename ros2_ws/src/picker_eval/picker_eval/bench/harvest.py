@@ -158,6 +158,25 @@ def _body(args) -> dict[str, Any]:  # noqa: ANN001
     return res
 
 
+def results_dir(args) -> str:  # noqa: ANN001
+    """results/DIR of a run without --out: the `bench.sh all` key of its configuration (harvest, citrus,
+    citrus_fixed, lab_hanger) with _PROFILE for a realism profile, so that `bench.sh all --from-results`
+    tabulates it; harvest_compare or harvest_custom for a comparison or changed settings."""
+    if args.compare:
+        return "harvest_compare"
+    if args.set or args.param or args.aisles is not None or args.aisle_length is not None:
+        return "harvest_custom"
+    if args.lab_hanger_only:
+        key = "lab_hanger"
+    elif args.scenario == "citrus_tree":
+        key = "citrus_fixed" if args.global_source == "fixed" else "citrus"
+    elif args.scenario == "greenhouse_tomato" and not args.lab_hanger:
+        key = "harvest"
+    else:
+        return f"harvest_{args.scenario}"
+    return f"{key}_{args.realism}" if args.realism else key
+
+
 def main(argv: list[str] | None = None) -> int:
     p = parser("harvest", __doc__ or "")
     p.add_argument("--scenario", default="greenhouse_tomato")
@@ -181,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
     p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")
-    return run("harvest", _body, p, argv)
+    return run("harvest", _body, p, argv, out_name=results_dir)
 
 
 if __name__ == "__main__":
