@@ -307,7 +307,7 @@ def test_cancel_stops_the_arm_in_any_phase() -> None:
     assert seq.tick(1.0, inputs(robot, 1.0)).result == out.result  # stays finished
 
 
-def test_grip_failure_and_drop_are_reported() -> None:
+def test_grip_failure_slip_and_drop_are_reported() -> None:
     seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07)
     robot = FakeRobot(GEOM.mid_configuration())
     t, out = 0.0, None
@@ -318,20 +318,22 @@ def test_grip_failure_and_drop_are_reported() -> None:
             break
         t += DT
     assert out is not None and out.result is not None and out.result[0] == GRIP_FAILED
-    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07)
-    robot = FakeRobot(GEOM.mid_configuration())
-    t = 0.0
-    for _ in range(200):
-        out = seq.tick(t, inputs(robot, t, beam=seq.phase == PickPhase.SERVO))
-        robot.apply(out)
-        if seq.phase == PickPhase.GRASP:
-            robot.gripper = G_HOLDING
-        if seq.phase == PickPhase.DETACH and robot.trajectories:
-            robot.gripper = G_FAULT  # the fruit slipped out while pulling
-        if out.result is not None:
-            break
-        t += DT
-    assert out.result is not None and out.result[0] == DROPPED
+    for lost_in, code in ((PickPhase.DETACH, GRIP_FAILED), (PickPhase.STORE, DROPPED)):
+        # Lost while pulling: a slip off a fruit still on its plant; lost on the way to the bin: a drop.
+        seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07)
+        robot = FakeRobot(GEOM.mid_configuration())
+        t = 0.0
+        for _ in range(400):
+            out = seq.tick(t, inputs(robot, t, beam=seq.phase == PickPhase.SERVO))
+            robot.apply(out)
+            if seq.phase == PickPhase.GRASP:
+                robot.gripper = G_HOLDING
+            if seq.phase == lost_in and robot.trajectories:
+                robot.gripper = G_FAULT
+            if out.result is not None:
+                break
+            t += DT
+        assert out.result is not None and out.result[0] == code, (lost_in, out.result)
 
 
 def test_stale_features_do_not_move_the_arm() -> None:

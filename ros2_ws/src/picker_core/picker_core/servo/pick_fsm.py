@@ -9,8 +9,10 @@ entering a move phase), joint velocities (servo phases; zeros while holding), gr
 result once finished. Failure codes are the Pick.action constants:
 - UNREACHABLE: raised as UnreachableError by the constructor (IK of pre-position and contact), before moving.
 - LOST_TARGET: the target left the hand camera for > lost_timeout twice (one re-run of the rotation stage).
-- TIMEOUT: a move or the servo took too long. GRIP_FAILED: no HOLDING after contact (or a gripper FAULT).
-- DROPPED: the gripper lost the fruit during detach/store. CANCELED: `cancel()`.
+- TIMEOUT: a move or the servo took too long. GRIP_FAILED: no HOLDING after contact (or a gripper FAULT),
+  or the grasp lost while pulling the fruit off (DETACH: a stem that holds harder than the fingers makes
+  the fruit slip out, and it stays on the plant).
+- DROPPED: the gripper lost the fruit on its way to the bin (STORE: off the plant). CANCELED: `cancel()`.
 The gripper is armed when the servo starts, so the beam closes it (gripper node) at contact.
 """
 
@@ -299,7 +301,13 @@ class PickSequencer:
                     GRIP_FAILED, f"gripper state {inp.gripper_state} after contact, no HOLDING"
                 )
             return PickOutputs(self.phase)
-        if ph in (PickPhase.DETACH, PickPhase.STORE) and inp.gripper_state not in (G_HOLDING, None):
+        if ph == PickPhase.DETACH and inp.gripper_state not in (G_HOLDING, None):
+            # The stem breaks within the pull's first centimetres and nothing pulls a free fruit out of the
+            # fingers: a grasp lost while pulling is a slip off a fruit still on its plant.
+            return self._finish(
+                GRIP_FAILED, f"grasp slipped while pulling (gripper state {inp.gripper_state} during detach)"
+            )
+        if ph == PickPhase.STORE and inp.gripper_state not in (G_HOLDING, None):
             return self._finish(
                 DROPPED, f"gripper left HOLDING (state {inp.gripper_state}) during {ph.value}"
             )
