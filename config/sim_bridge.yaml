@@ -7,6 +7,7 @@
     seed: 0                     # the scenario's random seed: same seed, same world
     scenario_overrides: ""      # YAML mapping merged into the scenario, e.g. "{params: {aisles: 2}}"
     config_dir: ""              # "" = the installed config (picker_core.resources.config_dir())
+    calibration_dir: ""         # the robot's camera calibration overlay (camera_info, /tf_static mounts); "" = none
     renderer: auto              # auto (EGL if it loads, else TinyRenderer) | egl | tiny
     physics_rate_hz: 240.0      # fixed physics step = 1 / this
     rtf: 1.0                    # real-time factor (sim s per wall s) to pace to; 0 = free-run

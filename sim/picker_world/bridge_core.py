@@ -118,9 +118,11 @@ class SimBridgeCore:
                 renderer=c.renderer,
                 time_step=1.0 / c.physics_rate_hz,
                 overrides=overrides,
+                calibration_dir=c.calibration_dir or None,
             )
         except RobotConfigError as exc:  # WorldConfigError (scenario) derives from it
-            raise ParameterError(f"parameter 'scenario' ({c.scenario}): {exc}") from exc
+            name = "calibration_dir" if getattr(exc, "key", "") == "calibration_dir" else "scenario"
+            raise ParameterError(f"parameter '{name}' ({getattr(c, name)}): {exc}") from exc
         w = self.world
         self.paused = c.start_paused
         chunk = max(1, int(math.ceil(c.physics_rate_hz / c.clock_rate_hz)))

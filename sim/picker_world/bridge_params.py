@@ -37,6 +37,13 @@ class SimBridgeParams:
         default="",
         metadata=param("directory with robot.yaml and scenarios/ ('' = picker_core.resources.config_dir())"),
     )
+    calibration_dir: str = field(
+        default="",
+        metadata=param(
+            "the robot's camera calibration: a directory whose robot.yaml camera_info and the camera mounts on "
+            "/tf_static follow (picker_eval.calibration's overlay); '' = config_dir's robot.yaml"
+        ),
+    )
     renderer: str = field(default="auto", metadata=param("renderer", choices=("auto", "egl", "tiny")))
     physics_rate_hz: float = field(
         default=240.0, metadata=param("fixed physics rate (Hz)", range=(60.0, 2000.0))

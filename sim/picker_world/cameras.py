@@ -76,22 +76,29 @@ def unknown_camera(name: str) -> WorldCommandError:
 def camera_models(cfg: RobotConfig) -> dict[str, PinholeCamera]:
     """The pinhole model of each camera (camera_info is made from it)."""
     st, fc, hc = cfg.stereo, cfg.fixed_camera, cfg.hand_camera
-    cx, cy = (st.width - 1) / 2.0, (st.height - 1) / 2.0
+    cx, cy = _centre(st.cx, st.width), _centre(st.cy, st.height)
     left = PinholeCamera(st.width, st.height, st.fx, st.fy, cx, cy)
     right = PinholeCamera(st.width, st.height, st.fx, st.fy, cx, cy, tx=-st.fx * st.baseline)
-    fixed = PinholeCamera(fc.width, fc.height, fc.fx, fc.fy, (fc.width - 1) / 2.0, (fc.height - 1) / 2.0)
+    fixed = PinholeCamera(fc.width, fc.height, fc.fx, fc.fy, _centre(fc.cx, fc.width), _centre(fc.cy, fc.height))
     hand = PinholeCamera.from_fov(hc.width, hc.height, math.radians(hc.hfov_deg))
     return {"stereo_left": left, "stereo_right": right, "fixed_camera": fixed, "hand_camera": hand}
+
+
+def _centre(c: float, size: int) -> float:
+    """A principal point from robot.yaml: the image centre when not given (NaN)."""
+    return float(c) if math.isfinite(c) else (size - 1) / 2.0
 
 
 def camera_mount(cfg: RobotConfig, name: str) -> tuple[str, NDArray[np.float64]]:
     """(parent frame, parent_T_optical) of a camera; static, for /tf_static."""
     if name in ("stereo_left", "stereo_right"):
         side = 0.5 if name == "stereo_left" else -0.5
-        # Shi: the pair's centre is the camera origin, 0.20 m ahead of the arm base, axes aligned with it;
-        # the right camera sits +B along the left optical x (= -y of the arm base).
-        off = np.asarray(cfg.stereo.offset_from_arm_base_xyz) + np.array([0.0, side * cfg.stereo.baseline, 0.0])
-        return "arm_base_link", make_transform(off, BODY_R_OPTICAL)
+        # Shi: the pair's centre is the camera origin, 0.20 m ahead of the arm base, axes aligned with it
+        # (rpy_from_arm_base: a calibrated rig's rotation about that centre); the right camera sits +B along
+        # the left optical x (= -y of the arm base).
+        rig = rpy_to_matrix(*cfg.stereo.rpy_from_arm_base)
+        off = np.asarray(cfg.stereo.offset_from_arm_base_xyz) + rig @ np.array([0.0, side * cfg.stereo.baseline, 0.0])
+        return "arm_base_link", make_transform(off, rig @ BODY_R_OPTICAL)
     if name == "fixed_camera":
         fc = cfg.fixed_camera
         return "base_link", make_transform(fc.xyz_in_base_link, rpy_to_matrix(*fc.rpy_in_base_link) @ BODY_R_OPTICAL)
@@ -103,8 +110,9 @@ def camera_mount(cfg: RobotConfig, name: str) -> tuple[str, NDArray[np.float64]]
 class Renderer:
     """Rasterises a camera's view with the engine's renderer so that its pixels follow the camera model.
 
-    `models` are the cameras as robot.yaml describes them (camera_info is made from them, with the lens
-    distortion of the realism dials); `true_models` the cameras as built (rig.py), which the pixels follow.
+    `models` are the cameras as robot.yaml describes them, or as the robot's calibration (`belief`) does
+    (camera_info is made from them, with the lens distortion of the realism dials); `true_models` the
+    cameras as built (rig.py), which the pixels follow.
     With the ideal camera dials the image is the renderer's output untouched.
     """
 
@@ -116,10 +124,12 @@ class Renderer:
         dials: CameraDials | None = None,
         seed: int = 0,
         true_models: dict[str, PinholeCamera] | None = None,
+        belief: RobotConfig | None = None,
     ) -> None:
         self.engine, self.lighting = engine, lighting
         dials = dials or CameraDials()
-        self.models = camera_models(cfg)
+        # camera_info's models: the robot's calibration (`belief`, a calibration overlay) or robot.yaml's.
+        self.models = camera_models(belief or cfg)
         if any(dials.distortion):
             self.models = {k: replace(m, d=tuple(dials.distortion)) for k, m in self.models.items()}
         self.true_models = dict(true_models) if true_models is not None else dict(self.models)

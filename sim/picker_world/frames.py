@@ -47,17 +47,20 @@ FRAME_TREE: tuple[tuple[str, str, bool], ...] = (
 class Frames:
     """Transforms of the robot's frames from its body's current state and its camera mounts.
 
-    `mount` is a camera's mount as robot.yaml describes it (what /tf_static says); `true_mounts` the
-    mounts as built (rig.py), which transform() and so the rendered images follow."""
+    `mount` is a camera's mount as robot.yaml describes it, or the robot's calibration (`belief`) does
+    (what /tf_static says); `true_mounts` the mounts as built (rig.py), which transform() and so the
+    rendered images follow."""
 
     def __init__(
-        self, body: RobotBody, cfg: RobotConfig, true_mounts: dict[str, tuple[str, NDArray[np.float64]]] | None = None
+        self, body: RobotBody, cfg: RobotConfig, true_mounts: dict[str, tuple[str, NDArray[np.float64]]] | None = None,
+        belief: RobotConfig | None = None,
     ) -> None:
         self.body, self.cfg = body, cfg
         self.true_mounts = true_mounts
+        self.belief = belief or cfg
 
     def mount(self, camera: str) -> tuple[str, NDArray[np.float64]]:
-        return camera_mount(self.cfg, camera)
+        return camera_mount(self.belief, camera)
 
     def true_mount(self, camera: str) -> tuple[str, NDArray[np.float64]]:
         if self.true_mounts is not None and camera in self.true_mounts:

@@ -19,7 +19,9 @@ Units SI (m, rad, s); frames per docs/ARCHITECTURE.md; `world_T_x` = pose of fra
 
 Construction and time
     World(scenario: str | Scenario, seed=0, *, config_dir=None, renderer="auto" | "egl" | "tiny",
-          time_step=1/240, overrides=None, fruit_physics=None)
+          time_step=1/240, overrides=None, fruit_physics=None, calibration_dir=None)
+      calibration_dir: a calibration overlay's robot.yaml (picker_eval.calibration): camera_info and the
+      camera mounts on /tf_static follow it; the rig as built still follows config_dir's robot.yaml
     .step(n=1) ; .time_s ; .time_step ; .renderer_name ; .close()  (also a context manager)
 Chassis (kinematic, accel-limited, exact odometry)
     .base_pose() -> (x, y, yaw)            .base_twist() -> (vx, wz)
@@ -81,7 +83,7 @@ from picker_world.cameras import (
     camera_models,
 )
 from picker_world.engine import Engine, check_settings
-from picker_world.errors import WorldCommandError
+from picker_world.errors import WorldCommandError, WorldConfigError
 from picker_world.frames import FRAME_TREE, LINK_FRAMES, Frames
 from picker_world.fruit import (
     ATTACHED,
@@ -137,6 +139,15 @@ def physics_of(real: Realism) -> FruitPhysics:
     )
 
 
+def check_calibration(design: RobotConfig, belief: RobotConfig, where: str) -> None:
+    """A calibration overlay may differ from the design in its cameras only (the arm and chassis are the
+    simulated robot's own geometry)."""
+    for section in ("chassis", "lift", "arm", "gripper"):
+        if getattr(design, section) != getattr(belief, section):
+            raise WorldConfigError("calibration_dir", f"{where}/robot.yaml changes robot.{section}: a calibration "
+                                   "overlay may change the cameras only")
+
+
 class World:
     """See the module docstring for the API."""
 
@@ -150,10 +161,16 @@ class World:
         time_step: float = 1.0 / 240.0,
         overrides: dict[str, Any] | None = None,
         fruit_physics: FruitPhysics | None = None,
+        calibration_dir: str | Path | None = None,
     ) -> None:
         check_settings(time_step, renderer)
         self.config_dir = Path(config_dir) if config_dir is not None else default_config_dir()
         self.robot_config: RobotConfig = load_robot_config(self.config_dir)
+        # What the robot believes of its cameras: robot.yaml's design, or its calibration overlay.
+        self.belief: RobotConfig = self.robot_config
+        if calibration_dir is not None and str(calibration_dir):
+            self.belief = load_robot_config(calibration_dir)
+            check_calibration(self.robot_config, self.belief, str(calibration_dir))
         if isinstance(scenario, Scenario):
             self.scenario = scenario
         else:
@@ -183,8 +200,8 @@ class World:
         nominal = camera_models(cfg)
         built = true_models(nominal, real.calibration, seed)
         mounts = true_mounts(nominal_mounts(cfg, CAMERAS), built, real.calibration, seed)
-        self.renderer = Renderer(self.engine, cfg, sc.lighting, real.camera, seed, built)
-        self.frames = Frames(self.body, cfg, mounts)
+        self.renderer = Renderer(self.engine, cfg, sc.lighting, real.camera, seed, built, self.belief)
+        self.frames = Frames(self.body, cfg, mounts, self.belief)
         self._encoder_rng = stream(seed, "actuators:encoders")
         self.placer = ViewPlacer(self.engine, self.fruit_set, self.frames, self.renderer.models, bright)
         for vp in sc.view_placements:

@@ -1,13 +1,16 @@
 """Robot geometry from config/robot.yaml (the single source of geometry), as frozen dataclasses.
 
 Units: metres, radians, seconds. Unknown or missing keys raise RobotConfigError naming the dotted key,
-so a typo in robot.yaml fails loudly instead of silently using a default. Pure (no simulator, no rclpy):
+so a typo in robot.yaml fails loudly instead of silently using a default. The few keys with a default
+are what a camera calibration adds to the design (principal points, the stereo rig's rotation): the
+design leaves them out, a calibration overlay (picker_eval.calibration) writes them. Pure (no simulator, no rclpy):
 the nodes that run on a real robot read their geometry through it too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+import math
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +87,9 @@ class StereoConfig:
     height: int
     fx: float
     fy: float
+    cx: float = math.nan  # principal point (px); NaN = the image centre
+    cy: float = math.nan
+    rpy_from_arm_base: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the rig's rotation about its centre
 
 
 @dataclass(frozen=True)
@@ -94,6 +100,8 @@ class FixedCameraConfig:
     height: int
     fx: float
     fy: float
+    cx: float = math.nan  # principal point (px); NaN = the image centre
+    cy: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -156,6 +164,8 @@ def _section(cls: type, data: Any, prefix: str) -> Any:
     kwargs = {}
     for name, f in names.items():
         if name not in data:
+            if f.default is not MISSING:
+                continue
             raise RobotConfigError(f"{prefix}.{name}", "missing key")
         kwargs[name] = _coerce(f"{prefix}.{name}", data[name], str(f.type))
     return cls(**kwargs)
