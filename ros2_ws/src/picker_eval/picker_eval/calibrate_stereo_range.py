@@ -19,51 +19,80 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 from picker_core.camera import StereoCamera
 from picker_core.resources import ResourceError, config_dir
 from picker_core.segmentation import RIPE, SegmentationParams
 from picker_core.stereo import RangeCorrection, StereoMatchParams, StereoRipenessRanger
+from picker_core.transforms import apply
 
 from picker_eval.bench.common import BenchError
-from picker_eval.bench.perception_scenes import disc_px, inside, make_world
+from picker_eval.bench.perception_scenes import SceneWorld, disc_px, inside, make_world
 
 DISTANCES = np.round(np.arange(0.2, 1.301, 0.1), 3)
 LATERAL_FRACTIONS = (-0.5, 0.0, 0.5)  # of the largest lateral offset that keeps the fruit in both images
 N_RANDOM = 24
+MATCH_M = 0.05  # a ranged fruit farther than this from the placed one is not it
 CV_KEEP_RATIO = 0.95  # the fitted model is kept only if it cuts the cross-validated RMS by >= 5 %
 
 
 def calibrate(seed: int) -> tuple[RangeCorrection, dict[str, float]]:
+    """The model fitted on the depth_sweep world of `seed` (the design's rig: true = nominal)."""
     sw = make_world(seed, randomize_lighting=False)
     try:
         st = StereoCamera(sw.world.camera("stereo_left"), sw.world.camera("stereo_right"))
-        ranger = StereoRipenessRanger(st, SegmentationParams(), StereoMatchParams(), RangeCorrection())
-        rng = np.random.default_rng(seed)
-        centres = []
-        for z in DISTANCES:
-            for frac in LATERAL_FRACTIONS:
-                centres.append(np.array([frac * 0.25 * z, 0.0, z]))
-        for _ in range(N_RANDOM):
-            z = float(rng.uniform(0.2, 1.3))
-            centres.append(np.array([rng.uniform(-0.2, 0.2) * z, rng.uniform(-0.15, 0.15) * z, z]))
-        z_meas, z_err = [], []
-        for i, c in enumerate(centres):
-            ok = inside(st.left, disc_px(st.left, c, 0.035), 2) and inside(
-                st.right, disc_px(st.right, c - [st.baseline_m, 0, 0], 0.035), 2
-            )
-            if not ok:
-                continue
-            sw.reset()
-            fid = sw.place_in("stereo_left", c, (0.07, 0.07, 0.07), RIPE, f"cal{i}", seed=seed + i)
-            truth = sw.truth_in("stereo_left", fid)
-            res = ranger.process(sw.world.render("stereo_left").rgb, sw.world.render("stereo_right").rgb)
-            if not res.fruits:
-                continue
-            f = min(res.fruits, key=lambda f: float(np.linalg.norm(f.position_left_raw - truth)))
-            z_meas.append(float(f.position_left_raw[2]))
-            z_err.append(float(f.position_left_raw[2] - truth[2]))
+        return fit_range_correction(sw, st, seed)
     finally:
         sw.close()
+
+
+def sample_centres(seed: int) -> list[NDArray[np.float64]]:
+    """Target centres in the left optical frame: the distance grid and seeded random placements."""
+    rng = np.random.default_rng(seed)
+    centres = []
+    for z in DISTANCES:
+        for frac in LATERAL_FRACTIONS:
+            centres.append(np.array([frac * 0.25 * z, 0.0, z]))
+    for _ in range(N_RANDOM):
+        z = float(rng.uniform(0.2, 1.3))
+        centres.append(np.array([rng.uniform(-0.2, 0.2) * z, rng.uniform(-0.15, 0.15) * z, z]))
+    return centres
+
+
+def fit_range_correction(sw: SceneWorld, st: StereoCamera, seed: int,
+                         world_T_left: NDArray[np.float64] | None = None) -> tuple[RangeCorrection, dict[str, float]]:
+    """Fit eq. 11 on `sw` with the pair `st` (camera_info's models: images rectified with their lens
+    distortion, as the node does): tomatoes at known centres in the left frame `world_T_left` (default: the
+    world's stereo_left optical frame), the error of the measured depth against that centre's."""
+    ranger = StereoRipenessRanger(st, SegmentationParams(), StereoMatchParams(), RangeCorrection())
+    z_meas, z_err = [], []
+    for i, c in enumerate(sample_centres(seed)):
+        ok = inside(st.left, disc_px(st.left, c, 0.035), 2) and inside(
+            st.right, disc_px(st.right, c - [st.baseline_m, 0, 0], 0.035), 2
+        )
+        if not ok:
+            continue
+        sw.reset()
+        if world_T_left is None:
+            fid = sw.place_in("stereo_left", c, (0.07, 0.07, 0.07), RIPE, f"cal{i}", seed=seed + i)
+            truth = sw.truth_in("stereo_left", fid)
+        else:
+            sw.world.place_fruit(apply(world_T_left, c), (0.07, 0.07, 0.07), RIPE, fruit_id=f"cal{i}", seed=seed + i)
+            truth = c
+        left = st.left.rectify(sw.world.render("stereo_left").rgb)
+        right = st.right.rectify(sw.world.render("stereo_right").rgb)
+        res = ranger.process(left, right)
+        if not res.fruits:
+            continue
+        f = min(res.fruits, key=lambda f: float(np.linalg.norm(f.position_left_raw - truth)))
+        if float(np.linalg.norm(f.position_left_raw - truth)) > MATCH_M:
+            continue  # ranged something else (a fragment, the floor)
+        z_meas.append(float(f.position_left_raw[2]))
+        z_err.append(float(f.position_left_raw[2] - truth[2]))
+    return _fit(z_meas, z_err)
+
+
+def _fit(z_meas: list[float], z_err: list[float]) -> tuple[RangeCorrection, dict[str, float]]:
     if len(z_meas) < 10:
         raise BenchError(f"only {len(z_meas)} fruit ranged during calibration")
     zm, ze = np.asarray(z_meas), np.asarray(z_err)
@@ -94,6 +123,20 @@ def calibrate(seed: int) -> tuple[RangeCorrection, dict[str, float]]:
     return model, stats
 
 
+def model_text(model: RangeCorrection, stats: dict[str, float], seed: int, written_by: str) -> str:
+    """The YAML of a range-correction file (the `model` mapping the node reads, the fit's figures)."""
+    header = (
+        "# Shi eq. 11 range-correction model for stereo_ripeness: error_m = a * z_m ** b\n"
+        "# (z = measured depth along the left optical axis, m), subtracted from z. Written by\n"
+        f"# {written_by}.\n"
+    )
+    body = {
+        "model": {"a": float(model.a), "b": float(model.b)},
+        "fit": {"seed": seed, **{k: float(f"{v:.6g}") for k, v in stats.items()}},
+    }
+    return header + yaml.safe_dump(body, sort_keys=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m picker_eval.calibrate_stereo_range", description=__doc__)
     p.add_argument("--seed", type=int, default=12345)
@@ -106,16 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     except (BenchError, ResourceError) as exc:
         print(f"calibrate_stereo_range: {exc}", file=sys.stderr)
         return 1
-    header = (
-        "# Shi eq. 11 range-correction model for stereo_ripeness: error_m = a * z_m ** b\n"
-        "# (z = measured depth along the left optical axis, m), subtracted from z. Written by\n"
-        f"# `python -m picker_eval.calibrate_stereo_range --seed {args.seed}` from the depth_sweep scenario.\n"
-    )
-    body = {
-        "model": {"a": float(model.a), "b": float(model.b)},
-        "fit": {"seed": args.seed, **{k: float(f"{v:.6g}") for k, v in stats.items()}},
-    }
-    out.write_text(header + yaml.safe_dump(body, sort_keys=False))
+    out.write_text(model_text(model, stats, args.seed,
+                              f"`python -m picker_eval.calibrate_stereo_range --seed {args.seed}` from the "
+                              "depth_sweep scenario"))
     print(
         f"a={model.a:.6g} b={model.b:.3f} (candidate a={stats['candidate_a']:.6g} "
         f"b={stats['candidate_b']:.3f}, kept={bool(stats['kept'])}) samples={int(stats['samples'])} "
