@@ -108,8 +108,23 @@ for kv in sys.argv[2:]:
 print(yaml.safe_dump(o, default_flow_style=True, width=10000).strip())' "$OVR" "${RSET[@]}") || die "bad --set realism value"
 fi
 read -r -a MAP_ARGS <<< "$MAP"
+# The rig calibration, when the realism dials ask for it (calibration.procedure: targets): every node but
+# the simulator loads the overlay it writes (PICKER_CONFIG_DIR); sim_bridge builds the rig as built from the
+# design's robot.yaml and publishes camera_info and the camera mounts from the overlay (calibration_dir).
+CAL_ARGS=()
+NOMINAL_CONFIG=$(python -c 'from picker_core.resources import config_dir; print(config_dir())') || exit 2
+CAL="$ROOT/$LOGDIR/calibration"
+rm -rf "$CAL"
+python -m picker_eval.calibrate_rig --if-asked --scenario "$SCENARIO" --seed "$SEED" --realism "$REALISM" \
+    --overrides "$OVR" --out "$CAL" > "$LOGDIR/calibration.log" 2>&1 \
+  || { echo "harvest.sh: rig calibration failed: $(tail -n 1 "$LOGDIR/calibration.log")" >&2; exit 1; }
+if [ -f "$CAL/calibration.json" ]; then
+  export PICKER_CONFIG_DIR="$CAL"
+  CAL_ARGS=(-p "config_dir:=$NOMINAL_CONFIG" -p "calibration_dir:=$CAL")
+  echo "harvest.sh: rig calibrated on targets ($(grep -o 'seed.*' "$LOGDIR/calibration.log" | tail -n 1)); overlay $CAL"
+fi
 SIM_ARGS=(-p "scenario:=$SCENARIO" -p "seed:=$SEED" -p "rtf:=$RTF" -p "global_cameras_on_demand:=true"
-          -p "realism:=$REALISM")
+          -p "realism:=$REALISM" "${CAL_ARGS[@]+"${CAL_ARGS[@]}"}")
 [ -n "$OVR" ] && SIM_ARGS+=(-p "scenario_overrides:='$OVR'")
 echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLLER, global $GLOBAL, realism $REALISM, rtf $RTF, domain $ROS_DOMAIN_ID)"
 run_node sim_bridge "${SIM_ARGS[@]}"

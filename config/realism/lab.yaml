@@ -9,15 +9,16 @@ camera:
   exposure_time_s: 0.004
   distortion: [-0.08, 0.02, 0.0, 0.0, 0.0]   # plumb_bob k1 k2 p1 p2 k3, in camera_info
   shadows: true
-calibration:                  # residuals of a calibrated rig (1 sd)
+calibration:                  # the rig as built (1 sd): a factory-calibrated pair, mounts as assembled
   focal_sd_rel: 0.002
   principal_sd_px: 1.0
   baseline_sd_m: 0.0002
   stereo_rotation_sd_rad: 0.0005
-  mount_translation_sd_m: 0.002
-  mount_rotation_sd_rad: 0.002
-  hand_eye_translation_sd_m: 0.002
-  hand_eye_rotation_sd_rad: 0.005
+  mount_translation_sd_m: 0.005
+  mount_rotation_sd_rad: 0.005
+  hand_eye_translation_sd_m: 0.004
+  hand_eye_rotation_sd_rad: 0.01
+  procedure: targets          # calibrated on targets before every run (picker_eval.calibrate_rig)
 actuators:
   tracking_time_constant_s: 0.03
   backlash_rad: 0.002
