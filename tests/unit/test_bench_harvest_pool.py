@@ -118,3 +118,20 @@ def test_compare_spec_and_arm_arguments() -> None:
     assert arm.realism == "field" and args.realism == "lab"
     arm = _arm_args(args, "chassis_planner:pick_order", "optimised")
     assert arm.param == ["gripper:x=1", "chassis_planner:pick_order=optimised"] and args.param == ["gripper:x=1"]
+
+
+def test_rescore_refuses_a_file_without_runs_and_a_missing_bag(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    import json
+
+    from picker_eval.bench.harvest import rescore
+
+    monkeypatch.setenv("PICKER_ROOT", str(tmp_path))
+    with pytest.raises(BenchError, match="no runs to re-score"):
+        rescore({"scenario": "greenhouse_tomato"})
+    with pytest.raises(BenchError, match="no bag"):
+        rescore({"per_seed": [{"run": "gone", "seed": 1}]})
+    f = tmp_path / "results" / "harvest_lab" / "harvest.json"
+    f.parent.mkdir(parents=True)
+    f.write_text(json.dumps({"per_seed": [{"run": "gone", "seed": 1}]}))
+    assert main(["--rescore", str(f)]) == 1  # one line, exit 1, the file left as it was
+    assert json.loads(f.read_text()) == {"per_seed": [{"run": "gone", "seed": 1}]}

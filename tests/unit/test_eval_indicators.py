@@ -100,6 +100,15 @@ def test_analyse_reports_the_headline_keys(reach: ReachModel) -> None:
     assert len(h["success_ci95"]) == 2
 
 
+def test_one_track_localises_one_fruit(reach: ReachModel) -> None:
+    """Two touching fruit seen as one track: only the nearer one counts as localised."""
+    d = synthetic()
+    d.truth_first["d2"] = FruitTruth("d2", np.array([2.5, 0.40, 1.06]), 2, 1, 0.07)  # 4 cm above trk_d's fruit
+    d.truth_last["d2"] = d.truth_first["d2"]
+    out = fruit_outcomes(d, fruit_timelines(d), reach)
+    assert out["d"].localised and not out["d2"].localised
+
+
 def test_a_picked_fruit_is_in_reach_even_where_the_kinematics_say_no(reach: ReachModel) -> None:
     d = synthetic()
     d.truth_last["f"] = FruitTruth("f", d.truth_first["f"].position, 2, 4, 0.07)  # f ended in the bin

@@ -3,9 +3,10 @@
 Per truth fruit (`fruit_outcomes`), from the bag:
 - in_reach: the robot's kinematics can pick it from a stop its planner could choose (analysis.reach), or
   it was picked (in reach by definition);
-- localised: the planner's fruit map ended with a track of it (a planner/tracks entry within MISS_GATE_M,
-  MISS_GATE_FIXED_M for a fixed-camera-only track; without planner/tracks: an estimate within MISS_GATE_M
-  in the truth frame), or an attempt grasped it;
+- localised: the planner's fruit map ended with a track of its own: a planner/tracks entry whose nearest
+  fruit it is, within MISS_GATE_M (MISS_GATE_FIXED_M for a fixed-camera-only track); one track localises
+  one fruit, so two touching fruit seen as one are one localised fruit. Without planner/tracks: an
+  estimate nearest to it within MISS_GATE_M in the truth frame. A fruit an attempt grasped is localised;
 - attempted: a Pick goal went to it: an attempt (arm/servo_state fruit id) grasped it first, or the
   attempt's track lies within the gate of it (nearest fruit);
 - detached: the simulator reported `fruit_detached` or it ended off its plant (detached, in_bin, dropped);

@@ -10,6 +10,8 @@ sim seconds over fruit picked), with every run's figures under `per_seed`: a fru
 `--compare KEY=A,B` harvests the same seeds under two values of one setting (KEY: controller, global,
 realism, or a node parameter NODE:NAME) and reports the second minus the first with Newcombe's paired
 interval over the fruit (the same seed gives the same world and fruit ids); runs alternate A, B per seed.
+`--rescore FILE` harvests nothing: it re-evaluates the bags of an earlier batch (FILE, its JSON) with the
+analysis as it is now and pools them again (harvests are the scarce resource; the analysis may change).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 from typing import Any
 
 from picker_core.servo.laws import CONTROLLERS
@@ -119,7 +122,45 @@ def _batch(args, extra: list[str], tag: str = "") -> dict[str, Any]:  # noqa: AN
     return res
 
 
+def _rescore_run(r: dict[str, Any]) -> dict[str, Any]:
+    from picker_eval.evaluate import evaluate  # noqa: PLC0415 - matplotlib only when re-scoring
+
+    bag = output_dir("bags", str(r["run"]))
+    if not bag.is_dir():
+        raise BenchError(f"run {r['run']}: no bag {bag} to re-score")
+    m = json.loads((evaluate(bag, quiet=True) / "metrics.json").read_text())
+    return {**r, **run_summary(m)}
+
+
+def rescore(doc: dict[str, Any]) -> dict[str, Any]:
+    """An earlier batch's JSON with every run re-evaluated from its bag and the pooled figures redone."""
+    out = {k: v for k, v in doc.items() if k not in ("wall_s", "machine")}
+    per = doc.get("per_seed")
+    if isinstance(per, dict) and "compare" in doc:
+        values = doc["compare"]["values"]
+        runs = [[_rescore_run(r) for r in per[v]] for v in values]
+        out["compare"] = {"key": doc["compare"]["key"], "values": values, **compare(runs[0], runs[1])}
+        out["per_seed"] = {values[0]: runs[0], values[1]: runs[1]}
+    elif isinstance(per, list) and per:
+        runs = [_rescore_run(r) for r in per]
+        out.update(pooled(runs))
+        out["per_seed"] = runs
+    elif doc.get("run"):
+        out.update(pooled([_rescore_run(doc)]))
+    else:
+        raise BenchError("the results file holds no runs to re-score")
+    if isinstance(doc.get("lab_hanger"), list):
+        out["lab_hanger"] = [_rescore_run(r) for r in doc["lab_hanger"]]
+    out["rescored"] = True
+    return out
+
+
 def _body(args) -> dict[str, Any]:  # noqa: ANN001
+    if args.rescore is not None:
+        try:
+            return rescore(json.loads(args.rescore.read_text()))
+        except (OSError, ValueError) as exc:
+            raise BenchError(f"--rescore {args.rescore}: {exc}") from None
     if not 1 <= args.seeds <= 100:
         raise BenchError(f"--seeds must be in [1, 100], got {args.seeds}")
     cmp = parse_compare(args.compare) if args.compare else None
@@ -162,6 +203,8 @@ def results_dir(args) -> str:  # noqa: ANN001
     """results/DIR of a run without --out: the `bench.sh all` key of its configuration (harvest, citrus,
     citrus_fixed, lab_hanger) with _PROFILE for a realism profile, so that `bench.sh all --from-results`
     tabulates it; harvest_compare or harvest_custom for a comparison or changed settings."""
+    if args.rescore is not None:
+        return Path(args.rescore).resolve().parent.name
     if args.compare:
         return "harvest_compare"
     if args.set or args.param or args.aisles is not None or args.aisle_length is not None:
@@ -197,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--compare", default=None, metavar="KEY=A,B",
                    help="harvest the seeds under two values of KEY (controller, global, realism or NODE:NAME) "
                         "and report the paired difference second - first")
+    p.add_argument("--rescore", type=Path, default=None, metavar="RESULTS_JSON",
+                   help="harvest nothing: re-evaluate the bags of an earlier batch and pool them again")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall seconds per harvest")
     p.add_argument("--lab-hanger", action="store_true", help="also Shi's Table 5 rig, 5 arrangements")
     p.add_argument("--lab-hanger-only", action="store_true", help="only Shi's Table 5 rig, 5 arrangements")
