@@ -87,9 +87,21 @@ def print_summary(metrics_path: Path, run_summary: Path | None = None) -> int:
         v = h.get(k)
         return "n/a" if v is None else fmt.format(v)
 
+    ind = m.get("indicators") or {}
+
+    def kn(group: str, key: str) -> str:
+        r = (ind.get(group) or {}).get(key) or {}
+        return f"{r['k']}/{r['n']}" if r.get("n") else "n/a"
+
+    ci = h.get("success_ci95")
     print("harvest summary:")
-    print(f"  success rate      {g('success_rate', '{:.3f}')}  ({g('picked')} picked of "
-          f"{g('fruits_ripe_reachable')} ripe reachable)")
+    print(f"  success rate      {g('success_rate', '{:.3f}')}"
+          + (f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else "")
+          + f"  ({g('picked_ripe_reachable')} of {g('fruits_ripe_reachable')} ripe fruit in reach; "
+          f"{kn('all_ripe', 'harvest')} of all ripe, {kn('attempted', 'harvest')} of those attempted)")
+    print(f"  Bac indicators    localisation {kn('in_reach', 'localisation')}, detachment "
+          f"{kn('in_reach', 'detachment')}, damage {kn('in_reach', 'damage')} (ripe in reach); "
+          f"{g('fruit_per_hour', '{:.0f}')} fruit per hour")
     print(f"  mean cycle        {g('mean_cycle_s', '{:.2f}')} s per picked fruit (sim time, incl. driving)")
     print(f"  unripe picked     {g('unripe_picked')}")
     print(f"  failures          {json.dumps(h.get('failed_by_reason', {}))}")
