@@ -78,7 +78,8 @@ def find(rgb: NDArray[np.uint8], expected_uv: NDArray[np.float64], radius_px: fl
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
     win = rgb[y0:y1, x0:x1].astype(np.float32)
-    mask = ((win[..., 0] >= MIN_RED) & (win[..., 0] >= RED_RATIO * np.maximum(win[..., 1], win[..., 2]))).astype(np.uint8)
+    r = win[..., 0]
+    mask = ((r >= MIN_RED) & (r >= RED_RATIO * np.maximum(win[..., 1], win[..., 2]))).astype(np.uint8)
     if not mask.any():
         return None
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
