@@ -1,4 +1,4 @@
-"""Issue 9: replaying the recorded stereo images into a fresh stereo_ripeness node reproduces the detections
+"""Replaying the recorded stereo images into a fresh stereo_ripeness node reproduces the detections
 it published live, exactly (same stamps in, same fruit out). Bag: bags/samples/stereo_small, made by
 scripts/make_stereo_sample_bag.sh (sim_bridge + stereo_ripeness + recorder).
 
