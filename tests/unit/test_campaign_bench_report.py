@@ -63,8 +63,8 @@ def test_the_bench_all_table_comes_from_the_campaign_records(tmp_path: Path) -> 
         out = write_bench_all(spec, recs, store, tmp_path, results_md=md)
     text = md.read_text()
     assert "kept above" in text and "kept below" in text and "old table" not in text
-    assert "| harvest | greenhouse harvest success (pooled over the seeds) | 0.8 |" in text
-    assert "| depth |" in text and "failed: exit 1: depth broke" in text
+    assert "| success over ripe fruit in reach (pooled) | 0.800 [0.584, 0.919] (16/20) |" in text
+    assert "| fixed-camera depth max rel. error >= 450 mm | failed: exit 1: depth broke |" in text
     assert "campaign `bench_all`" in text and out["errors"]["record"] == "not run"
     saved = json.loads((tmp_path / "results" / "harvest" / "harvest.json").read_text())
     assert saved["success_rate"] == 16 / 20 and len(saved["per_seed"]) == 2
