@@ -112,11 +112,13 @@ class Polyline:
 @dataclass(frozen=True)
 class Leg:
     """One drive of the cruise path. Aisle legs carry the aisle index; transfer legs (turn-arounds,
-    the drive to the first aisle) have aisle = None and no stops."""
+    the drive to the first aisle) have aisle = None and no stops. `band`: the signed lateral offsets (m,
+    left +) of the fruit picked from this aisle (None: every fruit in reach; a fleet splits shared rows)."""
 
     line: Polyline
     aisle: int | None
     name: str
+    band: tuple[float, float] | None = None
 
 
 def aisles_from_layout(centres_y: Sequence[float], x_start: float, x_end: float) -> list[Polyline]:

@@ -10,8 +10,11 @@ parts each do one job: `survey` (views, and which survey and pose each fruit arr
 Inputs (times `t_s` in seconds of one clock, e.g. ROS time): `on_odom` (base_link pose in map; the odom
 frame is taken as the map frame), `on_lift` (lift joint, m), `on_fruits` (one FruitArray, positions in
 base_link or map), `on_pick_result`, `on_arm_phase` (arm/servo_state phase), `start`, `stop`. Output:
-`step(t_s) -> Command` at the control rate. Perception estimates are the only fruit input; no simulator
-truth enters here. Tests: tests/unit/test_planning_harvest.py (closed loop with a kinematic stand-in).
+`step(t_s) -> Command` at the control rate. Open-ended (`open_ended`, a fleet robot): the legs come during
+the run (`add_work`: an approach and an aisle handed out by a coordinator); past the last leg the manager
+WAITs for more instead of finishing, until `finish`; `abandon` drops work taken away from it.
+Perception estimates are the only fruit input; no simulator truth enters here. Tests:
+tests/unit/test_planning_harvest.py (closed loop with a kinematic stand-in), test_planning_fleet.py.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ class Phase(Enum):
     SURVEY = "survey"
     PICK = "pick"
     STOPPED = "stopped"
+    WAIT = "wait"  # open-ended: every leg driven, waiting for more work
     DONE = "done"
 
 
@@ -70,9 +74,11 @@ class HarvestManager:
     def __init__(self, legs: Sequence[Leg], config: HarvestConfig | None = None,
                  fusion: FusionConfig | None = None, drive: DriveConfig | None = None,
                  joint_map: JointMap | None = None, reach_check: ReachCheck | None = None,
-                 arm_pre_pose: ArmPrePose | None = None) -> None:
-        """`reach_check` is used only with config.reach_check; `joint_map` is needed by pick_order optimised."""
-        if not any(leg.aisle is not None for leg in legs):
+                 arm_pre_pose: ArmPrePose | None = None, open_ended: bool = False) -> None:
+        """`reach_check` is used only with config.reach_check; `joint_map` is needed by pick_order optimised;
+        `open_ended`: legs may start empty and come later (add_work)."""
+        self.open_ended = open_ended
+        if not open_ended and not any(leg.aisle is not None for leg in legs):
             raise PlanningConfigError("the cruise path has no aisle leg")
         self.config = c = config if config is not None else HarvestConfig()
         if c.pick_order == "optimised" and joint_map is None:
@@ -111,6 +117,11 @@ class HarvestManager:
         if self._leg == -1:
             return self._start_leg
         return self.legs[self._leg] if 0 <= self._leg < len(self.legs) else None
+
+    @property
+    def current_leg_index(self) -> int:
+        """Index of the current leg in `legs` (-1: the drive to the first one)."""
+        return self._leg
 
     @property
     def aisle_s(self) -> float | None:
@@ -211,6 +222,47 @@ class HarvestManager:
         self.tally.message = "stopped by request"
         return True, "harvest stopped"
 
+    def add_work(self, t_s: float, legs: Sequence[Leg]) -> int:
+        """Open-ended: append `legs` (handed-out work); a manager that WAITs drives on at once. Returns the
+        index of the first new leg."""
+        if not self.open_ended:
+            raise PlanningError("add_work needs an open-ended manager")
+        if not legs:
+            raise PlanningError("add_work needs at least one leg")
+        first = len(self.legs)
+        self.legs.extend(legs)
+        self.stop_planner.legs.extend(legs)
+        if self.phase == Phase.WAIT:
+            self._enter_leg(t_s, self._leg + 1)
+        return first
+
+    def abandon(self, t_s: float, first: int, why: str) -> None:
+        """Open-ended: drop the legs from index `first` on (work taken away); a robot working on one of them
+        stops there (its outstanding goal cancelled) and WAITs."""
+        if not self.open_ended:
+            raise PlanningError("abandon needs an open-ended manager")
+        if first >= len(self.legs):
+            return
+        on_dropped = self._leg >= first
+        del self.legs[first:]
+        del self.stop_planner.legs[first:]
+        if on_dropped and self.phase not in (Phase.DONE,):
+            self.picks.interrupt()
+            self._picks_on_arrival = []
+            self.survey.abort()
+            self._leg = first - 1
+            if self.phase == Phase.STOPPED:
+                self._target_s = None
+            else:
+                self._wait(t_s)
+        self.tally.message = why
+
+    def finish(self, t_s: float, why: str) -> None:
+        """Open-ended: no more work will come: a WAITing (or stopped) manager is DONE."""
+        if self.phase in (Phase.WAIT, Phase.IDLE, Phase.STOPPED):
+            self._finish(t_s)
+            self.tally.message = why
+
     def on_odom(self, t_s: float, pose: Pose2D, stamp_s: float | None = None) -> None:
         """`t_s` when received (the odom watchdog), `stamp_s` when measured (None: as received)."""
         if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
@@ -271,7 +323,7 @@ class HarvestManager:
         if self._needs_begin and self._odom_ok:
             self._needs_begin = False
             self._begin(t_s)
-        if self.phase in (Phase.IDLE, Phase.DONE, Phase.STOPPED):
+        if self.phase in (Phase.IDLE, Phase.DONE, Phase.STOPPED, Phase.WAIT):
             return Command(self.phase, cancel_pick=cancel)
         if not self._odom_ok:
             # odom silent: stand still, keep the plan, resume when it returns.
@@ -316,6 +368,9 @@ class HarvestManager:
         if self._target_s is not None and self.current_leg is not None:
             self._start_drive(t_s, self._target_s, self._picks_on_arrival)  # resume
             return
+        if self.open_ended:  # the approach legs of handed-out work lead from wherever the robot stands
+            self._enter_leg(t_s, max(self._leg + 1, 0))
+            return
         first = self.legs[0].line
         pr = first.project(self._pose.x, self._pose.y)
         on_line = (abs(pr.lateral) <= ON_LINE_M and 0.0 <= pr.s <= first.length
@@ -330,13 +385,22 @@ class HarvestManager:
 
     def _enter_leg(self, t_s: float, index: int) -> None:
         if index >= len(self.legs):
-            self._finish(t_s)
+            if self.open_ended:
+                self._wait(t_s)
+            else:
+                self._finish(t_s)
             return
         self._leg = index
         leg = self.legs[index]
         self.survey.last_s = None
         # Drive to the leg's start first (aligns the heading), then the leg itself.
         self._start_drive(t_s, 0.0 if leg.aisle is not None else leg.line.length, [])
+
+    def _wait(self, t_s: float) -> None:
+        self.phase = Phase.WAIT
+        self._target_s = None
+        self.drive.halt(t_s)
+        self.tally.message = "every leg driven: waiting for work"
 
     def _finish(self, t_s: float) -> None:
         for tr in self.fruit_map.tracks():

@@ -124,8 +124,9 @@ class StopPlanner:
         return Decision(Action.SURVEY)
 
     def candidates(self, leg: Leg, s_robot: float) -> list[Candidate]:
-        """Pickable tracks in the current aisle's pick band, ahead of the pick box's rear edge, in the arm
-        base frame at the robot's current s (x along the aisle, y left, z above the arm base at lift 0)."""
+        """Pickable tracks in the current aisle's pick band (and its work band, when a fleet split the rows),
+        ahead of the pick box's rear edge, in the arm base frame at the robot's current s (x along the aisle,
+        y left, z above the arm base at lift 0)."""
         c = self.config
         ax, ay, az = c.arm_base_in_base_link
         out: list[Candidate] = []
@@ -133,6 +134,8 @@ class StopPlanner:
             if not self.fruit_map.pickable(tr):
                 continue
             pr = leg.line.project(float(tr.position[0]), float(tr.position[1]))
+            if leg.band is not None and not leg.band[0] <= pr.lateral <= leg.band[1]:
+                continue  # another aisle's side of the row
             x, y, z = pr.s - s_robot - ax, pr.lateral - ay, float(tr.position[2]) - az
             if self.outside_pick_band(y, z):
                 continue
@@ -156,8 +159,10 @@ class StopPlanner:
         ax, ay, az = self.config.arm_base_in_base_link
         aisles = [leg for leg in self.legs if leg.aisle is not None]
         if aisles:
-            pr = min((leg.line.project(float(tr.position[0]), float(tr.position[1])) for leg in aisles),
-                     key=lambda p: abs(p.lateral))
+            leg, pr = min(((leg, leg.line.project(float(tr.position[0]), float(tr.position[1]))) for leg in aisles),
+                          key=lambda lp: abs(lp[1].lateral))
+            if leg.band is not None and not leg.band[0] <= pr.lateral <= leg.band[1]:
+                return "another aisle's side of the row (outside the work band)"
             why = self.outside_pick_band(pr.lateral - ay, float(tr.position[2]) - az)
             if why:
                 return why
