@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Offline report of a recorded run (no ROS graph): BAG/report/{metrics.json, *.png, report.html}.
-# Usage: scripts/evaluate.sh BAG [--quiet]
+# Usage: scripts/evaluate.sh BAG [--quiet] [--namespace ROBOT]   (ROBOT: a fleet robot's bag, e.g. robot1)
 #   Exit 0 with the report's path; exit 2 with one line for a missing, interrupted, truncated or corrupt
 #   bag (an existing report is left untouched).
 set -eo pipefail

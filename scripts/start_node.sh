@@ -2,6 +2,7 @@
 # Start one node of the graph as its own process with its parameter file.
 # Usage: scripts/start_node.sh [--fg] [--run RUN] NODE [extra ros args...]
 #   NODE: sim_bridge | stereo_ripeness | fixed_depth | arm_servo | gripper | chassis_planner | recorder | player
+#         | fleet_coordinator
 #   Background (default): log in log/RUN/NODE.log, pid in log/RUN/NODE.pid; prints the pid.
 #   --fg: run in the foreground (Ctrl-C stops it).  RUN defaults to $PICKER_RUN or "manual".
 #   Parameters: config/NODE.yaml if present, then extra args, e.g.  -p controller:=mehta_tsmc
@@ -26,7 +27,8 @@ case "$NODE" in
   arm_servo|gripper) PKG=picker_control ;;
   chassis_planner) PKG=picker_planning ;;
   recorder|player) PKG=picker_bag ;;
-  *) die "unknown node '$NODE' (sim_bridge, stereo_ripeness, fixed_depth, arm_servo, gripper, chassis_planner, recorder, player)" ;;
+  fleet_coordinator) PKG=picker_fleet ;;
+  *) die "unknown node '$NODE' (sim_bridge, stereo_ripeness, fixed_depth, arm_servo, gripper, chassis_planner, recorder, player, fleet_coordinator)" ;;
 esac
 [ -f "$ROOT/ros2_ws/install/.picker_build" ] || PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null

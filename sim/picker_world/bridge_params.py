@@ -99,6 +99,24 @@ class SimBridgeParams:
     )
     publish_map_odom: bool = field(default=True, metadata=param("publish map -> odom (identity) on /tf"))
     start_paused: bool = field(default=False, metadata=param("start with the physics paused"))
+    frame_prefix: str = field(
+        default="",
+        metadata=param(
+            "prefix of every frame the simulator names except `map`, e.g. 'robot1/' (a fleet: one map, each "
+            "robot's odom, base_link, links and camera frames its own)"
+        ),
+    )
+    world_sync_topic: str = field(
+        default="",
+        metadata=param(
+            "topic on which the simulators of one fleet share the fruit that leave a plant (picker_interfaces/"
+            "Event), so each holds the one world: a fruit another robot took is gone here too ('' = a world "
+            "of its own). Simulation only: real robots share the world itself"
+        ),
+    )
+    world_sync_name: str = field(
+        default="", metadata=param("this simulator's name in world_sync messages ('' = the node's namespace)")
+    )
 
 
 def parse_overrides(text: str) -> dict[str, Any] | None:

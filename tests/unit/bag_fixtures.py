@@ -1,7 +1,9 @@
 """Bags built without a ROS graph for the bag tests: a synthetic harvest run with known answers.
 
 `synthetic_run(path)` writes a bag with the project's topics (truth, estimates with known offsets, events,
-servo_state, gripper/state, odom, /tf, planner status) and returns the facts the analysis must recover.
+servo_state, gripper/state, odom, /tf, planner status) and returns the facts the analysis must recover;
+`namespace="robot1"` writes it as a fleet robot records it (/robot1/... topics, its tf and clock remapped
+into the namespace, its frames robot1/..., map shared).
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ class SyntheticFacts:
 
 
 class _Builder:
-    def __init__(self, reg: TypeRegistry) -> None:
+    def __init__(self, reg: TypeRegistry, namespace: str = "") -> None:
+        self.ns = namespace
         self.reg = reg
         self.ts = reg.store
         self.msgs: list[tuple[str, int, bytes]] = []
@@ -46,10 +49,14 @@ class _Builder:
         ns = int(round(t_s * 1e9))
         return self.t("builtin_interfaces/msg/Time")(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
+    def frame(self, name: str) -> str:
+        return f"{self.ns}/{name}" if self.ns and name not in ("", "map") else name
+
     def header(self, t_s: float, frame: str) -> Any:
-        return self.t("std_msgs/msg/Header")(stamp=self.stamp(t_s), frame_id=frame)
+        return self.t("std_msgs/msg/Header")(stamp=self.stamp(t_s), frame_id=self.frame(frame))
 
     def add(self, topic: str, msgtype: str, t_s: float, msg: Any) -> None:
+        topic = f"/{self.ns}{topic}" if self.ns else topic
         self.types[topic] = msgtype
         self.msgs.append((topic, T0_NS + int(round(t_s * 1e9)), bytes(self.ts.serialize_cdr(msg, msgtype))))
 
@@ -81,9 +88,9 @@ FRUITS = [
 PICKS = [("t0", 2.0, "in_bin"), ("t1", 6.0, "in_bin"), ("t2", 10.0, "dropped"), ("t3", 14.0, "released")]
 
 
-def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> SyntheticFacts:
+def synthetic_run(path: Path, registry: TypeRegistry | None = None, namespace: str = "") -> SyntheticFacts:
     reg = registry or TypeRegistry()
-    b = _Builder(reg)
+    b = _Builder(reg, namespace)
     state = {fid: 1 for fid, _, _ in FRUITS}
     duration = 20.0
     # Chassis: 0.1 m/s along +x on y = 0 from t = 0; odom and /tf at 10 Hz, map->odom identity.
@@ -97,7 +104,7 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
         )
         odom = b.t("nav_msgs/msg/Odometry")(
             header=b.header(t, "odom"),
-            child_frame_id="base_link",
+            child_frame_id=b.frame("base_link"),
             pose=b.t("geometry_msgs/msg/PoseWithCovariance")(pose=pose, covariance=np.zeros(36)),
             twist=b.t("geometry_msgs/msg/TwistWithCovariance")(
                 twist=b.t("geometry_msgs/msg/Twist")(
@@ -119,8 +126,8 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
         ts_ = b.t("geometry_msgs/msg/TransformStamped")
         tfm = b.t("tf2_msgs/msg/TFMessage")(
             transforms=[
-                ts_(header=b.header(t, "odom"), child_frame_id="base_link", transform=tr),
-                ts_(header=b.header(t, "map"), child_frame_id="odom", transform=ident),
+                ts_(header=b.header(t, "odom"), child_frame_id=b.frame("base_link"), transform=tr),
+                ts_(header=b.header(t, "map"), child_frame_id=b.frame("odom"), transform=ident),
             ]
         )
         b.add("/tf", "tf2_msgs/msg/TFMessage", t, tfm)
@@ -264,7 +271,7 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
     b.msgs.sort(key=lambda m: m[1])
     qos_tl = QosSpec(durability=DURABILITY_TRANSIENT_LOCAL, depth=1)
     topics = [
-        TopicSpec(t, typ, (qos_tl,) if t == "/tf_static" else (QosSpec(depth=50),))
+        TopicSpec(t, typ, (qos_tl,) if t.endswith("/tf_static") else (QosSpec(depth=50),))
         for t, typ in sorted(b.types.items())
     ]
     topics.append(

@@ -5,6 +5,7 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 
 rosidl_generate_interfaces(${PROJECT_NAME}
@@ -13,8 +14,13 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GripperState.msg"
   "msg/ServoState.msg"
   "msg/Event.msg"
+  "msg/AisleProgress.msg"
+  "msg/AisleLease.msg"
+  "msg/AisleLeases.msg"
+  "msg/FleetEvent.msg"
+  "srv/ClaimAisle.srv"
   "action/Pick.action"
-  DEPENDENCIES std_msgs geometry_msgs
+  DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

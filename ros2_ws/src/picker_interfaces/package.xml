@@ -3,13 +3,14 @@
 <package format="3">
   <name>picker_interfaces</name>
   <version>0.1.0</version>
-  <description>Messages and the Pick action of the global-local fruit picker.</description>
+  <description>Messages, the Pick action and the fleet service of the global-local fruit picker.</description>
   <maintainer email="picker@example.org">Global-Local Picker developers</maintainer>
   <license>Apache-2.0</license>
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>builtin_interfaces</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
   <export>

@@ -30,3 +30,7 @@ TF = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=Reliabil
 # tf2_ros' 100 the stretch was lost and lookups inside it interpolated over the gap.
 TF_LISTENER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+# A log whose late joiners need all of it (the fleet coordinator's events: a recorder or a watcher that
+# matches after the first hand-outs still gets them), up to its depth.
+EVENT_LOG = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -286,11 +286,12 @@ Ground truth (sim/fruits, sim/events) is used here for evaluation only.</p>
 # ------------------------------------------------------------------------------------------------- main
 
 
-def evaluate(bag: Path, quiet: bool = False) -> Path:
-    """Analyse `bag` and (atomically) replace BAG/report/. Raises BagReadError/BagAnalysisError."""
+def evaluate(bag: Path, quiet: bool = False, namespace: str = "") -> Path:
+    """Analyse `bag` (a fleet robot's: its `namespace`) and (atomically) replace BAG/report/. Raises
+    BagReadError/BagAnalysisError."""
     read_info(bag)  # one clear error for missing/interrupted/corrupt bags before anything else
     try:
-        data = read_run(bag, progress=_Progress(quiet))
+        data = read_run(bag, progress=_Progress(quiet), namespace=namespace)
     except BagReadError:
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags/zstd/struct errors while decoding: a corrupt bag
@@ -321,9 +322,10 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="evaluate.sh", description="Offline report of a recorded run.")
     p.add_argument("bag", type=Path, help="bag directory")
     p.add_argument("--quiet", action="store_true", help="no progress bar, only the result line")
+    p.add_argument("--namespace", default="", help="a fleet robot's bag: its namespace, e.g. robot1")
     a = p.parse_args(argv)
     try:
-        report = evaluate(a.bag, a.quiet)
+        report = evaluate(a.bag, a.quiet, a.namespace)
     except (BagReadError, BagAnalysisError) as exc:
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2

@@ -17,6 +17,8 @@ Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_contro
             at most at status_rate_hz).
 Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
 Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
+Fleet (`fleet_ns` set, picker_planning.fleet_client): the aisles come from the fleet_coordinator one
+request at a time instead of aisle_centres_y; AisleProgress on FLEET/progress at the status rate.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from picker_planning import messages as m
+from picker_planning.fleet_client import FleetClient, FleetParams
 from picker_planning.pick_client import PickClient
 
 ACTIVE = (Phase.DRIVE, Phase.SURVEY, Phase.PICK)
@@ -75,11 +78,13 @@ class ChassisPlannerNode(Node):
             fusion = declare_params(self, FusionConfig)
             limits = declare_params(self, DriveLimits)
             self.p = p = declare_params(self, NodeParams)
+            fleet = declare_params(self, FleetParams)
             robot = PlannerRobot.load(p.robot_config_dir)
             cfg = harvest_config(harvest, robot)
-            self.manager = HarvestManager(cruise.legs(), cfg, fusion,
+            self.manager = HarvestManager([] if fleet.fleet_ns else cruise.legs(), cfg, fusion,
                                           drive_config(limits, cfg.stop_tolerance_m, robot.chassis),
-                                          **ArmModel(robot.arm).hooks())
+                                          **ArmModel(robot.arm).hooks(), open_ended=bool(fleet.fleet_ns))
+            self.fleet = FleetClient(self, self.manager, fleet) if fleet.fleet_ns else None
         except PlanningError as exc:
             raise ParameterError(f"planner configuration: {exc}") from exc
         self.joint_speeds = robot.arm.max_speed
@@ -89,6 +94,7 @@ class ChassisPlannerNode(Node):
         self._last_lift_sent: tuple[float, float | None] | None = None
         self._lift_now: float | None = None
         self._waist_now: float | None = None
+        self._xy: tuple[float, float] | None = None
         self._tracks_revision = -1
 
         self.pub_cmd = self.create_publisher(TwistStamped, "cmd_vel", qos.COMMAND)
@@ -113,8 +119,10 @@ class ChassisPlannerNode(Node):
         self._publish_path()
         if p.autostart:
             self.manager.start(self._now())
+        work = f"fleet robot {self.fleet.robot} of {fleet.fleet_ns}" if self.fleet else \
+            f"{len(cruise.aisle_centres_y)} aisle(s)"
         self.get_logger().info(
-            f"chassis_planner ready: {len(cruise.aisle_centres_y)} aisle(s), source {harvest.global_source}, "
+            f"chassis_planner ready: {work}, source {harvest.global_source}, "
             f"order {harvest.pick_order}, surveys at lift {list(harvest.survey_lifts)}"
         )
 
@@ -127,6 +135,7 @@ class ChassisPlannerNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         pp = msg.pose.pose
+        self._xy = (pp.position.x, pp.position.y)
         try:
             self.manager.on_odom(self._now(), Pose2D(pp.position.x, pp.position.y, m.yaw_of(pp.orientation)),
                                  stamp_s=m.stamp_s(msg.header.stamp))
@@ -184,6 +193,11 @@ class ChassisPlannerNode(Node):
 
     # ------------------------------------------------------------------ control step
     def _on_control(self) -> None:
+        if self.fleet is not None:
+            self.fleet.step(*(self._xy or (None, None)))
+            if self.fleet.legs_changed:
+                self.fleet.legs_changed = False
+                self._publish_path()
         cmd = self.manager.step(self._now())
         if cmd.phase in ACTIVE or self._last_phase in ACTIVE:
             self.pub_cmd.publish(m.twist(cmd.v, cmd.w, self.p.base_frame, self._stamp()))  # and one zero at the end
@@ -243,6 +257,8 @@ class ChassisPlannerNode(Node):
         st = self.manager.status()
         st["stamp"] = self._now()
         self.pub_status.publish(String(data=json.dumps(st, sort_keys=True)))
+        if self.fleet is not None:
+            self.fleet.publish_progress(*(self._xy or (None, None)))
         fmap = self.manager.fruit_map
         if fmap.revision != self._tracks_revision:
             self._tracks_revision = fmap.revision

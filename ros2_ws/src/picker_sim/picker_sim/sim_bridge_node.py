@@ -13,7 +13,9 @@ gripper/command (0 open .. 1 closed). Services sim/reset (Trigger; sim time rest
 (SetBool), hand_camera/enable (SetBool), stereo/capture and fixed_camera/capture (Trigger: one frame
 now). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected with a throttled
 warning and a `command_rejected` event; out-of-range values are clamped with a warning.
-Parameters: picker_world.bridge_params.SimBridgeParams (config/sim_bridge.yaml).
+Parameters: picker_world.bridge_params.SimBridgeParams (config/sim_bridge.yaml). A fleet robot's simulator
+prefixes its frames (`frame_prefix`, all but map) and shares taken fruit with the others (`world_sync_topic`,
+picker_sim.world_sync).
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState, Range
 from std_msgs.msg import Float64, Float64MultiArray, Header
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
+
+from picker_sim.world_sync import WorldSync
 
 SUBSCRIBER_CACHE_S = 0.5  # wall seconds an image topic's count of rendering subscribers is reused
 
@@ -85,6 +89,9 @@ class SimBridge(Node):
         self.create_subscription(Float64MultiArray, "arm_controller/commands", self.on_arm_velocity, qos.COMMAND)
         self.create_subscription(JointTrajectory, "arm_controller/joint_trajectory", self.on_trajectory, qos.COMMAND)
         self.create_subscription(Float64, "gripper/command", self.on_gripper, qos.COMMAND)
+        self.sync = None if not c.world_sync_topic else WorldSync(
+            self, w, c.world_sync_topic, c.world_sync_name or self.get_namespace().strip("/") or "sim_bridge",
+            self.publish_event)
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.create_service(SetBool, "sim/pause", self.on_pause)
         self.create_service(SetBool, "hand_camera/enable", self.on_hand_camera_enable)
@@ -92,6 +99,10 @@ class SimBridge(Node):
             self.create_service(Trigger, f"{key}/capture", lambda req, res, k=key: self.on_capture(k, req, res))
         self.publish_static_tf()
         self.timer = self.create_timer(0.001 if c.rtf == 0.0 else 1.0 / c.clock_rate_hz, self.tick)
+
+    def frame(self, name: str) -> str:
+        """A frame's name as this simulator publishes it (frame_prefix on all but map)."""
+        return name if name == "map" or not self.cfg.frame_prefix else self.cfg.frame_prefix + name
 
     # ---- commands and services ---------------------------------------------------------------------
 
@@ -155,6 +166,8 @@ class SimBridge(Node):
             self.publish_fruits(stamp)
         for ev in w.events():
             self.publish_event(ev.kind, ev.fruit_id, ev.detail, ev.time_s)
+            if self.sync is not None:
+                self.sync.announce(ev.kind, ev.fruit_id, _stamp(ev.time_s))
         for key, action in plan.cameras.items():
             if action == "frame":
                 self.publish_cameras(key, self.cam_pubs[key], stamp)
@@ -179,16 +192,17 @@ class SimBridge(Node):
 
     def publish_tf_and_odom(self, stamp: TimeMsg) -> None:
         w = self.world
-        edges = [stamped(p, c, t, stamp) for p, c, t in w.frame_tree_transforms(static=False)]
+        f = self.frame
+        edges = [stamped(f(p), f(c), t, stamp) for p, c, t in w.frame_tree_transforms(static=False)]
         if self.cfg.publish_map_odom:
-            edges.append(stamped("map", "odom", np.eye(4), stamp))
+            edges.append(stamped("map", f("odom"), np.eye(4), stamp))
         self.tf.send(edges)
         x, y, yaw = w.odometry()  # the wheel odometry (the true pose unless the wheels slip)
         v, wz = w.odometry_twist()
         odom = Odometry()
         odom.header.stamp = stamp
-        odom.header.frame_id = "odom"
-        odom.child_frame_id = "base_link"
+        odom.header.frame_id = f("odom")
+        odom.child_frame_id = f("base_link")
         odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
         o = odom.pose.pose.orientation
         o.x, o.y, o.z, o.w = yaw_quaternion(yaw)
@@ -200,13 +214,14 @@ class SimBridge(Node):
 
     def publish_static_tf(self) -> None:
         now = _stamp(self.world.time_s)
-        self.tf.send_static([stamped(p, c, t, now) for p, c, t in self.world.frame_tree_transforms(static=True)])
+        f = self.frame
+        self.tf.send_static([stamped(f(p), f(c), t, now) for p, c, t in self.world.frame_tree_transforms(static=True)])
 
     def publish_beam(self, stamp: TimeMsg) -> None:
         d, rng = self.core.beam_range()
         msg = Range(radiation_type=Range.INFRARED, field_of_view=0.05, min_range=d, max_range=d)
         msg.header.stamp = stamp
-        msg.header.frame_id = "tool_link"  # the beam runs along tool_link +x (the approach axis)
+        msg.header.frame_id = self.frame("tool_link")  # the beam runs along tool_link +x (the approach axis)
         msg.range = rng
         self.beam_pub.publish(msg)
 
@@ -244,7 +259,7 @@ class SimBridge(Node):
         for name, img_pub, info_pub in members:
             if not wanted and info_pub.get_subscription_count() == 0:
                 continue
-            frame = OPTICAL_FRAMES[name]
+            frame = self.frame(OPTICAL_FRAMES[name])
             if wanted:
                 img_pub.publish(numpy_to_image(self.core.render(key, name), "rgb8", stamp, frame))
             info_pub.publish(camera_info_from(self.world.camera(name), frame, stamp))
@@ -252,7 +267,7 @@ class SimBridge(Node):
     def publish_camera_infos(self, members: list[tuple[str, Any, Any]], stamp: TimeMsg) -> None:
         for name, _img_pub, info_pub in members:
             if info_pub.get_subscription_count() > 0:
-                info_pub.publish(camera_info_from(self.world.camera(name), OPTICAL_FRAMES[name], stamp))
+                info_pub.publish(camera_info_from(self.world.camera(name), self.frame(OPTICAL_FRAMES[name]), stamp))
 
     def publish_diagnostics(self, stamp: TimeMsg) -> None:
         d = self.core.diagnostics()

@@ -3,6 +3,9 @@ not even decompressed).
 
 Time base: message header stamps (sim time when a simulator runs) where a message has a header; for the
 others the log time is mapped onto the same base through the recorded `/clock` (or used as is).
+A fleet robot's bag (`namespace`, e.g. robot1): its topics are /robot1/..., its clock and transforms
+/robot1/clock and /robot1/tf, its frames robot1/...; both prefixes are taken off, so the analysis sees the
+names of a single robot's bag.
 """
 
 from __future__ import annotations
@@ -44,26 +47,31 @@ def _pose_yaw(q: Any) -> float:
 def read_run(
     bag: Path,
     progress: Callable[[int, int], None] | None = None,
+    namespace: str = "",
 ) -> RunData:
-    """Decode the analysis topics of `bag` (others, e.g. images, are not even decompressed)."""
+    """Decode the analysis topics of `bag` (others, e.g. images, are not even decompressed); `namespace`:
+    the robot's, taken off its topic and frame names."""
     try:
         from rosbags.highlevel import AnyReader
     except ImportError as exc:  # pragma: no cover - rosbags is a project requirement
         raise BagAnalysisError(f"rosbags is not installed: {exc}") from None
     wanted = {norm_topic(t): key for key, topics in TOPICS.items() for t in topics}
+    ns = namespace.strip("/")
+    local = _local_name(ns)
     data = RunData()
     clock_pairs: list[tuple[int, float]] = []
     pending_log: list[tuple[str, int, Any]] = []
     with AnyReader([bag]) as reader:
-        data.counts = {c.topic: c.msgcount for c in reader.connections}
-        conns = [c for c in reader.connections if norm_topic(c.topic) in wanted]
+        data.counts = {("/" + local(norm_topic(c.topic))) if ns else c.topic: c.msgcount for c in reader.connections}
+        conns = [c for c in reader.connections if local(norm_topic(c.topic)) in wanted]
         total = sum(c.msgcount for c in conns)
         start_ns = reader.start_time if reader.message_count else 0
         data.duration_s = max(0.0, (reader.end_time - start_ns) * 1e-9) if reader.message_count else 0.0
         done = 0
-        for conn, log_ns, raw in reader.messages(connections=conns):
+        # An empty list would make rosbags read every connection.
+        for conn, log_ns, raw in reader.messages(connections=conns) if conns else ():
             msg: Any = reader.deserialize(raw, conn.msgtype)
-            key = wanted[norm_topic(conn.topic)]
+            key = wanted[local(norm_topic(conn.topic))]
             done += 1
             if progress is not None and done % 500 == 0:
                 progress(done, total)
@@ -81,7 +89,7 @@ def read_run(
                 if isinstance(doc, dict) and isinstance(doc.get("tracks"), list):
                     data.tracks = doc
                 continue
-            _ingest(data, key, conn.topic, msg, log_ns, start_ns)
+            _ingest(data, key, local(norm_topic(conn.topic)), msg, log_ns, start_ns, local)
         if progress is not None:
             progress(total, total)
     to_time = _log_time_mapper(clock_pairs, start_ns)
@@ -96,6 +104,12 @@ def read_run(
     return data
 
 
+def _local_name(ns: str) -> Callable[[str], str]:
+    """A name without the robot's prefix `ns/` (identity without a namespace)."""
+    prefix = f"{ns}/" if ns else ""
+    return lambda name: name[len(prefix):] if prefix and name.startswith(prefix) else name
+
+
 def _log_time_mapper(clock_pairs: Sequence[tuple[int, float]], start_ns: int) -> Callable[[int], float]:
     if len(clock_pairs) >= 2:
         logs = np.array([p[0] for p in clock_pairs], dtype=np.float64)
@@ -104,7 +118,8 @@ def _log_time_mapper(clock_pairs: Sequence[tuple[int, float]], start_ns: int) ->
     return lambda ns: (ns - start_ns) * 1e-9
 
 
-def _ingest(data: RunData, key: str, topic: str, msg: Any, log_ns: int, start_ns: int) -> None:
+def _ingest(data: RunData, key: str, topic: str, msg: Any, log_ns: int, start_ns: int,
+            local: Callable[[str], str] = lambda n: n) -> None:
     t = _stamp_s(msg)
     t_s = t if t is not None else (log_ns - start_ns) * 1e-9
     if key == "truth":
@@ -133,7 +148,7 @@ def _ingest(data: RunData, key: str, topic: str, msg: Any, log_ns: int, start_ns
                 Estimate(
                     t_s,
                     key,
-                    str(msg.header.frame_id),
+                    local(str(msg.header.frame_id)),
                     str(f.id),
                     np.array([f.position.x, f.position.y, f.position.z], dtype=np.float64),
                     int(f.stage),
@@ -165,8 +180,8 @@ def _ingest(data: RunData, key: str, topic: str, msg: Any, log_ns: int, start_ns
         static = norm_topic(topic) == "tf_static"
         for tr in msg.transforms:
             ts = float(tr.header.stamp.sec) + 1e-9 * float(tr.header.stamp.nanosec)
-            data.tf_edges[str(tr.child_frame_id)].append(
-                (ts, str(tr.header.frame_id), _transform_matrix(tr.transform), static)
+            data.tf_edges[local(str(tr.child_frame_id))].append(
+                (ts, local(str(tr.header.frame_id)), _transform_matrix(tr.transform), static)
             )
     elif key == "path":
         data.path_xy = [(float(ps.pose.position.x), float(ps.pose.position.y)) for ps in msg.poses]

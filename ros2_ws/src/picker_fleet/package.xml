@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>picker_fleet</name>
+  <version>0.1.0</version>
+  <description>Fleet coordinator: aisles handed out to several robots, liveness, hand-over.</description>
+  <maintainer email="picker@example.org">Global-Local Picker developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>picker_common</exec_depend>
+  <exec_depend>picker_core</exec_depend>
+  <exec_depend>picker_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

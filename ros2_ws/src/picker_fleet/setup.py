@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = 'picker_fleet'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Global-Local Picker developers',
+    maintainer_email='picker@example.org',
+    description='Fleet coordinator: aisles handed out to several robots, liveness, hand-over.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'fleet_coordinator = picker_fleet.fleet_coordinator_node:main',
+        ],
+    },
+)
