@@ -96,7 +96,9 @@ if [ "$HOSTS" = netns ]; then
   mkdir -p "$LOGDIR/dds"
   for h in "${HOST_NAMES[@]}"; do
     netns_dds_profile "$h" "$ROOT/$LOGDIR/dds/$h.xml"
-    HOST_ENV[$h]="PICKER_DDS_PROFILE=$ROOT/$LOGDIR/dds/$h.xml ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
+    # FASTRTPS_DEFAULT_PROFILES_FILE too: fleet_run starts without env.sh, which maps PICKER_DDS_PROFILE.
+    HOST_ENV[$h]="PICKER_DDS_PROFILE=$ROOT/$LOGDIR/dds/$h.xml FASTRTPS_DEFAULT_PROFILES_FILE=$ROOT/$LOGDIR/dds/$h.xml"
+    HOST_ENV[$h]+=" ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
   done
 fi
 on_host() {  # HOST CMD...: run CMD on HOST (its namespaces and DDS profile under --hosts netns)

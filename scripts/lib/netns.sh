@@ -85,6 +85,9 @@ netns_dds_profile() {
       <transport_descriptor>
         <transport_id>picker_udp_eth0</transport_id>
         <type>UDPv4</type>
+        <!-- Initial peers reach participant ids 0..N-1 of each host (default 4): a robot host runs up to 8
+             node processes, and two of ids >= 4 on different hosts would otherwise never meet. -->
+        <maxInitialPeersRange>16</maxInitialPeersRange>
         <interfaceWhiteList><address>${NETNS_IP[$host]}</address></interfaceWhiteList>
       </transport_descriptor>
     </transport_descriptors>
