@@ -45,14 +45,16 @@ class FixedDepthParams:
 
     base_frame: str = field(default="base_link", metadata=param("frame of the published fruit"))
     max_rate_hz: float = field(
-        default=10.0, metadata=param("process at most this many frames per second (Hz)", range=(0.1, 100.0))
+        default=10.0, metadata=param("process at most this many frames per second (Hz)", range=(0.1, 100.0),
+                                     dynamic=True)
     )
 
 
 class FixedDepthNode(Node):
     def __init__(self) -> None:
         super().__init__("fixed_depth")
-        self.cfg = declare_params(self, FixedDepthParams)
+        # max_rate_hz is read per frame: a new value applies from the next frame on.
+        self.cfg = declare_params(self, FixedDepthParams, on_change=lambda c: setattr(self, "cfg", c))
         self.seg = declare_segmentation(self)
         self.depth: MonoDepthParams = declare_params(self, DEPTH_PARAMS)
         self.tf = TfListener(self)

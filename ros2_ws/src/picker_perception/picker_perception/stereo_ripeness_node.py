@@ -50,7 +50,8 @@ class StereoRipenessParams:
 
     base_frame: str = field(default="base_link", metadata=param("frame of the published fruit"))
     max_stamp_skew_s: float = field(
-        default=0.002, metadata=param("left/right stamps closer than this form a pair (s)", range=(0.0, 0.1))
+        default=0.002, metadata=param("left/right stamps closer than this form a pair (s)", range=(0.0, 0.1),
+                                      dynamic=True)
     )
     max_pending: int = field(default=4, metadata=param("unpaired images kept per side", range=(1, 30)))
     tf_wait_s: float = field(
@@ -58,10 +59,11 @@ class StereoRipenessParams:
         metadata=param("how long a pair may wait for /tf at its stamp (wall s; tf2 message-filter style): then "
                        "a pair whose /tf is still behind its stamp is dropped (the lift or the robot may have "
                        "moved since the newest sample); one with a frame not yet known uses the latest transform",
-                       range=(0.0, 10.0)),
+                       range=(0.0, 10.0), dynamic=True),
     )
     max_rate_hz: float = field(
-        default=10.0, metadata=param("process at most this many pairs per second (Hz)", range=(0.1, 100.0))
+        default=10.0, metadata=param("process at most this many pairs per second (Hz)", range=(0.1, 100.0),
+                                     dynamic=True)
     )
     range_correction_file: str = field(
         default="stereo_range_correction.yaml",
@@ -86,7 +88,8 @@ def _stamp_ns(msg: Image) -> int:
 class StereoRipenessNode(Node):
     def __init__(self) -> None:
         super().__init__("stereo_ripeness")
-        self.cfg = declare_params(self, StereoRipenessParams)
+        # Rates and waits are read per pair: a new value applies from the next pair on.
+        self.cfg = declare_params(self, StereoRipenessParams, on_change=lambda c: setattr(self, "cfg", c))
         self.seg = declare_segmentation(self)
         self.match: StereoMatchParams = declare_params(self, MATCH_PARAMS)
         self.correction = load_range_correction(self.cfg.range_correction_file)
