@@ -7,7 +7,6 @@ the node's wiring (topics, frames, services, action, latched outputs), not the s
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
@@ -27,11 +26,11 @@ class StandIns:
         from geometry_msgs.msg import TwistStamped
         from nav_msgs.msg import Odometry, Path
         from picker_common import qos
+        from picker_eval.analysis.planner_docs import status_doc, tracks_doc
         from picker_interfaces.action import Pick
-        from picker_interfaces.msg import FruitArray
+        from picker_interfaces.msg import FruitArray, FruitTrackArray, PlannerStatus
         from rclpy.action import ActionServer
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import String
         from trajectory_msgs.msg import JointTrajectory
 
         self.node = node
@@ -51,12 +50,12 @@ class StandIns:
         node.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, qos.COMMAND)
         node.create_subscription(JointTrajectory, "arm_controller/joint_trajectory", self._on_traj,
                                  qos.COMMAND)
-        node.create_subscription(String, "planner/status", lambda m: self.status.append(json.loads(m.data)),
+        node.create_subscription(PlannerStatus, "planner/status", lambda m: self.status.append(status_doc(m)),
                                  qos.STATE)
         node.create_subscription(Path, "planner/path", self.paths.append, qos.LATCHED)
         self.tracks: list[dict] = []
-        node.create_subscription(String, "planner/tracks", lambda m: self.tracks.append(json.loads(m.data)),
-                                 qos.LATCHED)
+        node.create_subscription(FruitTrackArray, "planner/tracks",
+                                 lambda m: self.tracks.append(tracks_doc(m)), qos.LATCHED)
         self.server = ActionServer(node, Pick, "arm/pick", execute_callback=self._execute)
         self._Pick = Pick
         node.create_timer(0.02, self._tick)

@@ -1,7 +1,9 @@
 """Bags built without a ROS graph for the bag tests: a synthetic harvest run with known answers.
 
 `synthetic_run(path)` writes a bag with the project's topics (truth, estimates with known offsets, events,
-servo_state, gripper/state, odom, /tf, planner status) and returns the facts the analysis must recover.
+servo_state, gripper/state, odom, /tf, planner status and tracks) and returns the facts the analysis must
+recover; `json_planner=True` writes planner/status and planner/tracks as older bags have them (JSON in a
+std_msgs/String).
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ FRUITS = [
 PICKS = [("t0", 2.0, "in_bin"), ("t1", 6.0, "in_bin"), ("t2", 10.0, "dropped"), ("t3", 14.0, "released")]
 
 
-def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> SyntheticFacts:
+def synthetic_run(path: Path, registry: TypeRegistry | None = None, json_planner: bool = False) -> SyntheticFacts:
     reg = registry or TypeRegistry()
     b = _Builder(reg)
     state = {fid: 1 for fid, _, _ in FRUITS}
@@ -239,12 +241,6 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
         "failed_by_reason": {"dropped": 1, "grip_failed": 1},
         "driving_share": 0.3,
     }
-    b.add(
-        "/planner/status",
-        "std_msgs/msg/String",
-        duration,
-        b.t("std_msgs/msg/String")(data=json.dumps(status)),
-    )
     # The planner's last track table: t2's track (fixed camera only, 8 cm off: inside that source's 10 cm
     # gate) failed (dropped twice); the tracks near t3 are a stereo one 8 cm off (outside the 6 cm stereo
     # gate) and one 25 cm above it: t3 counts as never detected.
@@ -259,8 +255,12 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
         {"id": "fruit_0009", "xyz": [1.9, -0.38, 1.2], "status": "pending", "why_not": "1 of 2 views",
          "reasons": [], "n_obs": 1},
     ]}
-    b.add("/planner/tracks", "std_msgs/msg/String", duration,
-          b.t("std_msgs/msg/String")(data=json.dumps(tracks)))
+    if json_planner:
+        string = b.t("std_msgs/msg/String")
+        b.add("/planner/status", "std_msgs/msg/String", duration, string(data=json.dumps(status)))
+        b.add("/planner/tracks", "std_msgs/msg/String", duration, string(data=json.dumps(tracks)))
+    else:
+        _add_typed_planner(b, duration, status, tracks)
     b.msgs.sort(key=lambda m: m[1])
     qos_tl = QosSpec(durability=DURABILITY_TRANSIENT_LOCAL, depth=1)
     topics = [
@@ -283,3 +283,25 @@ def synthetic_run(path: Path, registry: TypeRegistry | None = None) -> Synthetic
         cycles_s=tuple(np.diff([0.0, *in_bin_times]).tolist()),
         summary=summary,
     )
+
+
+def _add_typed_planner(b: _Builder, t_s: float, status: dict[str, Any], tracks: dict[str, Any]) -> None:
+    """planner/status and planner/tracks as the planner publishes them (PlannerStatus, FruitTrackArray)."""
+    failed = status["failed_by_reason"]
+    st = b.t("picker_interfaces/msg/PlannerStatus")(
+        header=b.header(t_s, "map"), phase=status["phase"], message="", leg="", aisle=-1, s=math.nan,
+        target_s=math.nan, odom_ok=True, current_fruit="", queue=[], arm_phase="idle", stops=3, surveys=3,
+        moving_surveys=0, repositions=0, late_arrays=0, arm_wait_timeouts=0, attempts=4, tracks=4, ripe_seen=3,
+        unripe_seen=1, picked=status["picked"], failed=status["failed"], skipped=0, pending_ripe=0,
+        failed_reasons=list(failed), failed_counts=np.array(list(failed.values()), dtype=np.uint32),
+        phase_names=["drive", "pick"], phase_time_s=np.array([3.0, 7.0]), driving_share=status["driving_share"])
+    b.add("/planner/status", "picker_interfaces/msg/PlannerStatus", t_s, st)
+    track_t, point = b.t("picker_interfaces/msg/FruitTrack"), b.t("geometry_msgs/msg/Point")
+    rows = [track_t(id=t["id"], position=point(x=t["xyz"][0], y=t["xyz"][1], z=t["xyz"][2]), stage=2,
+                    diameter=0.07, n_obs=t.get("n_obs", 1), sources=t.get("sources", []), min_ahead_m=0.5,
+                    status=t["status"], attempts=len(t.get("reasons", [])), merged_into=t.get("merged_into", ""),
+                    pickable=False, why_not=t.get("why_not", ""), reasons=t.get("reasons", []))
+            for t in tracks["tracks"]]
+    arr = b.t("picker_interfaces/msg/FruitTrackArray")(header=b.header(t_s, "map"), revision=tracks["revision"],
+                                                       tracks=rows)
+    b.add("/planner/tracks", "picker_interfaces/msg/FruitTrackArray", t_s, arr)

@@ -39,6 +39,20 @@ def test_harvest_summary(metrics: dict, run_bag: tuple[Path, SyntheticFacts]) ->
     assert h["driving_share"] == pytest.approx(0.3)
 
 
+def test_planner_documents_of_older_bags_read_the_same(run_bag: tuple[Path, SyntheticFacts],
+                                                      tmp_path: Path) -> None:
+    """Bags recorded before the typed planner messages carry them as JSON in a std_msgs/String."""
+    old = tmp_path / "json_planner"
+    synthetic_run(old, json_planner=True)
+    typed, legacy = read_run(run_bag[0]), read_run(old)
+    assert legacy.statuses and typed.statuses
+    for key in ("phase", "picked", "failed", "failed_by_reason", "driving_share"):
+        assert typed.statuses[-1][1][key] == legacy.statuses[-1][1][key], key
+    assert [t["id"] for t in typed.tracks["tracks"]] == [t["id"] for t in legacy.tracks["tracks"]]
+    assert typed.tracks["tracks"][1]["xyz"] == pytest.approx(legacy.tracks["tracks"][1]["xyz"])
+    assert typed.tracks["tracks"][3]["merged_into"] == "fruit_0003" and typed.tracks["revision"] == 9
+
+
 def test_missed_fruit_get_the_reason_of_their_planner_track(metrics: dict) -> None:
     m = metrics["missed"]
     assert m["available"]

@@ -13,6 +13,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GripperState.msg"
   "msg/ServoState.msg"
   "msg/Event.msg"
+  "msg/FruitTrack.msg"
+  "msg/FruitTrackArray.msg"
+  "msg/PlannerStatus.msg"
   "action/Pick.action"
   DEPENDENCIES std_msgs geometry_msgs
 )

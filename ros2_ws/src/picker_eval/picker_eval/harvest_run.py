@@ -119,10 +119,11 @@ def monitor(args: argparse.Namespace) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from picker_common import qos
     from picker_interfaces.action import Pick
-    from picker_interfaces.msg import Event
+    from picker_interfaces.msg import Event, PlannerStatus
     from rclpy.action import ActionClient
-    from std_msgs.msg import String
     from std_srvs.srv import Trigger
+
+    from picker_eval.analysis.planner_docs import status_doc
 
     rclpy.init()
     node = rclpy.create_node("harvest_run")
@@ -132,11 +133,8 @@ def monitor(args: argparse.Namespace) -> int:
     sim_time = [float("nan")]
     perception: dict[str, dict[str, float]] = {}
 
-    def on_status(msg: String) -> None:
-        try:
-            status.update(json.loads(msg.data))
-        except ValueError:
-            status["phase"] = msg.data
+    def on_status(msg: PlannerStatus) -> None:
+        status.update(status_doc(msg) or {})
 
     def on_event(ev: Event) -> None:
         if ev.kind == "fruit_in_bin":
@@ -160,7 +158,7 @@ def monitor(args: argparse.Namespace) -> int:
                     except ValueError:
                         pass
 
-    node.create_subscription(String, "planner/status", on_status, qos.STATE)
+    node.create_subscription(PlannerStatus, "planner/status", on_status, qos.STATE)
     node.create_subscription(Event, "sim/events", on_event, qos.STATE)
     node.create_subscription(DiagnosticArray, "diagnostics", on_diag, qos.STATE)
     start = node.create_client(Trigger, "planner/start")

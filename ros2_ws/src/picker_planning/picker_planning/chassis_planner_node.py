@@ -11,17 +11,15 @@ Subscribes: odom (nav_msgs/Odometry; the odom frame is taken as the map frame), 
 Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_controller/joint_trajectory (lift
             during surveys; lift and waist of the folded arm at rest while driving to planned picks), planner/path
             (nav_msgs/Path, latched), planner/stop_point (PoseStamped, latched), planner/status
-            (std_msgs/String with one JSON object, see HarvestManager.status()),
-            planner/tracks (std_msgs/String, latched: a JSON object {stamp, revision, tracks: [...]} with
-            every fruit track and why it is not sent, see FruitMap.snapshot(); published when it changes,
-            at most at status_rate_hz).
+            (picker_interfaces/PlannerStatus, see HarvestManager.status()), planner/tracks
+            (picker_interfaces/FruitTrackArray, latched: every fruit track and why it is not sent, see
+            FruitMap.snapshot(); published when it changes, at most at status_rate_hz), /diagnostics.
 Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
 Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -38,10 +36,9 @@ from picker_core.planning.errors import PlanningError
 from picker_core.planning.fruit_map import FusionConfig
 from picker_core.planning.harvest import Command, HarvestManager, HarvestParams, Phase, PickRequest
 from picker_core.planning.robot_model import ArmModel, PlannerRobot, drive_config, harvest_config
-from picker_interfaces.msg import FruitArray, ServoState
+from picker_interfaces.msg import FruitArray, FruitTrackArray, PlannerStatus, ServoState
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -58,7 +55,8 @@ class NodeParams:
     """The node's own parameters; the planner's are HarvestParams, FusionConfig, DriveLimits, CruiseParams."""
 
     control_rate_hz: float = field(default=20.0, metadata=param("control step rate (Hz)", range=(1.0, 200.0)))
-    status_rate_hz: float = field(default=2.0, metadata=param("planner/status rate (Hz)", range=(0.1, 50.0)))
+    status_rate_hz: float = field(default=2.0, metadata=param("planner/status rate (Hz)", range=(0.1, 50.0),
+                                                              dynamic=True))
     map_frame: str = field(default="map", metadata=param("frame of the path and stop point"))
     base_frame: str = field(default="base_link", metadata=param("robot frame of fruit arrays and goals"))
     autostart: bool = field(default=False, metadata=param("start harvesting without planner/start"))
@@ -74,7 +72,7 @@ class ChassisPlannerNode(Node):
             harvest = declare_params(self, HarvestParams)
             fusion = declare_params(self, FusionConfig)
             limits = declare_params(self, DriveLimits)
-            self.p = p = declare_params(self, NodeParams)
+            self.p = p = declare_params(self, NodeParams, on_change=self._on_params)
             robot = PlannerRobot.load(p.robot_config_dir)
             cfg = harvest_config(harvest, robot)
             self.manager = HarvestManager(cruise.legs(), cfg, fusion,
@@ -95,8 +93,8 @@ class ChassisPlannerNode(Node):
         self.pub_traj = self.create_publisher(JointTrajectory, "arm_controller/joint_trajectory", qos.COMMAND)
         self.pub_path = self.create_publisher(PathMsg, "planner/path", qos.LATCHED)
         self.pub_stop = self.create_publisher(PoseStamped, "planner/stop_point", qos.LATCHED)
-        self.pub_status = self.create_publisher(String, "planner/status", qos.STATE)
-        self.pub_tracks = self.create_publisher(String, "planner/tracks", qos.LATCHED)
+        self.pub_status = self.create_publisher(PlannerStatus, "planner/status", qos.STATE)
+        self.pub_tracks = self.create_publisher(FruitTrackArray, "planner/tracks", qos.LATCHED)
         self.create_subscription(Odometry, "odom", self._on_odom, qos.STATE)
         self.create_subscription(JointState, "joint_states", self._on_joints, qos.STATE)
         self.create_subscription(ServoState, "arm/servo_state", self._on_servo_state, qos.STATE)
@@ -109,7 +107,7 @@ class ChassisPlannerNode(Node):
         self.create_service(Trigger, "planner/start", self._on_start)
         self.create_service(Trigger, "planner/stop", self._on_stop)
         self.create_timer(1.0 / p.control_rate_hz, self._on_control)
-        self.create_timer(1.0 / p.status_rate_hz, self._publish_status)
+        self._status_timer = self.create_timer(1.0 / p.status_rate_hz, self._publish_status)
         self._publish_path()
         if p.autostart:
             self.manager.start(self._now())
@@ -117,6 +115,11 @@ class ChassisPlannerNode(Node):
             f"chassis_planner ready: {len(cruise.aisle_centres_y)} aisle(s), source {harvest.global_source}, "
             f"order {harvest.pick_order}, surveys at lift {list(harvest.survey_lifts)}"
         )
+
+    def _on_params(self, p: NodeParams) -> None:
+        """A run-time parameter change (status_rate_hz is the dynamic one): the status timer follows it."""
+        self.p = p
+        self._status_timer.timer_period_ns = int(1e9 / p.status_rate_hz)
 
     # ------------------------------------------------------------------ inputs
     def _now(self) -> float:
@@ -240,15 +243,12 @@ class ChassisPlannerNode(Node):
         self.pub_path.publish(m.path_msg(self.manager.legs, self.p.map_frame, self._stamp()))
 
     def _publish_status(self) -> None:
-        st = self.manager.status()
-        st["stamp"] = self._now()
-        self.pub_status.publish(String(data=json.dumps(st, sort_keys=True)))
+        stamp = self._stamp()
+        self.pub_status.publish(m.status_msg(self.manager.status(), self.p.map_frame, stamp))
         fmap = self.manager.fruit_map
         if fmap.revision != self._tracks_revision:
             self._tracks_revision = fmap.revision
-            doc = {"stamp": st["stamp"], "revision": fmap.revision, "frame": self.p.map_frame,
-                   "tracks": fmap.snapshot()}
-            self.pub_tracks.publish(String(data=json.dumps(doc, sort_keys=True)))
+            self.pub_tracks.publish(m.tracks_msg(fmap.snapshot(), fmap.revision, self.p.map_frame, stamp))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -13,7 +14,8 @@ from numpy.typing import NDArray
 from picker_core.planning.cruise import Leg, Pose2D, path_poses
 from picker_core.planning.harvest import PickRequest
 from picker_interfaces.action import Pick
-from picker_interfaces.msg import Fruit, FruitArray
+from picker_interfaces.msg import Fruit, FruitArray, FruitTrack, FruitTrackArray, PlannerStatus
+from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 # A lift or waist move takes its distance at the joint's speed limit, with this margin (the controller
@@ -91,3 +93,42 @@ def pick_goal(req: PickRequest, frame: str, stamp: Time) -> Pick.Goal:
                         stage=Fruit.RIPE, confidence=float(req.confidence), source=req.source)
     goal.target.position.x, goal.target.position.y, goal.target.position.z = req.position_base
     return goal
+
+
+def _num(v: object) -> float:
+    return math.nan if v is None else float(v)  # type: ignore[arg-type]
+
+
+def status_msg(doc: Mapping[str, Any], frame: str, stamp: Time) -> PlannerStatus:
+    """planner/status from the manager's status document (picker_core.planning.status; None -> NaN / "")."""
+    msg = PlannerStatus(header=Header(stamp=stamp, frame_id=frame))
+    for key in ("phase", "message", "leg", "current_fruit", "arm_phase"):
+        setattr(msg, key, str(doc.get(key) or ""))
+    msg.aisle = -1 if doc.get("aisle") is None else int(doc["aisle"])
+    msg.s, msg.target_s = _num(doc.get("s")), _num(doc.get("target_s"))
+    msg.odom_ok = bool(doc.get("odom_ok"))
+    msg.queue = [str(q) for q in doc.get("queue", ())]
+    for key in ("stops", "surveys", "moving_surveys", "repositions", "late_arrays", "arm_wait_timeouts",
+                "attempts", "tracks", "ripe_seen", "unripe_seen", "picked", "failed", "skipped", "pending_ripe"):
+        setattr(msg, key, int(doc.get(key) or 0))
+    failed = dict(doc.get("failed_by_reason") or {})
+    msg.failed_reasons, msg.failed_counts = [str(k) for k in failed], [int(v) for v in failed.values()]
+    times = dict(doc.get("phase_time_s") or {})
+    msg.phase_names, msg.phase_time_s = [str(k) for k in times], [float(v) for v in times.values()]
+    msg.driving_share = float(doc.get("driving_share") or 0.0)
+    return msg
+
+
+def tracks_msg(snapshot: Sequence[Mapping[str, Any]], revision: int, frame: str, stamp: Time) -> FruitTrackArray:
+    """planner/tracks from FruitMap.snapshot() (map positions in m; None -> NaN / "")."""
+    out = FruitTrackArray(header=Header(stamp=stamp, frame_id=frame), revision=int(revision))
+    for t in snapshot:
+        tr = FruitTrack(id=str(t["id"]), stage=int(t["stage"]), diameter=_num(t.get("diameter")),
+                        n_obs=int(t["n_obs"]), sources=[str(v) for v in t.get("sources", ())],
+                        min_ahead_m=_num(t.get("min_ahead_m")), status=str(t["status"]),
+                        attempts=int(t["attempts"]), merged_into=str(t.get("merged_into") or ""),
+                        pickable=bool(t.get("pickable")), why_not=str(t.get("why_not") or ""),
+                        reasons=[str(r) for r in t.get("reasons", ())])
+        tr.position.x, tr.position.y, tr.position.z = (float(v) for v in t["xyz"])
+        out.tracks.append(tr)
+    return out

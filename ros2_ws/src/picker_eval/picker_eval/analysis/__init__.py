@@ -4,7 +4,8 @@ error curves, ranging error against ground truth, ripeness confusion, chassis pa
 Reads a rosbag2 bag with rosbags (messages decoded from the bag's own schemas). Topics (all optional; what
 is absent is reported as absent): `sim/fruits` (truth, `map` frame), `global/stereo/fruits`,
 `global/fixed/fruits` (estimates, usually `base_link`), `sim/events`, `arm/servo_state`, `gripper/state`,
-`odom`, `/tf`, `/tf_static`, `planner/status` (std_msgs/String, one JSON object), `planner/path`,
+`odom`, `/tf`, `/tf_static`, `planner/status` (PlannerStatus), `planner/tracks` (FruitTrackArray; both
+as JSON in a std_msgs/String in older bags, `planner_docs`), `planner/path`,
 `planner/stop_point`, `arm/pick/_action/feedback` and `status`, `/clock`.
 
 `read` decodes a bag into a `RunData` (`run_data`), `frames` puts estimates into the truth frame, `metrics`

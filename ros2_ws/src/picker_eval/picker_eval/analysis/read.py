@@ -7,7 +7,6 @@ others the log time is mapped onto the same base through the recorded `/clock` (
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -17,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 from picker_core.transforms import quaternion_to_matrix
 
+from .planner_docs import status_doc, tracks_doc
 from .run_data import TOPICS, BagAnalysisError, Estimate, FruitTruth, RunData, norm_topic
 
 
@@ -74,11 +74,8 @@ def read_run(
                 pending_log.append((key, log_ns, msg))
                 continue
             if key == "tracks":
-                try:
-                    doc = json.loads(msg.data)
-                except (ValueError, TypeError):
-                    continue
-                if isinstance(doc, dict) and isinstance(doc.get("tracks"), list):
+                doc = tracks_doc(msg)
+                if doc is not None:
                     data.tracks = doc
                 continue
             _ingest(data, key, conn.topic, msg, log_ns, start_ns)
@@ -87,11 +84,8 @@ def read_run(
     to_time = _log_time_mapper(clock_pairs, start_ns)
     for key, log_ns, msg in pending_log:
         if key == "status":
-            try:
-                status = json.loads(msg.data)
-            except (ValueError, TypeError):
-                continue
-            if isinstance(status, dict):
+            status = status_doc(msg)
+            if status is not None:
                 data.statuses.append((to_time(log_ns), status))
     return data
 
