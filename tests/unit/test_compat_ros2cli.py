@@ -79,3 +79,52 @@ def test_cli_errors_are_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert "no such bag" in capsys.readouterr().err
     assert cli.main(["run", "no_such_package", "x"]) == 1
     assert capsys.readouterr().err.strip() == "Package not found"
+
+
+def _params(argv: list[str]) -> dict[str, str]:
+    """-p NAME:=VALUE pairs of a node argv."""
+    return dict(argv[i + 1].split(":=", 1) for i, a in enumerate(argv) if a == "-p")
+
+
+def test_bag_record_takes_the_genuine_options() -> None:
+    import re
+
+    from picker_compat.ros2cli.bag_args import record_argv
+    from picker_compat.ros2cli.graph import CliError
+
+    p = _params(record_argv(["-a", "-o", "bags/x", "--exclude-topics", "/camera/image_raw", "-p", "250"]))
+    assert p["all_topics"] == "true" and p["output"] == "'bags/x'" and p["discovery_period_s"] == "0.25"
+    exclude = p["exclude"].strip("'")
+    # -a leaves hidden topics (action feedback, ...) out, as the genuine recorder does.
+    assert re.search(exclude, "/arm/pick/_action/feedback") and re.search(exclude, "/camera/image_raw")
+    assert not re.search(exclude, "/planner/status")
+    hidden = _params(record_argv(["-a", "--include-hidden-topics"]))
+    assert "exclude" not in hidden
+    topics = _params(record_argv(["--topics", "/a", "/b", "--use-sim-time"]))
+    assert topics["topics"] == "'/a,/b'" and topics["all_topics"] == "false" and topics["use_sim_time"] == "true"
+    assert "__node:=rosbag2_recorder" in record_argv(["/a"])  # positional topics (deprecated) still work
+    rx = _params(record_argv(["-e", "planner", "--include-hidden-topics"]))
+    assert rx["all_topics"] == "true" and not re.search(rx["exclude"].strip("'"), "/planner/status")
+    assert re.search(rx["exclude"].strip("'"), "/odom")
+    with pytest.raises(CliError, match="at least one option"):
+        record_argv([])
+    with pytest.raises(CliError, match="-b/--max-bag-size"):
+        record_argv(["-a", "-b", "1000000"])
+    with pytest.raises(CliError, match="--exclude-regex argument requires"):
+        record_argv(["--topics", "/a", "--exclude-regex", "x"])
+
+
+def test_bag_play_takes_the_genuine_options_and_defaults() -> None:
+    from picker_compat.ros2cli.bag_args import play_argv
+
+    default = _params(play_argv(["bags/x"]))
+    assert default["clock"] == "false" and default["step"] == "false" and default["rate"] == "1.0"
+    clocked = _params(play_argv(["bags/x", "--clock", "-p", "-r", "2", "--start-offset", "1.5", "-l"]))
+    assert clocked["clock"] == "true" and clocked["clock_rate_hz"] == "40.0"  # bare --clock: 40 Hz
+    assert clocked["step"] == "true" and clocked["rate"] == "2.0" and clocked["start_s"] == "1.5"
+    assert clocked["loop"] == "true"
+    assert _params(play_argv(["bags/x", "--clock", "100"]))["clock_rate_hz"] == "100.0"
+    remapped = play_argv(["bags/x", "--remap", "/odom:=/odom_replayed"])
+    assert remapped[-2:] == ["-r", "/odom:=/odom_replayed"]
+    with pytest.raises(SystemExit):
+        play_argv(["bags/x", "--clock", "0"])  # the genuine verb: value must be positive

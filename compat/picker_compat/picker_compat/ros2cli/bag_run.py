@@ -1,5 +1,6 @@
 """`ros2 bag info|record|play` and `ros2 run` of the fallback CLI: thin hand-overs to picker_bag (its info
-text, recorder and player nodes) and to a package's installed executable."""
+text, recorder and player nodes; the genuine record/play options are translated by `bag_args`) and to a
+package's installed executable."""
 
 from __future__ import annotations
 
@@ -26,13 +27,17 @@ def bag_info(args: argparse.Namespace) -> int:
 def bag_record(argv: list[str]) -> int:
     from picker_bag.recorder_node import main as recorder_main
 
-    return recorder_main(["recorder", *argv])
+    from .bag_args import record_argv
+
+    return recorder_main(record_argv(argv))
 
 
 def bag_play(argv: list[str]) -> int:
     from picker_bag.player_node import main as player_main
 
-    return player_main(["player", *argv])
+    from .bag_args import play_argv
+
+    return player_main(play_argv(argv))
 
 
 def run(argv: list[str]) -> int:
@@ -59,6 +64,6 @@ def register(cmds: Any) -> None:
     p = bag.add_parser("info", help="Print information about a bag to the screen")
     p.add_argument("bag_path")
     p.set_defaults(func=bag_info)
-    bag.add_parser("record", help="Record topics (options: see `ros2 bag record -h`)", add_help=False)
-    bag.add_parser("play", help="Replay a bag (options: see `ros2 bag play -h`)", add_help=False)
+    bag.add_parser("record", help="Record ROS data to a bag (options: `ros2 bag record -h`)", add_help=False)
+    bag.add_parser("play", help="Play back ROS data from a bag (options: `ros2 bag play -h`)", add_help=False)
     cmds.add_parser("run", help="Run a package specific executable", add_help=False)

@@ -1,10 +1,11 @@
-"""The fallback `ros2` CLI: topic list/echo/hz/info/pub/type, node list/info, param list/get/set,
-interface show, bag info/record/play, run. Syntax and output follow the genuine Jazzy verbs.
+"""The fallback `ros2` CLI: topic list/echo/hz/bw/delay/info/pub/type, node list/info, service
+list/type/find/call, action list/info/send_goal, param list/get/set/describe/dump/load, interface show, bag
+info/record/play, run. Syntax and output follow the genuine Jazzy verbs.
 
 Differences, all stated in `ros2 --help`: no daemon (each call discovers the graph itself, waiting up to
 `--spin-time` seconds: listings take the whole wait, lookups of one name return once it is found), and only
-the verbs listed. One module per verb group (`topic`, `node`, `param`, `interface`, `bag_run`); this one
-builds the parser and dispatches.
+the verbs listed. One module per verb group (`topic`, `node`, `service`, `action`, `param`, `interface`,
+`bag_run`); this one builds the parser and dispatches.
 """
 
 from __future__ import annotations
@@ -12,12 +13,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import bag_run, interface, node, param, topic
+from . import action, bag_run, interface, node, param, service, topic
 from .graph import CliError
 
 SUPPORTED = (
-    "topic list|echo|hz|info|pub|type, node list|info, param list|get|set, interface show, "
-    "bag info|record|play, run"
+    "topic list|echo|hz|bw|delay|info|pub|type, node list|info, service list|type|find|call, "
+    "action list|info|send_goal, param list|get|set|describe|dump|load, interface show, bag info|record|play, run"
 )
 
 
@@ -27,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=f"ros2 fallback CLI of this project (pip-only install). Verbs: {SUPPORTED}.",
     )
     cmds = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for group in (topic, node, param, interface, bag_run):
+    for group in (topic, node, service, action, param, interface, bag_run):
         group.register(cmds)
     return parser
 

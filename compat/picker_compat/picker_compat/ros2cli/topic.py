@@ -1,5 +1,6 @@
-"""`ros2 topic list|echo|hz|info|type|pub` of the fallback CLI, with the genuine Jazzy verbs' options and
-output (QoS of echo matched to the publishers as the genuine verb does)."""
+"""`ros2 topic list|echo|hz|bw|delay|info|type|pub` of the fallback CLI, with the genuine Jazzy verbs' options
+and output (QoS of echo matched to the publishers as the genuine verb does; tests/fixtures/ros2cli/README.md
+names the source of each format)."""
 
 from __future__ import annotations
 
@@ -200,6 +201,133 @@ def topic_hz(args: argparse.Namespace) -> int:
     return 0
 
 
+def _wait_published(g: Graph, topic: str) -> list[str]:
+    """The topic's types, waiting until it has one (as the genuine bw/delay/hz: until Ctrl-C)."""
+    types: list[str] = []
+    warned = False
+    while not types and g.ok():
+        types = g.topic_types(topic)
+        if not types and not warned:
+            print(f"WARNING: topic [{topic}] does not appear to be published yet", flush=True)
+            warned = True
+    return types
+
+
+def _size_text(n: float, unit: str) -> str:
+    return {"B": f"{n:.0f} B", "KB": f"{n / 1000:.2f} KB", "MB": f"{n / 1000 / 1000:.2f} MB"}[unit]
+
+
+def bw_report(times: list[float], sizes: list[int], now: float) -> str | None:
+    """The genuine `ros2 topic bw` report of a window (arrival times in s, sizes in bytes), or None."""
+    if len(times) < 2 or now <= times[0]:
+        return None
+    total = sum(sizes)
+    rate = total / (now - times[0])
+    unit = "B" if rate < 1000 else ("KB" if rate < 1000000 else "MB")
+    bw, mean, lo, hi = (_size_text(v, unit) for v in (rate, total / len(sizes), min(sizes), max(sizes)))
+    return f"{bw}/s from {len(sizes)} messages\n\tMessage size mean: {mean} min: {lo} max: {hi}"
+
+
+def topic_bw(args: argparse.Namespace) -> int:
+    from rclpy.qos import qos_profile_sensor_data
+
+    topic = expand(args.topic_name)
+    lock = threading.Lock()
+    times: list[float] = []
+    sizes: list[int] = []
+    with Graph(args) as g:
+        types = _wait_published(g, topic)
+        if not types:
+            return 0
+        clock = g.node.get_clock()
+
+        def now() -> float:
+            return clock.now().nanoseconds * 1e-9 if args.use_sim_time else time.monotonic()
+
+        def on_raw(data: bytes) -> None:
+            with lock:
+                times.append(now())
+                sizes.append(len(data))
+                if len(times) > args.window:
+                    times.pop(0)
+                    sizes.pop(0)
+
+        g.node.create_subscription(message_class(types[0]), topic, on_raw, qos_profile_sensor_data, raw=True)
+        print(f"Subscribed to [{topic}]", flush=True)
+        next_t = time.monotonic() + 1.0
+        while g.ok():
+            time.sleep(max(0.0, next_t - time.monotonic()))
+            next_t += 1.0
+            with lock:
+                line = bw_report(times, sizes, now())
+                if line is None and len(times) >= 2:
+                    times.clear()
+                    sizes.clear()
+            if line:
+                print(line, flush=True)
+    return 0
+
+
+def delay_report(delays_ns: list[int]) -> str:
+    """The genuine `ros2 topic delay` report of a window of header-stamp delays (ns)."""
+    n = len(delays_ns)
+    mean = sum(delays_ns) / n
+    std = math.sqrt(sum((x - mean) ** 2 for x in delays_ns) / n)
+    return (f"average delay: {mean * 1e-9:.3f}\n\tmin: {min(delays_ns) * 1e-9:.3f}s max: "
+            f"{max(delays_ns) * 1e-9:.3f}s std dev: {std * 1e-9:.5f}s window: {n}")
+
+
+def topic_delay(args: argparse.Namespace) -> int:
+    from rclpy.qos import qos_profile_sensor_data
+
+    topic = expand(args.topic_name)
+    lock = threading.Lock()
+    delays: list[int] = []
+    state = {"t0": -1, "tn": 0, "printed_tn": 0}
+    with Graph(args) as g:
+        types = _wait_published(g, topic)
+        if not types:
+            return 0
+        cls = message_class(types[0])
+        if "header" not in cls.get_fields_and_field_types():
+            raise CliError("msg does not have header")
+        clock = g.node.get_clock()
+
+        def on_msg(msg: Any) -> None:
+            with lock:
+                cur = clock.now().nanoseconds
+                if cur == 0:
+                    if delays:
+                        print("time has reset, resetting counters")
+                        delays.clear()
+                    return
+                if state["t0"] < 0 or state["t0"] > cur:
+                    state["t0"] = state["tn"] = cur
+                    delays.clear()
+                else:
+                    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                    delays.append(cur - stamp)
+                    state["tn"] = cur
+                if len(delays) > args.window:
+                    delays.pop(0)
+
+        g.node.create_subscription(cls, topic, on_msg, qos_profile_sensor_data)
+        next_t = time.monotonic() + 1.0
+        while g.ok():
+            time.sleep(max(0.0, next_t - time.monotonic()))
+            next_t += 1.0
+            with lock:
+                if not delays:
+                    continue
+                if state["tn"] == state["printed_tn"]:
+                    line = "no new messages"
+                else:
+                    state["printed_tn"] = state["tn"]
+                    line = delay_report(delays)
+            print(line, flush=True)
+    return 0
+
+
 def topic_info(args: argparse.Namespace) -> int:
     topic = expand(args.topic_name)
     with Graph(args) as g:
@@ -284,6 +412,26 @@ def topic_pub(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value <= 0:
+        raise argparse.ArgumentTypeError("value must be a positive integer")
+    return value
+
+
+def _unsigned_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError("value must be non-negative integer")
+    return value
+
+
 def register(cmds: Any) -> None:
     """Add the `topic` verbs to the subcommand group `cmds`."""
     topic = cmds.add_parser("topic", help="topic verbs").add_subparsers(dest="verb", metavar="VERB")
@@ -314,6 +462,18 @@ def register(cmds: Any) -> None:
     p.add_argument("--window", "-w", dest="window_size", type=int, default=10000)
     p.add_argument("--wall-time", dest="use_wtime", action="store_true")
     p.set_defaults(func=topic_hz)
+    p = topic.add_parser("bw", help="Display bandwidth used by topic")
+    add_common(p)
+    p.add_argument("topic_name", help="Topic name to monitor for bandwidth utilization")
+    p.add_argument("--window", "-w", type=_positive_int, default=100,
+                   help="maximum window size, in # of messages, for calculating rate (default: 100)")
+    p.set_defaults(func=topic_bw)
+    p = topic.add_parser("delay", help="Display delay of topic from timestamp in header")
+    add_common(p)
+    p.add_argument("topic_name", help="Topic name to be calculated the delay")
+    p.add_argument("--window", "-w", type=_unsigned_int, default=10000,
+                   help="window size, in # of messages, for calculating rate (default: 10000)")
+    p.set_defaults(func=topic_delay)
     p = topic.add_parser("info", help="Print information about a topic")
     add_common(p)
     p.add_argument("topic_name")
