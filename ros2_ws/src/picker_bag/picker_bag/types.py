@@ -66,11 +66,12 @@ def default_share_dirs() -> list[Path]:
 
 
 def _short_name(msgtype: str) -> str:
-    """Name as written inside ros2msg text: `pkg/Name` for messages, the full `pkg/action/Name_Part` for
-    action structures (rosbags then recomputes the same RIHS01 from the schema; rosidl's .msg grammar, used
-    by mcap_ros2, rejects action structure names whatever we write: their names contain `_`)."""
-    pkg, kind, name = split_type_name(msgtype)
-    return f"{pkg}/{name}" if kind == "msg" else msgtype
+    """Name as written inside ros2msg text: `pkg/Name`, for action structures too (`pkg/Pick_Feedback`).
+    The .msg grammar (rosidl's, which mcap_ros2 and Foxglove's readers follow) allows only two-part names
+    in field types and `MSG:` headers; rosbag2 writes messages the same way. The schema's own name stays the
+    full `pkg/action/Name_Part` (the topic type), and type hashes come from the registry, not from this text."""
+    pkg, _kind, name = split_type_name(msgtype)
+    return f"{pkg}/{name}"
 
 
 def _referenced_types(fields: Iterable[tuple[str, Any]]) -> list[str]:
