@@ -5,6 +5,8 @@
 #   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST  nothing leaves the machine; set SUBNET (and
 #                                            PICKER_DDS_PROFILE=none) to open a run to the LAN
 #   PICKER_DDS_PROFILE=config/fastdds.xml    large shared-memory segments for image topics
+#   ROS_LOG_DIR=log/$PICKER_RUN/ros          rcl's own log files (PICKER_RUN defaults to manual), beside
+#                                            the run's node logs instead of under the home directory
 if [ -n "${BASH_SOURCE:-}" ]; then _picker_here="${BASH_SOURCE[0]}"; else _picker_here="${(%):-%x}"; fi
 PICKER_ROOT="$(cd "$(dirname "$_picker_here")/.." && pwd)"
 export PICKER_ROOT
@@ -31,6 +33,7 @@ if [ "${PICKER_DDS_PROFILE:-}" != none ]; then
   export FASTRTPS_DEFAULT_PROFILES_FILE="${PICKER_DDS_PROFILE:-$PICKER_ROOT/config/fastdds.xml}"
 fi
 export RCUTILS_COLORIZED_OUTPUT="${RCUTILS_COLORIZED_OUTPUT:-0}"
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$PICKER_ROOT/log/${PICKER_RUN:-manual}/ros}"
 # The pip-only install has no genuine ros2 CLI: add the project's fallback, never in front of a real one.
 if ! command -v ros2 >/dev/null 2>&1 && [ -x "$PICKER_ROOT/scripts/bin/ros2" ]; then
   export PATH="$PATH:$PICKER_ROOT/scripts/bin"

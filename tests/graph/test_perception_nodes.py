@@ -178,7 +178,7 @@ def test_stereo_node_ranges_a_rendered_pair(node, launch, rendered: dict) -> Non
             if st.name == "stereo_ripeness: processing":
                 diag.update({kv.key: float(kv.value) for kv in st.values})
 
-    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, qos.STATE)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos.STATE)
     _pump(node, feeder.publish, lambda: diag.get("frames", 0) >= 2, 20.0, "processing diagnostics")
     assert 0.0 < diag["median_ms"] <= diag["p90_ms"] < 10000.0
     assert proc.alive(), proc.output()

@@ -48,7 +48,7 @@ def test_streams_frames_and_sensor_conventions(bridge, node) -> None:
     clock = Inbox(node, Clock, "/clock", deep)
     joints = Inbox(node, JointState, "joint_states", qos.STATE)
     beam = Inbox(node, Range, "gripper/photoelectric", qos.STATE)
-    diag = Inbox(node, DiagnosticArray, "diagnostics", qos.STATE)
+    diag = Inbox(node, DiagnosticArray, "/diagnostics", qos.STATE)
     tf = TfListener(node)
     wait_for(
         lambda: len(clock.msgs) > 50 and joints.msgs and beam.msgs and len(diag.msgs) >= 2,

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import rclpy
 import rclpy.utilities
+from picker_common.diagnostics import Diagnostics
 from picker_common.node_main import run_node
 from picker_common.params import declare_params
 from rclpy.node import Node
@@ -94,6 +95,8 @@ class PlayerNode(Node):
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.published = 0
+        Diagnostics(self).add("playback", lambda: (0, f"{self.published} messages published", {
+            "published": self.published, "paused": self.clock.paused, "bag": str(self.bag)}))
         self._started = threading.Event()  # until set (after delay/wait_for), /clock holds at the start
         self._clock_pub: Publisher | None = None
         if self.options.publish_clock and not self.plan.recorded_clock:

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import queue
 import re
+import shutil
 import threading
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import cast
 
 from .writer import BagSummary, BagWriter, TopicSpec
@@ -144,3 +146,22 @@ def missing_counts(
 ) -> dict[str, int]:
     """Per-topic `published - recorded` for the given topics (positive = lost)."""
     return {t: published.get(t, 0) - recorded.get(t, 0) for t in topics}
+
+
+# /diagnostics warns when the disk holding the bag has less than this left (bytes).
+LOW_DISK_BYTES = 512 * 1024 * 1024
+
+
+def disk_use(path: Path, core: RecorderCore) -> tuple[int, str, dict[str, object]]:
+    """The recorder's /diagnostics report: (level 0 OK / 1 WARN / 2 ERROR, message, values) with the bag's
+    size on disk, the free space left on its file system, what was received and the writer's backlog."""
+    size = sum(f.stat().st_size for f in path.glob("*") if f.is_file()) if path.is_dir() else 0
+    probe = path if path.exists() else path.parent
+    free = shutil.disk_usage(probe if probe.exists() else Path.cwd()).free
+    received = sum(core.stats.received.values())
+    values: dict[str, object] = {"bag": str(path), "bag_bytes": size, "free_bytes": free, "messages": received,
+                                 "backlog_bytes": core.backlog_bytes, "max_backlog_bytes": core.stats.max_backlog_bytes}
+    if core.stopped_reason is not None:
+        return 2, f"stopped: {core.stopped_reason}", values
+    level = 1 if free < LOW_DISK_BYTES else 0
+    return level, f"{size / 1048576:.1f} MiB recorded, {free / 1073741824:.1f} GiB free", values

@@ -24,6 +24,7 @@ from typing import Any
 
 import rclpy
 import rclpy.utilities
+from picker_common.diagnostics import Diagnostics
 from picker_common.node_main import run_node
 from picker_common.params import declare_params
 from rclpy.node import Node
@@ -33,7 +34,7 @@ from rclpy.subscription import Subscription
 from picker_bag.node_params import RecorderParams, recorder_overrides, split_list
 from picker_bag.qos import QosSpec, recorder_min_depth, recorder_request
 from picker_bag.rclpy_conv import message_class, qos_spec_from_rclpy, subscription_qos
-from picker_bag.recorder import RecorderCore, TopicSelection
+from picker_bag.recorder import RecorderCore, TopicSelection, disk_use
 from picker_bag.types import InvalidMessageTypeError, TypeRegistry, UnknownMessageTypeError
 from picker_bag.writer import BagWriteError, BagWriter, TopicSpec, WriterOptions
 
@@ -74,6 +75,7 @@ class RecorderNode(Node):
         self._closed = False
         self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.create_timer(self.cfg.discovery_period_s, self._discover)
+        Diagnostics(self).add("bag", lambda: disk_use(self.output, self.core))  # disk use, free space
         self.get_logger().info(
             f"recording to {self.output} ({'all topics' if self.selection.all_topics else ', '.join(topics)})"
         )

@@ -16,6 +16,7 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from picker_common import qos
+from picker_common.diagnostics import TOPIC
 
 LOG_PERIOD_S = 10.0
 PUBLISH_PERIOD_S = 2.0
@@ -27,7 +28,7 @@ class ProcessingReport:
         self._what = what  # "pair" | "frame"
         self._ms: list[float] = []  # one float per frame: a long harvest has a few thousand
         self._last_log = self._last_pub = time.monotonic()
-        self._pub = node.create_publisher(DiagnosticArray, "diagnostics", qos.STATE)
+        self._pub = node.create_publisher(DiagnosticArray, TOPIC, qos.STATE)
 
     def add(self, ms: float) -> None:
         self._ms.append(float(ms))

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Duration
 from picker_common import qos
+from picker_common.diagnostics import Diagnostics
 from picker_common.images import camera_from_info, image_to_rgb
 from picker_common.node_main import run_node
 from picker_common.params import declare_params
@@ -83,7 +84,8 @@ class ArmServoNode(Node):
         self.cli_release = self.create_client(Trigger, "gripper/release", callback_group=sensors)
         service = self.arm.node.hand_camera_enable_service
         self.cli_camera = self.create_client(SetBool, service, callback_group=sensors) if service else None
-        self.create_timer(self.period, self._on_timer, callback_group=control)
+        step = Diagnostics(self).loop("control", self._on_timer, 1 / self.period, lambda: {"picking": bool(self._run)})
+        self.create_timer(self.period, step, callback_group=control)
         self.action = ActionServer(self, Pick, "arm/pick", execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT,
                                    callback_group=ReentrantCallbackGroup())

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 
 from picker_common import qos
+from picker_common.diagnostics import Diagnostics
 from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
 from picker_core.gripper_fsm import (
@@ -90,7 +91,8 @@ class GripperNode(Node):
         self.create_subscription(JointState, "joint_states", self._on_joints, qos.STATE)
         self.create_service(SetBool, "gripper/arm", self._on_arm)
         self.create_service(Trigger, "gripper/release", self._on_release)
-        self.create_timer(1.0 / self.p.tick_rate_hz, self._on_tick)
+        self.create_timer(1.0 / self.p.tick_rate_hz, Diagnostics(self).loop(
+            "fsm", self._on_tick, self.p.tick_rate_hz, state=lambda: {"state": self.fsm.state.name}))
         self.create_timer(1.0 / self.p.state_rate_hz, self._on_periodic)
         self._publish_command(force=True)
         self._publish_state()

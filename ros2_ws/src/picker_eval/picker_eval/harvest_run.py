@@ -1,7 +1,7 @@
 """Drive one harvest run from the terminal: wait for the graph, start the planner, show progress, finish.
 
 Used by scripts/harvest.sh (not a node of the graph). Progress comes from `planner/status` (the planner's
-own bookkeeping) and, for the terminal display only, from `sim/events` (fruit in the bin) and `diagnostics`
+own bookkeeping) and, for the terminal display only, from `sim/events` (fruit in the bin) and `/diagnostics`
 (achieved RTF). Exit codes: 0 the run completed, 1 it failed or timed out, 130 interrupted.
 """
 
@@ -160,7 +160,7 @@ def monitor(args: argparse.Namespace) -> int:
 
     node.create_subscription(PlannerStatus, "planner/status", on_status, qos.STATE)
     node.create_subscription(Event, "sim/events", on_event, qos.STATE)
-    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, qos.STATE)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos.STATE)
     start = node.create_client(Trigger, "planner/start")
     pick = ActionClient(node, Pick, "arm/pick")
     logdir = Path(args.logdir)

@@ -28,6 +28,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from picker_common import qos
+from picker_common.diagnostics import Diagnostics
 from picker_common.node_main import run_node
 from picker_common.params import ParameterError, declare_params, param
 from picker_core.planning.chassis import DriveLimits
@@ -106,7 +107,8 @@ class ChassisPlannerNode(Node):
         self.capture_clients = {src: self.create_client(Trigger, CAPTURE_SERVICES[src]) for src in cfg.sources}
         self.create_service(Trigger, "planner/start", self._on_start)
         self.create_service(Trigger, "planner/stop", self._on_stop)
-        self.create_timer(1.0 / p.control_rate_hz, self._on_control)
+        step = Diagnostics(self).loop("control", self._on_control, p.control_rate_hz, state=self._diag_state)
+        self.create_timer(1.0 / p.control_rate_hz, step)
         self._status_timer = self.create_timer(1.0 / p.status_rate_hz, self._publish_status)
         self._publish_path()
         if p.autostart:
@@ -120,6 +122,10 @@ class ChassisPlannerNode(Node):
         """A run-time parameter change (status_rate_hz is the dynamic one): the status timer follows it."""
         self.p = p
         self._status_timer.timer_period_ns = int(1e9 / p.status_rate_hz)
+
+    def _diag_state(self) -> dict[str, object]:
+        st = self.manager.status()
+        return {k: st[k] for k in ("phase", "picked", "failed", "attempts", "pending_ripe", "arm_wait_timeouts")}
 
     # ------------------------------------------------------------------ inputs
     def _now(self) -> float:

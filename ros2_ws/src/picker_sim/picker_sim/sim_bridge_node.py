@@ -5,7 +5,7 @@ Publishes /clock (it is the clock source: run it WITHOUT use_sim_time), joint_st
 rendered only while a node other than a `passive_subscribers` one (the recorder) subscribes, at
 per-camera sim-time rates; the hand camera also only while enabled through hand_camera/enable),
 gripper/photoelectric (sensor_msgs/Range, REP 117 fixed-distance: range -inf = beam blocked, +inf =
-clear), sim/fruits and sim/events (ground truth, for evaluation only) and diagnostics (achieved
+clear), sim/fruits and sim/events (ground truth, for evaluation only) and /diagnostics (achieved
 real-time factor).
 Subscribes cmd_vel (TwistStamped, watchdog cmd_vel_timeout_s), arm_controller/commands (5 joint velocities,
 watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels),
@@ -68,7 +68,7 @@ class SimBridge(Node):
         self.beam_pub = self.create_publisher(Range, "gripper/photoelectric", qos.STATE)
         self.fruits_pub = self.create_publisher(FruitArray, "sim/fruits", qos.STATE)
         self.events_pub = self.create_publisher(Event, "sim/events", qos.STATE)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", qos.STATE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.STATE)
         self.tf = TfPublisher(self)
         self.cam_pubs: dict[str, list[tuple[str, Any, Any]]] = {
             key: [

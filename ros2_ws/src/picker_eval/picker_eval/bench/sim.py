@@ -11,7 +11,7 @@ a subscriber) while the chassis drives along the aisle and the arm moves. Report
 plus rtf_no_cameras, the renderer, the same loop with PyBullet's default shadow-mapped EGL render as an
 in-process baseline (render_speedup_vs_shadow_pass, rtf_ratio_vs_shadow_pass), per-camera frame counts,
 and PNGs in results/sim/ (one frame per camera and the render-time distribution). `--node` also runs the
-real sim_bridge process free-running (rtf 0, no subscribers) and reads its achieved RTF from `diagnostics`.
+real sim_bridge process free-running (rtf 0, no subscribers) and reads its achieved RTF from `/diagnostics`.
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def node_rtf(seconds: float, scenario: str) -> dict[str, Any]:
     def on_diag(msg: DiagnosticArray) -> None:
         got.append({kv.key: kv.value for kv in msg.status[0].values})
 
-    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, 10)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
 
     deadline = time.monotonic() + seconds + 20.0
     first: float | None = None
