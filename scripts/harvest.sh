@@ -115,6 +115,9 @@ echo "harvest.sh: run $RUN (scenario $SCENARIO, seed $SEED, controller $CONTROLL
 run_node sim_bridge "${SIM_ARGS[@]}"
 if [ "$RECORD" = 1 ]; then
   ./scripts/start_node.sh recorder -p "output:=$ROOT/$BAG" -p use_sim_time:=true > /dev/null
+  # What a viewer of the bag needs: the robot (latched URDF) and the markers of fruit, tracks and stops.
+  ./scripts/start_node.sh robot_description > /dev/null
+  ./scripts/start_node.sh markers -p use_sim_time:=true > /dev/null
 fi
 case "$GLOBAL" in
   stereo) run_node stereo_ripeness -p use_sim_time:=true "${STEREO_ARGS[@]}" ;;

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Bring the whole graph up, idle, for users who drive it themselves (ros2 topic pub, their own node).
 # Usage: scripts/start_all.sh [--scenario S] [--seed N] [--controller C] [--global stereo|fixed|both]
-#          [--realism ideal|lab|field] [--run RUN]
+#          [--realism ideal|lab|field] [--run RUN] [--foxglove [PORT]]
+#   --foxglove: a live view for Foxglove at ws://127.0.0.1:PORT (default 8765; layout config/foxglove_layout.json)
 # Stop with scripts/stop_all.sh [--run RUN]. Start a harvest with: ros2 service call planner/start std_srvs/srv/Trigger
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; REALISM=""; RUN="${PICKER_RUN:-manual}"
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; REALISM=""; RUN="${PICKER_RUN:-manual}"; FOXGLOVE=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
@@ -14,7 +15,8 @@ while [ $# -gt 0 ]; do
     --global) GLOBAL="${2:?}"; shift 2 ;;
     --realism) REALISM="${2:?}"; shift 2 ;;
     --run) RUN="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    --foxglove) if [[ "${2:-}" =~ ^[0-9]+$ ]]; then FOXGLOVE="$2"; shift 2; else FOXGLOVE=8765; shift; fi ;;
+    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
     *) echo "start_all.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -37,4 +39,10 @@ S="$ROOT/scripts/start_node.sh"
 "$S" gripper -p use_sim_time:=true > /dev/null
 "$S" arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
 "$S" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" > /dev/null
+"$S" robot_description > /dev/null
+"$S" markers -p use_sim_time:=true > /dev/null
+if [ -n "$FOXGLOVE" ]; then
+  "$S" foxglove_bridge -p use_sim_time:=true -p "port:=$FOXGLOVE" > /dev/null
+  echo "start_all.sh: Foxglove live view on ws://127.0.0.1:$FOXGLOVE (layout: config/foxglove_layout.json)"
+fi
 echo "start_all.sh: graph '$RUN' up (logs in log/$RUN, domain ${ROS_DOMAIN_ID:-42}); stop with scripts/stop_all.sh --run $RUN"

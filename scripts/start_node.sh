@@ -2,7 +2,9 @@
 # Start one node of the graph as its own process with its parameter file.
 # Usage: scripts/start_node.sh [--fg] [--run RUN] NODE [extra ros args...]
 #   NODE: sim_bridge | stereo_ripeness | fixed_depth | arm_servo | gripper | chassis_planner | recorder | player
-#   Background (default): log in log/RUN/NODE.log, pid in log/RUN/NODE.pid; prints the pid.
+#         | robot_description | markers | foxglove_bridge
+#   Background (default): log in log/RUN/NODE.log, pid in log/RUN/NODE.pid; prints the pid. rcl's own log
+#   files go to log/RUN/ros (ROS_LOG_DIR).
 #   --fg: run in the foreground (Ctrl-C stops it).  RUN defaults to $PICKER_RUN or "manual".
 #   Parameters: config/NODE.yaml if present, then extra args, e.g.  -p controller:=mehta_tsmc
 #   Nodes run in the repository root: relative paths (-p output:=bags/NAME) and the recorder's default
@@ -26,7 +28,8 @@ case "$NODE" in
   arm_servo|gripper) PKG=picker_control ;;
   chassis_planner) PKG=picker_planning ;;
   recorder|player) PKG=picker_bag ;;
-  *) die "unknown node '$NODE' (sim_bridge, stereo_ripeness, fixed_depth, arm_servo, gripper, chassis_planner, recorder, player)" ;;
+  robot_description|markers|foxglove_bridge) PKG=picker_viz ;;
+  *) die "unknown node '$NODE' (sim_bridge, stereo_ripeness, fixed_depth, arm_servo, gripper, chassis_planner, recorder, player, robot_description, markers, foxglove_bridge)" ;;
 esac
 [ -f "$ROOT/ros2_ws/install/.picker_build" ] || PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
@@ -37,8 +40,9 @@ EXE="$ROOT/ros2_ws/install/$PKG/lib/$PKG/$NODE"
 ARGS=(--ros-args)
 [ -f "$ROOT/config/$NODE.yaml" ] && ARGS+=(--params-file "$ROOT/config/$NODE.yaml")
 ARGS+=("$@")
-if [ "$FG" = 1 ]; then exec "$EXE" "${ARGS[@]}"; fi
 LOGDIR="$ROOT/log/$RUN"; mkdir -p "$LOGDIR"
+export ROS_LOG_DIR="$LOGDIR/ros"
+if [ "$FG" = 1 ]; then exec "$EXE" "${ARGS[@]}"; fi
 if [ -f "$LOGDIR/$NODE.pid" ] && kill -0 "$(cat "$LOGDIR/$NODE.pid")" 2>/dev/null; then
   die "$NODE already runs in run '$RUN' (pid $(cat "$LOGDIR/$NODE.pid")); scripts/stop_all.sh --run $RUN stops it"
 fi
