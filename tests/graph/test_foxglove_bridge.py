@@ -14,10 +14,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pytest
 from rosgraph import wait_for
 
-pytest.importorskip("foxglove", reason="foxglove-sdk serves the live view")
 PROCS = Path(__file__).parent / "procs"
 
 
