@@ -29,8 +29,15 @@ NODES = ("sim_bridge", "stereo_ripeness", "gripper", "arm_servo", "chassis_plann
 # mcap_ros2 (0.6.0, the newest on PyPI) checks a schema's own name with rosidl's message-name rule, which
 # knows the _Goal/_Result/_Feedback suffixes but not _FeedbackMessage, the real type of every
 # <action>/_action/feedback topic (the name rosbag2 writes and reads back as the topic type): it rejects
-# such a channel by name whatever its text says. Those channels are decoded with rosbags instead.
+# such a channel by name whatever its text says (the same holds for a genuine rosbag2 bag: ros2/rosbag2#1286).
+# Those channels are decoded with mcap_ros2's own decoder generated from the channel's schema text under a
+# name its rule accepts (only the label differs), and cross-checked with rosbags, which reads the type as is.
 MCAP_ROS2_UNNAMEABLE = re.compile(r"_FeedbackMessage$")
+
+
+def mcap_ros2_label(schema_name: str) -> str:
+    pkg, *_, name = schema_name.split("/")
+    return f"{pkg}/{name.replace('_', '')}"
 
 
 def ros2(env: dict[str, str], *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
@@ -161,6 +168,7 @@ def _tails(logdir: Path, lines: int = 12) -> str:
 
 def _decode_bag(bag: Path) -> tuple[dict[str, int], set[str], set[str], str, set[str]]:
     from mcap.reader import make_reader
+    from mcap_ros2._dynamic import generate_dynamic
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
 
@@ -187,12 +195,18 @@ def _decode_bag(bag: Path) -> tuple[dict[str, int], set[str], set[str], str, set
                 urdf = msg.data
             elif channel.topic == "/diagnostics":
                 diag_nodes.update(s.hardware_id for s in msg.status)
-    assert set(counts) == set(wanted), set(wanted) - set(counts)  # every channel had messages that decoded
+        phases: dict[str, list[str]] = defaultdict(list)
+        for schema, channel, message in reader.iter_messages(topics=sorted(feedback)):
+            label = mcap_ros2_label(schema.name)
+            msg = generate_dynamic(label, schema.data.decode())[label](message.data)
+            assert msg.feedback.phase, channel.topic
+            phases[channel.topic].append(msg.feedback.phase)
+            counts[channel.topic] += 1
+    assert set(counts) == set(wanted) | feedback, (set(wanted) | feedback) - set(counts)  # all had messages
     with AnyReader([bag]) as r:
         conns = [c for c in r.connections if c.topic in feedback]
+        cross: dict[str, list[str]] = defaultdict(list)
         for conn, _t, raw in r.messages(connections=conns):
-            msg = r.deserialize(raw, conn.msgtype)
-            assert msg.feedback.phase, conn.topic
-            counts[conn.topic] += 1
-    assert all(counts[t] > 0 for t in feedback), feedback
+            cross[conn.topic].append(r.deserialize(raw, conn.msgtype).feedback.phase)
+    assert {t: sorted(v) for t, v in cross.items()} == {t: sorted(v) for t, v in phases.items()}
     return counts, feedback, frames, urdf, diag_nodes

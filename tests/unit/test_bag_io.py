@@ -333,3 +333,37 @@ def test_writer_rejects_unregistered_topic(tmp_path: Path, reg: TypeRegistry) ->
         w.write("/nope", 1, b"")
     w.close()
     assert os.path.exists(tmp_path / "x" / "metadata.yaml")
+
+
+def test_action_feedback_schema_reads_in_rosbags_and_mcap_ros2(tmp_path: Path, reg: TypeRegistry) -> None:
+    """An `<action>/_action/feedback` channel (nested action structures) opens in rosbags, whose RIHS01
+    recomputed from the schema text must equal rclpy's, and its schema text decodes with mcap_ros2's own
+    generator (which rejects the `_FeedbackMessage` top-level name itself, so it is given another label)."""
+    from mcap.reader import make_reader
+    from mcap_ros2._dynamic import generate_dynamic
+    from rosbags.highlevel import AnyReader
+
+    fb_type = "picker_interfaces/action/Pick_FeedbackMessage"
+    reg.ensure(fb_type)
+    ts = reg.store
+    phases = ["approach", "grasp"]
+    msgs = []
+    for k, phase in enumerate(phases):
+        feedback = ts.types["picker_interfaces/action/Pick_Feedback"](
+            phase=phase, pixel_error=1.5 * k, depth_estimate=0.4, time_bound=2.0)
+        uuid = ts.types["unique_identifier_msgs/msg/UUID"](uuid=np.arange(16, dtype=np.uint8))
+        msg = ts.types[fb_type](goal_id=uuid, feedback=feedback)
+        msgs.append(("/arm/pick/_action/feedback", 1_000 + k, bytes(ts.serialize_cdr(msg, fb_type))))
+    bag = tmp_path / "fb"
+    write_bag(bag, reg, [TopicSpec("/arm/pick/_action/feedback", fb_type)], msgs, WriterOptions(reserve_bytes=0))
+
+    with AnyReader([bag]) as r:  # raises on a hash mismatch
+        got = [r.deserialize(raw, c.msgtype).feedback.phase for c, _t, raw in r.messages()]
+    assert got == phases
+    with open(bag / "fb.mcap", "rb") as f:
+        decoded = []
+        for schema, _channel, message in make_reader(f).iter_messages():
+            decode = generate_dynamic("picker_interfaces/PickFeedbackMessage", schema.data.decode())
+            m = decode["picker_interfaces/PickFeedbackMessage"](message.data)
+            decoded.append((m.feedback.phase, m.feedback.pixel_error, list(m.goal_id.uuid)))
+    assert decoded == [(p, 1.5 * k, list(range(16))) for k, p in enumerate(phases)]

@@ -65,12 +65,23 @@ def default_share_dirs() -> list[Path]:
     return dirs
 
 
-def _short_name(msgtype: str) -> str:
-    """Name as written inside ros2msg text: `pkg/Name`, for action structures too (`pkg/Pick_Feedback`).
-    The .msg grammar (rosidl's, which mcap_ros2 and Foxglove's readers follow) allows only two-part names
-    in field types and `MSG:` headers; rosbag2 writes messages the same way. The schema's own name stays the
-    full `pkg/action/Name_Part` (the topic type), and type hashes come from the registry, not from this text."""
-    pkg, _kind, name = split_type_name(msgtype)
+def _header_name(msgtype: str) -> str:
+    """Name in a `MSG:` header: `pkg/Name` for messages, the full `pkg/action/Name_Part` for action
+    structures (rosbags recomputes each type's RIHS01 from the text under that name, and it must equal the
+    hash rclpy reports; mcap_ros2 and Foxglove take the first and last parts of a header)."""
+    pkg, kind, name = split_type_name(msgtype)
+    return f"{pkg}/{name}" if kind == "msg" else msgtype
+
+
+def _field_type_name(msgtype: str, owner: str) -> str:
+    """Name in a field type: `pkg/Name`, or the bare `Name_Part` for an action structure inside one of
+    the same action package. rosidl's .msg grammar (mcap_ros2's) takes two-part names only, and reads a
+    bare name as the owner's package; rosbags reads a bare name in the owner's own namespace
+    (`pkg/action/`), so both name the same type: tests/unit/test_bag_io.py reads with both."""
+    pkg, kind, name = split_type_name(msgtype)
+    owner_pkg, owner_kind, _ = split_type_name(owner)
+    if kind == "action" and owner_kind == "action" and owner_pkg == pkg:
+        return name
     return f"{pkg}/{name}"
 
 
@@ -204,7 +215,7 @@ class TypeRegistry:
                     deps.append(ref)
                     stack.append(ref)
         parts = [self._definition_text(msgtype)]
-        parts.extend(f"{MSGDEF_SEPARATOR}\nMSG: {_short_name(d)}\n{self._definition_text(d)}" for d in deps)
+        parts.extend(f"{MSGDEF_SEPARATOR}\nMSG: {_header_name(d)}\n{self._definition_text(d)}" for d in deps)
         return "".join(parts)
 
     def _definition_text(self, msgtype: str) -> str:
@@ -213,19 +224,19 @@ class TypeRegistry:
         for name, desc in fields:
             if name == "structure_needs_at_least_one_member":
                 continue
-            lines.append(f"{_field_type_text(desc)} {name}")
+            lines.append(f"{_field_type_text(desc, msgtype)} {name}")
         return "\n".join(lines) + "\n"
 
 
-def _field_type_text(desc: Any) -> str:
+def _field_type_text(desc: Any, owner: str) -> str:
     kind, arg = desc
     if kind == Nodetype.BASE:
         typ, bound = arg
         return f"string<={bound}" if typ == "string" and bound else str(typ)
     if kind == Nodetype.NAME:
-        return _short_name(str(arg))
+        return _field_type_name(str(arg), owner)
     sub, count = arg
-    inner = _field_type_text(sub)
+    inner = _field_type_text(sub, owner)
     if kind == Nodetype.ARRAY:
         return f"{inner}[{count}]"
     return f"{inner}[<={count}]" if count else f"{inner}[]"
