@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Bring the whole graph up, idle, for users who drive it themselves (ros2 topic pub, their own node).
 # Usage: scripts/start_all.sh [--scenario S] [--seed N] [--controller C] [--global stereo|fixed|both]
-#          [--realism ideal|lab|field] [--run RUN] [--no-respawn]
+#          [--realism ideal|lab|field] [--run RUN] [--no-respawn] [--foxglove [PORT]]
+#   --foxglove: a live view for Foxglove at ws://127.0.0.1:PORT (default 8765; layout config/foxglove_layout.json)
 # Stop with scripts/stop_all.sh [--run RUN]. Start a harvest with: ros2 service call planner/start std_srvs/srv/Trigger
 # The nodes run under the run's supervisor (scripts/start_node.sh --respawn): one that dies is started again,
 # the planner resuming from its state file log/RUN/planner_state.json; the simulator is --required (its end
 # stops the graph). --no-respawn: plain background processes.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; REALISM=""; RUN="${PICKER_RUN:-manual}"; RESPAWN=1
+SCENARIO=greenhouse_tomato; SEED=1; CONTROLLER=""; GLOBAL=""; REALISM=""; RUN="${PICKER_RUN:-manual}"; RESPAWN=1; FOXGLOVE=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
@@ -18,7 +19,8 @@ while [ $# -gt 0 ]; do
     --realism) REALISM="${2:?}"; shift 2 ;;
     --run) RUN="${2:?}"; shift 2 ;;
     --no-respawn) RESPAWN=0; shift ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    --foxglove) if [[ "${2:-}" =~ ^[0-9]+$ ]]; then FOXGLOVE="$2"; shift 2; else FOXGLOVE=8765; shift; fi ;;
+    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
     *) echo "start_all.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -48,4 +50,10 @@ fi
 "$S" "${KEEP[@]}" arm_servo -p use_sim_time:=true -p "controller:=$CONTROLLER" > /dev/null
 "$S" "${KEEP[@]}" chassis_planner -p use_sim_time:=true -p "global_source:=$GLOBAL" "${MAP_ARGS[@]}" "${STATE[@]}" \
   > /dev/null
+"$S" "${KEEP[@]}" robot_description > /dev/null
+"$S" "${KEEP[@]}" markers -p use_sim_time:=true > /dev/null
+if [ -n "$FOXGLOVE" ]; then
+  "$S" "${KEEP[@]}" foxglove_bridge -p use_sim_time:=true -p "port:=$FOXGLOVE" > /dev/null
+  echo "start_all.sh: Foxglove live view on ws://127.0.0.1:$FOXGLOVE (layout: config/foxglove_layout.json)"
+fi
 echo "start_all.sh: graph '$RUN' up (logs in log/$RUN, domain ${ROS_DOMAIN_ID:-42}); stop with scripts/stop_all.sh --run $RUN"

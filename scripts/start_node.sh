@@ -2,8 +2,9 @@
 # Start one node of the graph as its own process with its parameter file.
 # Usage: scripts/start_node.sh [--fg | --respawn | --required] [--run RUN] NODE [extra ros args...]
 #   NODE: sim_bridge | stereo_ripeness | fixed_depth | arm_servo | gripper | chassis_planner | recorder | player
-#         | fleet_coordinator
-#   Background (default): log in log/RUN/NODE.log, pid in log/RUN/NODE.pid; prints the pid.
+#         | fleet_coordinator | robot_description | markers | foxglove_bridge
+#   Background (default): log in log/RUN/NODE.log, pid in log/RUN/NODE.pid; prints the pid. rcl's own log
+#   files go to log/RUN/ros (ROS_LOG_DIR).
 #   --fg: run in the foreground (Ctrl-C stops it).  RUN defaults to $PICKER_RUN or "manual".
 #   --respawn: run it under the run's supervisor (started with the first such node; picker_supervisor),
 #   which starts it again when it dies (back-off, a respawn limit; deaths and restarts on
@@ -37,7 +38,8 @@ case "$NODE" in
   chassis_planner) PKG=picker_planning; HEARTBEAT=planner/status ;;
   recorder|player) PKG=picker_bag ;;
   fleet_coordinator) PKG=picker_fleet ;;
-  *) die "unknown node '$NODE' (sim_bridge, stereo_ripeness, fixed_depth, arm_servo, gripper, chassis_planner, recorder, player, fleet_coordinator)" ;;
+  robot_description|markers|foxglove_bridge) PKG=picker_viz ;;
+  *) die "unknown node '$NODE' (sim_bridge, stereo_ripeness, fixed_depth, arm_servo, gripper, chassis_planner, recorder, player, fleet_coordinator, robot_description, markers, foxglove_bridge)" ;;
 esac
 [ -f "$ROOT/ros2_ws/install/.picker_build" ] || PICKER_QUIET=1 "$ROOT/scripts/setup.sh"
 # shellcheck source=/dev/null
@@ -48,11 +50,12 @@ EXE="$ROOT/ros2_ws/install/$PKG/lib/$PKG/$NODE"
 ARGS=(--ros-args)
 [ -f "$ROOT/config/$NODE.yaml" ] && ARGS+=(--params-file "$ROOT/config/$NODE.yaml")
 ARGS+=("$@")
+LOGDIR="$ROOT/log/$RUN"; mkdir -p "$LOGDIR"
+export ROS_LOG_DIR="$LOGDIR/ros"
 if [ "$FG" = 1 ]; then
   [ "$SUPERVISE" = 0 ] || die "--fg runs the node in this terminal: it cannot be supervised (--respawn, --required)"
   exec "$EXE" "${ARGS[@]}"
 fi
-LOGDIR="$ROOT/log/$RUN"; mkdir -p "$LOGDIR"
 # shellcheck source=lib/procs.sh
 source "$ROOT/scripts/lib/procs.sh"
 if alive_pidfile "$LOGDIR/$NODE.pid"; then

@@ -19,6 +19,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AisleLeases.msg"
   "msg/FleetEvent.msg"
   "srv/ClaimAisle.srv"
+  "msg/FruitTrack.msg"
+  "msg/FruitTrackArray.msg"
+  "msg/PlannerStatus.msg"
   "action/Pick.action"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )

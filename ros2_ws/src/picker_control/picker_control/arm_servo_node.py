@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 from picker_common import qos
+from picker_common.diagnostics import Diagnostics
 from picker_common.images import camera_from_info, image_to_rgb
 from picker_common.node_main import run_node
 from picker_common.params import declare_params
@@ -85,7 +86,8 @@ class ArmServoNode(Node):
         self.create_subscription(Range, "gripper/photoelectric", self._on_beam, qos.SENSOR, callback_group=control)
         self.create_subscription(GripperState, "gripper/state", self._on_gripper, qos.STATE, callback_group=sensors)
         self.out = ArmOutputs(self, self.arm.law.controller, sensors, self.arm.node.hand_camera_enable_service)
-        self.create_timer(self.period, self._on_timer, callback_group=control)
+        step = Diagnostics(self).loop("control", self._on_timer, 1 / self.period, lambda: {"picking": bool(self._run)})
+        self.create_timer(self.period, step, callback_group=control)
         self.action = ActionServer(self, Pick, "arm/pick", execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT,
                                    callback_group=ReentrantCallbackGroup())

@@ -1,7 +1,7 @@
 """Drive one harvest run from the terminal: wait for the graph, start the planner, show progress, finish.
 
 Used by scripts/harvest.sh (not a node of the graph). Progress comes from `planner/status` (the planner's
-own bookkeeping) and, for the terminal display only, from `sim/events` (fruit in the bin) and `diagnostics`
+own bookkeeping) and, for the terminal display only, from `sim/events` (fruit in the bin) and `/diagnostics`
 (achieved RTF). Exit codes: 0 the run completed, 1 it failed or timed out, 130 interrupted.
 Nodes under the run's supervisor (log/RUN/supervisor.json, picker_supervisor) may die and come back: the run
 ends only when the supervisor gives one up, or stops the graph because a required node (the simulator)
@@ -171,10 +171,11 @@ def monitor(args: argparse.Namespace) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from picker_common import qos
     from picker_interfaces.action import Pick
-    from picker_interfaces.msg import Event
+    from picker_interfaces.msg import Event, PlannerStatus
     from rclpy.action import ActionClient
-    from std_msgs.msg import String
     from std_srvs.srv import Trigger
+
+    from picker_eval.analysis.planner_docs import status_doc
 
     rclpy.init()
     node = rclpy.create_node("harvest_run")
@@ -184,11 +185,8 @@ def monitor(args: argparse.Namespace) -> int:
     sim_time = [float("nan")]
     perception: dict[str, dict[str, float]] = {}
 
-    def on_status(msg: String) -> None:
-        try:
-            status.update(json.loads(msg.data))
-        except ValueError:
-            status["phase"] = msg.data
+    def on_status(msg: PlannerStatus) -> None:
+        status.update(status_doc(msg) or {})
 
     def on_event(ev: Event) -> None:
         if ev.kind == "fruit_in_bin":
@@ -212,9 +210,9 @@ def monitor(args: argparse.Namespace) -> int:
                     except ValueError:
                         pass
 
-    node.create_subscription(String, "planner/status", on_status, qos.STATE)
+    node.create_subscription(PlannerStatus, "planner/status", on_status, qos.STATE)
     node.create_subscription(Event, "sim/events", on_event, qos.STATE)
-    node.create_subscription(DiagnosticArray, "diagnostics", on_diag, qos.STATE)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos.STATE)
     start = node.create_client(Trigger, "planner/start")
     pick = ActionClient(node, Pick, "arm/pick")
     logdir = Path(args.logdir)
