@@ -23,6 +23,7 @@ Cameras (CAMERAS = stereo_left, stereo_right, fixed_camera, hand_camera)
     .camera(name) -> PinholeCamera   the model camera_info is made from; pixels follow it exactly
     .render(name) -> CameraFrame(camera, rgb uint8 HxWx3 row 0 = top, model, world_T_optical, time_s)
     .mount(name) -> (parent frame, parent_T_optical)   static mounts for /tf_static
+    .render_fruit_labels(name) -> (labels HxW int32, fruit ids)   ground truth: 1 + index of the fruit seen
 Frames
     .link_transform(frame) -> 4x4   map, odom, LINK_FRAMES, "<camera>_optical_frame"
     .link_transforms(frames) -> {frame: 4x4}  ;  .frame_tree_transforms(static) -> [(parent, child, T)]
@@ -1324,10 +1325,33 @@ class World:
             self._rendered = True
         return CameraFrame(name, rgb, cam, w_T_o, self.time_s)
 
+    def render_fruit_labels(self, name: str) -> tuple[NDArray[np.int32], tuple[str, ...]]:
+        """Ground truth (evaluation only): per pixel of camera `name`'s image, 1 + the index into the
+        returned fruit ids of the fruit seen there, 0 where no fruit is (same geometry as render())."""
+        cam = self.camera(name)
+        w_T_gl = self.link_transform(OPTICAL_FRAMES[name]) @ np.diag([1.0, -1.0, -1.0, 1.0])
+        near, far = NEAR_FAR_M[name]
+        with _quiet_stdout():
+            _, seg = self._rasterise(cam, invert(w_T_gl), near, far, labels=True)
+        if seg is None:
+            raise WorldCommandError("the renderer returned no segmentation mask")
+        ids = tuple(self._fruits)
+        table = np.zeros(max(int(seg.max()), 0) + 2, dtype=np.int32)  # body id + 1 -> label
+        for k, fr in enumerate(self._fruits.values()):
+            if fr.unloaded_pose is None and fr.body + 1 < len(table):
+                table[fr.body + 1] = k + 1
+        return table[seg + 1], ids
+
     def _render_pixels(
         self, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float
     ) -> NDArray[np.uint8]:
-        """Rasterise so that pixel (u, v) (OpenCV centres) is exactly where `cam` projects.
+        return self._rasterise(cam, view, near, far, labels=False)[0]
+
+    def _rasterise(
+        self, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float, labels: bool
+    ) -> tuple[NDArray[np.uint8], NDArray[np.int32] | None]:
+        """Rasterise so that pixel (u, v) (OpenCV centres) is exactly where `cam` projects; with `labels`
+        also PyBullet's segmentation mask (body id per pixel, -1 for none).
 
         Measured quirks (tests/unit/test_world_camera.py): TinyRenderer samples half a pixel off (+0.5 in u,
         -0.5 in v), compensated in the principal point; the EGL plugin resamples images wider than
@@ -1348,7 +1372,7 @@ class World:
             }
         else:
             max_w = EGL_MAX_STRIP_WIDTH
-        flags = pybullet.ER_NO_SEGMENTATION_MASK
+        flags = 0 if labels else pybullet.ER_NO_SEGMENTATION_MASK
         if self._render_flag != pybullet.ER_TINY_RENDERER and self.egl_single_pass:
             # The projective-texture pass is a single pass without the 4096^2 shadow map: half the time of
             # the default EGL path (measured, see benches), the same colours and lighting minus cast shadows
@@ -1357,6 +1381,7 @@ class World:
         n_strips = -(-cam.width // max_w)
         edges = [round(k * cam.width / n_strips) for k in range(n_strips + 1)]
         out = np.empty((cam.height, cam.width, 3), dtype=np.uint8)
+        seg_out = np.full((cam.height, cam.width), -1, dtype=np.int32) if labels else None
         view_l = view.T.reshape(-1).tolist()
         for u0, u1 in zip(edges[:-1], edges[1:]):
             strip = PinholeCamera(u1 - u0, cam.height, cam.fx, cam.fy, cam.cx - u0 + du, cam.cy + dv)
@@ -1364,7 +1389,7 @@ class World:
             if flags & pybullet.ER_USE_PROJECTIVE_TEXTURE:
                 kwargs["projectiveTextureView"] = view_l
                 kwargs["projectiveTextureProj"] = proj
-            _, _, px, _, _ = self._p.getCameraImage(
+            _, _, px, _, seg = self._p.getCameraImage(
                 strip.width,
                 strip.height,
                 viewMatrix=view_l,
@@ -1376,7 +1401,9 @@ class World:
             out[:, u0:u1] = np.reshape(np.asarray(px, dtype=np.uint8), (strip.height, strip.width, 4))[
                 :, :, :3
             ]
-        return out
+            if seg_out is not None:
+                seg_out[:, u0:u1] = np.reshape(np.asarray(seg, dtype=np.int32), (strip.height, strip.width))
+        return out, seg_out
 
     # ---- save / restore ------------------------------------------------------------------------------
 
