@@ -14,6 +14,7 @@ No rclpy import.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -134,6 +135,28 @@ def sphere_image_ellipse(centre_cam: NDArray[np.float64], radius_m: float, camer
             f"camera is inside the sphere (range {rho:.4f} m <= radius {radius_m:.4f} m)"
         )
     return cone_image_ellipse(c / rho, float(np.arcsin(radius_m / rho)), camera)
+
+
+def sphere_image_centre(
+    centre_cam: NDArray[np.float64], radius_m: float, camera: PinholeCamera
+) -> tuple[float, float]:
+    """Centre (u, v) px of sphere_image_ellipse in closed form: the silhouette cone of half-angle alpha
+    around a ray at angle theta from the optical axis meets the normalised image plane in an ellipse whose
+    major axis runs radially from tan(theta - alpha) to tan(theta + alpha); pixels are an affine map of that
+    plane (tests/unit/test_segmentation_fast.py holds it to the conic's centre)."""
+    x, y, z = (float(v) for v in centre_cam)
+    rho = math.sqrt(x * x + y * y + z * z)
+    if rho <= radius_m or z <= 0:
+        raise SilhouetteFitError(f"sphere is not in front of the camera (range {rho:.4f} m, radius {radius_m:.4f} m)")
+    xn, yn = x / z, y / z
+    r = math.hypot(xn, yn)
+    if r < 1e-12:
+        return camera.cx, camera.cy
+    theta, alpha = math.atan(r), math.asin(radius_m / rho)
+    if theta + alpha >= math.pi / 2:
+        raise SilhouetteFitError("cone reaches the camera plane: its image is not an ellipse")
+    rc = 0.5 * (math.tan(theta - alpha) + math.tan(theta + alpha)) / r
+    return camera.cx + camera.fx * xn * rc, camera.cy + camera.fy * yn * rc
 
 
 def sphere_mask(centre_cam: NDArray[np.float64], radius_m: float, camera: PinholeCamera) -> NDArray[np.bool_]:

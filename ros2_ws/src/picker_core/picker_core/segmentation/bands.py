@@ -113,30 +113,7 @@ def score_table(red_hue_start: float, red_hue_end: float, green_hue: float) -> N
 _HUE_ANGLE = np.arange(180) * (np.pi / 90.0)
 
 
-def _circular_mean_hue(hist: NDArray[np.float64]) -> float:
+def circular_mean_hue(hist: NDArray[np.float64]) -> float:
     """Circular mean (OpenCV hue units, 0..180) of a 180-bin hue histogram."""
     m = float(np.arctan2(hist @ np.sin(_HUE_ANGLE), hist @ np.cos(_HUE_ANGLE)))
     return float(np.mod(m * 90.0 / np.pi, 180.0))
-
-
-def pixel_stats(
-    inside: NDArray[np.bool_],
-    bands: tuple[HueBand, ...],
-    roi_hsv: NDArray[np.uint8],
-    roi_masks: list[NDArray[np.uint8]],
-    lut: NDArray[np.float64],
-) -> tuple[int, NDArray[np.float64], float, float] | None:
-    """(stage, stage fractions, ripeness, mean hue) of the pixels in `inside`; None if no band matches."""
-    # Per-pixel stage inside the blob: the first band that matches wins.
-    free = inside.copy()
-    counts = np.zeros(3)
-    for band, bm in zip(bands, roi_masks):
-        hit = free & (bm > 0)
-        counts[band.stage] += np.count_nonzero(hit)
-        free &= ~hit
-    if counts.sum() <= 0:
-        return None
-    fractions = counts / counts.sum()
-    stage = int(np.argmax(counts))  # ties -> the less ripe stage (argmax takes the first)
-    hist = np.bincount(roi_hsv[:, :, 0][inside & ~free], minlength=180)[:180].astype(float)
-    return stage, fractions, float(hist @ lut / hist.sum()), _circular_mean_hue(hist)

@@ -3,138 +3,195 @@
 `describe_part` gives none (gated), one blob, or one blob per fruit when cluster splitting finds several
 (`cluster_blobs`). Unripe (green) blobs, closest to foliage, must also be round, sharp-edged and mostly
 arc-outlined (UnripeGateParams). Visibility = visible area / fitted ellipse area.
+
+Cost: every array of a part is cut to its bounding box (plus a pixel for the outside of its outline); the
+gates that need no fit are decided before any fit, and only blobs that could be clusters are split
+(split.could_be_cluster).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from picker_core.segmentation.bands import HueBand, pixel_stats
-from picker_core.segmentation.edges import crack_points, drop_chord_edges, edge_contrast, select_fruit_edges
+from picker_core.segmentation.edges import crack_points, edge_contrast, hull_edge_tests
 from picker_core.segmentation.fits import ellipse_inset_px, fit_ellipse, fit_trimmed
 from picker_core.segmentation.model import UNRIPE, Blob
 from picker_core.segmentation.params import SegmentationParams
-from picker_core.segmentation.split import other_groups_mask, split_circles, suspicious_fit, thick
+from picker_core.segmentation.roi import Window, id_tables, window_stats
+from picker_core.segmentation.split import (
+    could_be_cluster,
+    split_circles,
+    suspicious_fit,
+    thick,
+)
 from picker_core.silhouette import Ellipse
 
 
+@dataclass(frozen=True)
+class Frame:
+    """What every part of one image shares."""
+
+    rgb: NDArray[np.uint8]  # the unfiltered image
+    params: SegmentationParams
+    lut: NDArray[np.float64]  # ripeness score per hue
+    # Band ids of an image window (x0, y0, x1, y1): the cluster splitting's view of other groups' pixels.
+    window: Callable[[int, int, int, int], Window]
+
+    @property
+    def shape_hw(self) -> tuple[int, int]:
+        return self.rgb.shape[0], self.rgb.shape[1]
+
+
+def _part_box(outer: NDArray[np.int32], win: Window) -> tuple[int, int, int, int]:
+    """Image box (x0, y0, x1, y1) of an outer contour (window coordinates) plus one pixel, in the window."""
+    x, y, w, h = cv2.boundingRect(outer)
+    ox, oy = win.origin
+    hh, ww = win.ids.shape
+    return ox + max(x - 1, 0), oy + max(y - 1, 0), ox + min(x + w + 1, ww), oy + min(y + h + 1, hh)
+
+
 def describe_part(
-    outer: NDArray[np.int32],
-    origin: tuple[int, int],
-    roi_shape: tuple[int, ...],
-    bands: tuple[HueBand, ...],
-    roi_hsv: NDArray[np.uint8],
-    roi_masks: list[NDArray[np.uint8]],
-    raw_rgb: NDArray[np.uint8],
-    lut: NDArray[np.float64],
-    params: SegmentationParams,
-    shape_hw: tuple[int, int],
+    outer: NDArray[np.int32], win: Window, group: frozenset[int], frame: Frame
 ) -> list[Blob]:
-    """The fruit blob of one outer contour: none (gated), one, or one per fruit of a split cluster."""
-    height, width = shape_hw
-    x0, y0 = origin
+    """The fruit blob of one outer contour (pixel coordinates of `win`) of the colour group `group` (band
+    ids): none (gated), one, or one per fruit of a split cluster."""
+    params = frame.params
     if cv2.contourArea(outer) + 0.5 * len(outer) < params.min_area_px:
         return []
-    filled = np.zeros(roi_shape[:2], dtype=np.uint8)
-    cv2.drawContours(filled, [outer], -1, 1, thickness=cv2.FILLED)
+    x0, y0, x1, y1 = _part_box(outer, win)
+    part = win.sub(x0, y0, x1, y1)
+    local = outer - np.array([x0 - win.origin[0], y0 - win.origin[1]], dtype=np.int32)
+    filled = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+    cv2.drawContours(filled, [local], -1, 1, thickness=cv2.FILLED)
     inside = filled.astype(bool)
-    area = int(inside.sum())
+    area = int(np.count_nonzero(filled))
     if area < params.min_area_px:
         return []
-    stats = pixel_stats(inside, bands, roi_hsv, roi_masks, lut)
+    stats = window_stats(inside, part, params.bands, group, frame.lut)
     if stats is None:
         return []
     stage, fractions, ripeness, mean_hue = stats
-    hull_area = float(cv2.contourArea(cv2.convexHull(outer)))
+    hull_area = float(cv2.contourArea(cv2.convexHull(local)))
     solidity = float(area / hull_area) if hull_area > 0 else 0.0
+    unripe = stage == UNRIPE
+    may_split = params.split_clusters and (params.split_unripe or not unripe) and \
+        could_be_cluster(local, area, solidity, params)
+    if unripe and solidity < params.unripe_min_solidity and not may_split:
+        return []  # the unripe solidity gate below, decided before any fit
     all_edges = crack_points(inside, (x0, y0))
     radius_px = float(np.sqrt(max(hull_area, area) / np.pi))
-    edges = select_fruit_edges(all_edges, radius_px, params)
+    tests = hull_edge_tests(all_edges, radius_px, params)
+    edges = all_edges if tests is None else all_edges[tests[0] & ~tests[1]]
     n_selected = len(edges)
-    edges, ell = fit_trimmed(edges, params)
-    if ell is None:  # too little clean arc: fall back to every edge point
-        edges = all_edges
-        ell = fit_ellipse(edges, params.min_fit_points)
-    if params.split_clusters and suspicious_fit(ell, edges, n_selected, solidity, params) and thick(filled, params):
-        hidden, image_hw = None, None
+    if unripe and not may_split and n_selected < params.unripe_min_outline_fraction * len(all_edges):
+        return []  # the unripe outline gate below, decided before the fit: foliage (straight hull edges)
+    ell: Ellipse | None = None
+    if not (unripe and solidity < params.unripe_min_solidity):  # else only a split can give a blob
+        edges, ell = fit_trimmed(edges, params)
+        if ell is None:  # too little clean arc: fall back to every edge point
+            edges = all_edges
+            ell = fit_ellipse(edges, params.min_fit_points)
+    chords = all_edges if tests is None else all_edges[~(tests[0] & tests[1])]
+    if may_split and suspicious_fit(ell, edges, n_selected, solidity, params) and thick(filled, params):
+        hidden, hidden_origin, image_hw = None, None, None
         if params.split_hidden_other_groups:
-            hidden, image_hw = other_groups_mask(roi_hsv, bands, params), shape_hw
-        circles = split_circles(
-            drop_chord_edges(all_edges, radius_px, params), inside, (x0, y0), params, hidden, image_hw
-        )
+            hidden, hidden_origin = _other_groups(frame, group, (x0, y0, x1, y1))
+            image_hw = frame.shape_hw
+        circles = split_circles(chords, inside, (x0, y0), params, hidden, image_hw, hidden_origin)
         if len(circles) > 1:
-            return cluster_blobs(
-                circles, all_edges, inside, origin, bands, roi_hsv, roi_masks, raw_rgb, lut, params, shape_hw
-            )
+            return cluster_blobs(circles, all_edges, inside, part, group, frame)
         if len(circles) == 1 and params.split_single_outline:
             ell, edges = circles[0]  # one fruit, whose outline passed the fruit tests the ellipse fit failed
-    visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
-    contrast = edge_contrast(raw_rgb, edges)
-    if stage == UNRIPE:
-        if (
-            ell is None
-            or contrast < params.unripe_min_edge_contrast
-            or len(edges) < params.unripe_min_outline_fraction * len(all_edges)
-        ):
+    contrast = edge_contrast(frame.rgb, edges)
+    if unripe:
+        short = len(edges) < params.unripe_min_outline_fraction * len(all_edges)
+        if ell is None or contrast < params.unripe_min_edge_contrast or short:
             return []
         ratio = ell.semi_major / ell.semi_minor
-        rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) / np.sqrt(
-            ell.semi_major * ell.semi_minor
-        )
-        if (
-            solidity < params.unripe_min_solidity
-            or ratio > params.unripe_max_axis_ratio
-            or rms > params.unripe_max_fit_rms
-        ):
+        rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) / np.sqrt(ell.semi_major * ell.semi_minor)
+        if solidity < params.unripe_min_solidity or ratio > params.unripe_max_axis_ratio or \
+                rms > params.unripe_max_fit_rms:
             return []  # foliage-like green shape
+    visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
+    return [_blob(filled, local, (x0, y0), stats, edges, len(all_edges), ell, visibility, solidity, contrast,
+                  frame.shape_hw)]
+
+
+def _blob(
+    filled: NDArray[np.uint8],
+    outer: NDArray[np.int32],
+    origin: tuple[int, int],
+    stats: tuple[int, NDArray[np.float64], float, float],
+    edges: NDArray[np.float64],
+    n_edge_total: int,
+    ell: Ellipse | None,
+    visibility: float,
+    solidity: float,
+    contrast: float,
+    shape_hw: tuple[int, int],
+    cluster_size: int = 1,
+) -> Blob:
+    height, width = shape_hw
+    x0, y0 = origin
+    stage, fractions, ripeness, mean_hue = stats
     mom = cv2.moments(filled, binaryImage=True)
-    centroid = (mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0)
     bx, by, bw, bh = cv2.boundingRect(outer)
-    x, y, w, h = bx + x0, by + y0, bw, bh
-    touches = x == 0 or y == 0 or x + w >= width or y + h >= height
-    return [
-        Blob(
-            label=0,  # set by segment() to the blob's index
-            stage=stage,
-            ripeness=ripeness,
-            mean_hue=mean_hue,
-            area_px=area,
-            centroid_uv=(float(centroid[0]), float(centroid[1])),
-            bbox=(x, y, w, h),
-            contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
-            edge_uv=edges,
-            n_edge_total=len(all_edges),
-            ellipse=ell,
-            visibility=visibility,
-            solidity=solidity,
-            edge_contrast=contrast,
-            touches_border=bool(touches),
-            mask=inside,
-            mask_origin=(x0, y0),
-            stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
-        )
-    ]
+    x, y = bx + x0, by + y0
+    return Blob(
+        label=0,  # set by segment() to the blob's index
+        stage=stage,
+        ripeness=ripeness,
+        mean_hue=mean_hue,
+        area_px=int(mom["m00"]),
+        centroid_uv=(mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0),
+        bbox=(x, y, bw, bh),
+        contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
+        edge_uv=edges,
+        n_edge_total=n_edge_total,
+        ellipse=ell,
+        visibility=visibility,
+        solidity=solidity,
+        edge_contrast=contrast,
+        touches_border=bool(x == 0 or y == 0 or x + bw >= width or y + bh >= height),
+        mask=filled.astype(bool),
+        mask_origin=(x0, y0),
+        stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
+        cluster_size=cluster_size,
+    )
+
+
+def _other_groups(
+    frame: Frame, group: frozenset[int], box: tuple[int, int, int, int]
+) -> tuple[NDArray[np.bool_] | None, tuple[int, int] | None]:
+    """Pixels of another colour group around a part's box (one box size each way): where a fruit of a
+    cluster may run under another group's fruit (mask, origin); (None, None) without other groups."""
+    if len(group) == len(frame.params.bands):
+        return None, None
+    x0, y0, x1, y1 = box
+    h, w = frame.shape_hw
+    mx, my = x1 - x0, y1 - y0
+    win = frame.window(max(x0 - mx, 0), max(y0 - my, 0), min(x1 + mx, w), min(y1 + my, h))
+    member, _ = id_tables(frame.params.bands, group)
+    return (win.ids > 0) & ~member[win.ids], win.origin
 
 
 def cluster_blobs(
     fruit: list[tuple[Ellipse, NDArray[np.float64]]],
     outline: NDArray[np.float64],
     inside: NDArray[np.bool_],
-    origin: tuple[int, int],
-    bands: tuple[HueBand, ...],
-    roi_hsv: NDArray[np.uint8],
-    roi_masks: list[NDArray[np.uint8]],
-    raw_rgb: NDArray[np.uint8],
-    lut: NDArray[np.float64],
-    params: SegmentationParams,
-    shape_hw: tuple[int, int],
+    part: Window,
+    group: frozenset[int],
+    frame: Frame,
 ) -> list[Blob]:
     """One Blob per fruit outline (in the given order): the blob pixels inside it (overlaps: see
     split_front_area_ratio)."""
-    height, width = shape_hw
-    x0, y0 = origin
+    params = frame.params
+    x0, y0 = part.origin
     vv, uu = np.nonzero(inside)
     pix = np.stack([uu + x0, vv + y0], axis=1).astype(float)
     order: list[int] = []
@@ -150,45 +207,32 @@ def cluster_blobs(
         sel = owner == k
         own = np.zeros_like(inside)
         own[vv[sel], uu[sel]] = True
-        area = int(sel.sum())
-        if area < params.min_area_px:
+        if int(sel.sum()) < params.min_area_px:
             continue
-        stats = pixel_stats(own, bands, roi_hsv, roi_masks, lut)
+        stats = window_stats(own, part, params.bands, group, frame.lut)
         if stats is None:
             continue
-        stage, fractions, ripeness, mean_hue = stats
-        contrast = edge_contrast(raw_rgb, edges)
-        if stage == UNRIPE and contrast < params.unripe_min_edge_contrast:
+        contrast = edge_contrast(frame.rgb, edges)
+        if stats[0] == UNRIPE and contrast < params.unripe_min_edge_contrast:
             continue
         own_u8 = own.astype(np.uint8)
         contours, _ = cv2.findContours(own_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-        outer = max(contours, key=cv2.contourArea)
+        outer = np.asarray(max(contours, key=cv2.contourArea), dtype=np.int32)
         hull_area = float(cv2.contourArea(cv2.convexHull(outer)))
-        mom = cv2.moments(own_u8, binaryImage=True)
-        bx, by, bw, bh = cv2.boundingRect(own_u8)
-        x, y = bx + x0, by + y0
         n_near = int(np.count_nonzero(ellipse_inset_px(ell, outline) >= -params.split_inlier_px))
-        out.append(
-            Blob(
-                label=0,
-                stage=stage,
-                ripeness=ripeness,
-                mean_hue=mean_hue,
-                area_px=area,
-                centroid_uv=(mom["m10"] / mom["m00"] + x0, mom["m01"] / mom["m00"] + y0),
-                bbox=(x, y, bw, bh),
-                contour=(outer.reshape(-1, 2) + np.array([x0, y0])).astype(np.int32),
-                edge_uv=edges,
-                n_edge_total=max(n_near, len(edges)),
-                ellipse=ell,
-                visibility=float(min(1.0, area / ell.area)),
-                solidity=float(area / hull_area) if hull_area > 0 else 0.0,
-                edge_contrast=contrast,
-                touches_border=bool(x == 0 or y == 0 or x + bw >= width or y + bh >= height),
-                mask=own,
-                mask_origin=(x0, y0),
-                stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
-                cluster_size=len(fruit),
-            )
-        )
+        area = int(sel.sum())
+        # The bounding box is the owned pixels' (a fruit may own pixels of several pieces).
+        b = _blob(own_u8, outer, (x0, y0), stats, edges, max(n_near, len(edges)), ell,
+                  float(min(1.0, area / ell.area)), float(area / hull_area) if hull_area > 0 else 0.0, contrast,
+                  frame.shape_hw, cluster_size=len(fruit))
+        bx, by, bw, bh = cv2.boundingRect(own_u8)
+        h, w = frame.shape_hw
+        out.append(_with_box(b, (bx + x0, by + y0, bw, bh), h, w))
     return out
+
+
+def _with_box(b: Blob, box: tuple[int, int, int, int], height: int, width: int) -> Blob:
+    from dataclasses import replace  # noqa: PLC0415 - only split clusters need it
+
+    x, y, bw, bh = box
+    return replace(b, bbox=box, touches_border=bool(x == 0 or y == 0 or x + bw >= width or y + bh >= height))

@@ -9,6 +9,8 @@ chord or a bridge over a dent) are kept for fitting.
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from numpy.typing import NDArray
@@ -26,17 +28,45 @@ def crack_points(mask: NDArray[np.bool_], offset_xy: tuple[int, int] = (0, 0)) -
     return np.stack([u, v], axis=1)
 
 
-def _hull_edge_tests(
+def hull_edge_tests(
     points: NDArray[np.float64], radius_px: float, params: EdgeParams
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]] | None:
     """Per edge point: (on the convex hull, its hull edge is longer than a fruit arc allows); None if no hull."""
     if len(points) < 3:
         return None
     hull = cv2.convexHull(points.astype(np.float32)).reshape(-1, 2).astype(float)
-    if len(hull) < 3:
+    k = len(hull)
+    if k < 3:
         return None
     # Each point belongs to the hull edge that the ray from the hull centroid through it crosses (points
     # near the hull are nearest that edge; points deep inside a dent face a long bridge edge anyway).
+    cx, cy = (np.add.reduce(hull, axis=0) / k).tolist()
+    ang = np.arctan2(hull[:, 1] - cy, hull[:, 0] - cx)
+    order = ang.argsort()
+    hull, ang = hull[order], ang[order]
+    edge = np.empty_like(hull)
+    edge[:-1] = hull[1:] - hull[:-1]
+    edge[-1] = hull[0] - hull[-1]
+    length = np.sqrt(edge[:, 0] * edge[:, 0] + edge[:, 1] * edge[:, 1])
+    den = np.maximum(length, 1e-12)
+    nearest = (ang.searchsorted(np.arctan2(points[:, 1] - cy, points[:, 0] - cx), side="right") - 1) % k
+    d = points - hull[nearest]
+    e = edge[nearest]
+    dn = den[nearest]
+    dmin = np.abs(d[:, 0] * (-e[:, 1] / dn) + d[:, 1] * (e[:, 0] / dn))
+    chord_len = max(params.chord_min_px, math.sqrt(8.0 * radius_px * params.chord_sagitta_px))
+    return dmin <= params.hull_tol_px, length[nearest] > chord_len
+
+
+def hull_edge_tests_reference(
+    points: NDArray[np.float64], radius_px: float, params: EdgeParams
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]] | None:
+    """The reference of hull_edge_tests (the same tests, written plainly; slower)."""
+    if len(points) < 3:
+        return None
+    hull = cv2.convexHull(points.astype(np.float32)).reshape(-1, 2).astype(float)
+    if len(hull) < 3:
+        return None
     centre = hull.mean(axis=0)
     ang = np.arctan2(hull[:, 1] - centre[1], hull[:, 0] - centre[0])
     order = np.argsort(ang)
@@ -57,7 +87,7 @@ def select_fruit_edges(
     points: NDArray[np.float64], radius_px: float, params: EdgeParams
 ) -> NDArray[np.float64]:
     """Keep the edge points that lie on the convex hull and not along a chord or a bridge over a dent."""
-    tests = _hull_edge_tests(points, radius_px, params)
+    tests = hull_edge_tests(points, radius_px, params)
     if tests is None:
         return points
     on_hull, long_edge = tests
@@ -69,7 +99,7 @@ def drop_chord_edges(
 ) -> NDArray[np.float64]:
     """Drop only the edge points along a long straight hull edge (an occluder's chord); unlike
     select_fruit_edges keep those inside the hull (the notches between the fruit of a cluster)."""
-    tests = _hull_edge_tests(points, radius_px, params)
+    tests = hull_edge_tests(points, radius_px, params)
     if tests is None:
         return points
     on_hull, long_edge = tests

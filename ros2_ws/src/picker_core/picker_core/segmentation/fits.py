@@ -6,6 +6,8 @@ an occluder's edge (points far inside the first fit) and of stems or leaf tips (
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from numpy.typing import NDArray
@@ -68,7 +70,35 @@ def fit_circle(
     points: NDArray[np.float64], weights: NDArray[np.float64] | None = None
 ) -> tuple[float, float, float] | None:
     """Algebraic (optionally weighted) least-squares circle (Kasa) through (N, 2) points: (cx, cy, r), None
-    if degenerate."""
+    if degenerate. Solved from the 3x3 normal equations of the centred points by Cramer's rule (the
+    solution of fit_circle_lstsq to rounding: tests/unit/test_segmentation_fast.py)."""
+    n = len(points)
+    if n < 3:
+        return None
+    m = np.add.reduce(points, axis=0) / n
+    a = np.empty((n, 4))
+    a[:, :2] = points - m
+    a[:, 2] = 1.0
+    a[:, 3] = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]
+    aw = a if weights is None else a * weights[:, None]
+    (sxx, sxy, sx), (_, syy, sy), (_, _, s1), (rx, ry, r1) = (aw.T @ a[:, :3]).tolist()
+    det = sxx * (syy * s1 - sy * sy) - sxy * (sxy * s1 - sy * sx) + sx * (sxy * sy - syy * sx)
+    if not abs(det) > 1e-12 * max(abs(sxx * syy * s1), 1e-300):
+        return None
+    u = (rx * (syy * s1 - sy * sy) - sxy * (ry * s1 - sy * r1) + sx * (ry * sy - syy * r1)) / det
+    v = (sxx * (ry * s1 - sy * r1) - rx * (sxy * s1 - sy * sx) + sx * (sxy * r1 - ry * sx)) / det
+    w = (sxx * (syy * r1 - ry * sy) - sxy * (sxy * r1 - ry * sx) + rx * (sxy * sy - syy * sx)) / det
+    cx, cy = 0.5 * u, 0.5 * v
+    r2 = w + cx * cx + cy * cy
+    if not (math.isfinite(r2) and r2 > 0):
+        return None
+    return float(cx + m[0]), float(cy + m[1]), math.sqrt(r2)
+
+
+def fit_circle_lstsq(
+    points: NDArray[np.float64], weights: NDArray[np.float64] | None = None
+) -> tuple[float, float, float] | None:
+    """The reference of fit_circle: the same circle by an SVD least-squares solve (slower)."""
     if len(points) < 3:
         return None
     m = points.mean(axis=0)

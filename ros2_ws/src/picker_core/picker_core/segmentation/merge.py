@@ -94,10 +94,70 @@ def merge_pair(a: Blob, b: Blob, rgb: NDArray[np.uint8], params: SegmentationPar
     )
 
 
+def _pair_tables(blobs: list[Blob], params: MergeParams) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """(mergeable, joint-fit candidate) for every pair i < j at once: the cheap tests of mergeable and of
+    mergeable_by_fit (same stage, fitted, unsplit, and the centre/radius or the bounding-box gap limit)."""
+    n = len(blobs)
+    ok = np.array([b.ellipse is not None and b.cluster_size <= 1 for b in blobs])
+    stage = np.array([b.stage for b in blobs])
+    e = [b.ellipse for b in blobs]
+    cx = np.array([x.cx if x is not None else 0.0 for x in e])
+    cy = np.array([x.cy if x is not None else 0.0 for x in e])
+    r = np.array([b.radius_px for b in blobs])
+    box = np.array([b.bbox for b in blobs], dtype=float).reshape(n, 4)
+    upper = np.triu(np.ones((n, n), dtype=bool), 1)
+    base = upper & ok[:, None] & ok[None, :] & (stage[:, None] == stage[None, :])
+    rmax = np.maximum(r[:, None], r[None, :])
+    d = np.hypot(cx[:, None] - cx[None, :], cy[:, None] - cy[None, :])
+    near = base & (d < params.merge_centre_frac * rmax)
+    near &= np.abs(r[:, None] - r[None, :]) < params.merge_radius_frac * rmax
+    x0, y0, x1, y1 = box[:, 0], box[:, 1], box[:, 0] + box[:, 2], box[:, 1] + box[:, 3]
+    gap = np.maximum.reduce([x0[None, :] - x1[:, None], x0[:, None] - x1[None, :], y0[None, :] - y1[:, None],
+                             y0[:, None] - y1[None, :], np.zeros((n, n))])
+    joint = base & (gap <= params.merge_gap_frac * rmax)
+    return near, joint
+
+
 def merge_split_blobs(blobs: list[Blob], rgb: NDArray[np.uint8], params: SegmentationParams) -> list[Blob]:
-    """Merge pairs of blobs that are parts of one fruit outline; at most len(blobs) merges."""
+    """Merge pairs of blobs that are parts of one fruit outline; at most len(blobs) merges. The first pair in
+    (i, j) order that is mergeable, or else passes the joint fit, merges first (the pair tests of all pairs
+    at once, the joint fit only where they pass: tests/unit/test_segmentation_fast.py)."""
     def firstmergeable(out: list[Blob]) -> tuple[int, int, bool] | None:
         """(i, j, merged by the joint fit) of the first mergeable pair, or None."""
+        near, joint = _pair_tables(out, params)
+        if not params.merge_by_fit:
+            joint = np.zeros_like(joint)
+        for i, j in zip(*np.nonzero(near | joint)):
+            if near[i, j]:
+                return int(i), int(j), False
+            if mergeable_by_fit(out[i], out[j], params):
+                return int(i), int(j), True
+        return None
+
+    out = list(blobs)
+    for _ in range(len(blobs)):
+        if len(out) < 2:
+            break
+        found = firstmergeable(out)
+        if found is None:
+            break
+        i, j, by_fit = found
+        a, b = out[i], out[j]
+        merged = merge_pair(a, b, rgb, params)
+        if merged is None:
+            break
+        if by_fit or a.parts or b.parts:
+            merged = replace(merged, parts=(a.parts or (a,)) + (b.parts or (b,)))
+        out[i] = merged
+        del out[j]
+    return out
+
+
+def merge_split_blobs_reference(
+    blobs: list[Blob], rgb: NDArray[np.uint8], params: SegmentationParams
+) -> list[Blob]:
+    """The reference of merge_split_blobs: every pair tested in turn (slower)."""
+    def firstmergeable(out: list[Blob]) -> tuple[int, int, bool] | None:
         for i in range(len(out)):
             for j in range(i + 1, len(out)):
                 if mergeable(out[i], out[j], params):

@@ -171,6 +171,8 @@ class SplitParams:
     overlapping fruit by RANSAC circle fits on its outline (split.py)."""
 
     split_clusters: bool = field(default=True, metadata=param("split blobs of overlapping fruit"))
+    split_unripe: bool = field(default=True, metadata=param(
+        "... of the unripe (green) stage too (false: a cluster of green fruit is one blob, gated as one)"))
     # When one ellipse is implausible (any of these): the blob is tested for several fruit.
     split_min_axis_ratio: float = field(default=1.25, metadata=param(
         "a blob's ellipse more elongated than this (major / minor) is tested", range=(1.0, 5.0)))
@@ -180,6 +182,13 @@ class SplitParams:
         "... or its solidity is below this", range=(0.0, 1.0)))
     split_min_kept_frac: float = field(default=0.94, metadata=param(
         "... or the ellipse trimming kept less than this of the hull outline", range=(0.0, 1.0)))
+    # A chain of split_max_fruit (4) equal discs fills 1/4 of its enclosing circle, two touching discs 1/2
+    # and are 0.88 solid: stem and leaf networks of the green group are far less (tests/unit/
+    # test_segmentation_fast.py, the clusters of the benchmark views).
+    split_min_solidity: float = field(default=0.5, metadata=param(
+        "blobs less solid than this (area / convex hull area) are never tested", range=(0.0, 1.0)))
+    split_min_fill: float = field(default=0.2, metadata=param(
+        "... nor blobs that fill less than this of their enclosing circle", range=(0.0, 1.0)))
     split_max_fruit: int = field(default=4, metadata=param("most fruit found in one blob", range=(1, 16)))
     split_samples: int = field(default=128, metadata=param(
         "RANSAC point triples per fruit (seeded: results are reproducible)", range=(1, 100000)))

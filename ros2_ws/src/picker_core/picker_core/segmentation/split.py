@@ -10,16 +10,22 @@ little arc, or a disc outside the blob. Fewer than two fruit found: the blob is 
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from picker_core.segmentation.bands import HueBand
 from picker_core.segmentation.fits import ellipse_inset_px, fit_circle, fit_ellipse, mean_radius
 from picker_core.segmentation.params import SegmentationParams, SplitParams
 from picker_core.silhouette import Ellipse
 
 _ARC_BINS = 36
+HYPOTHESIS_SLACK = 0.5
+# The best PRESCREEN_FACTOR x split_refine hypotheses are pre-screened, with tests PRESCREEN_SLACK as strict.
+PRESCREEN_FACTOR = 8
+PRESCREEN_SLACK = 1.0
+PRESCREEN_DISC_SLACK = 0.15
 
 
 def suspicious_fit(
@@ -36,6 +42,15 @@ def suspicious_fit(
     r = float(np.sqrt(ell.semi_major * ell.semi_minor))
     rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) if len(edges) else 0.0
     return rms > params.split_min_fit_rms * r
+
+
+def could_be_cluster(outer: NDArray[np.int32], area: float, solidity: float, params: SplitParams) -> bool:
+    """Whether a blob (outer contour, filled area px, solidity) is solid and round enough to be a cluster of
+    at most split_max_fruit fruit (split_min_solidity, split_min_fill); else it is never tested."""
+    if solidity < params.split_min_solidity:
+        return False
+    _, r_enc = cv2.minEnclosingCircle(outer)
+    return area >= params.split_min_fill * np.pi * (float(r_enc) + 0.5) ** 2
 
 
 def thick(filled: NDArray[np.uint8], params: SplitParams) -> bool:
@@ -84,6 +99,80 @@ _DISC_PATTERN = np.concatenate(
 )
 
 
+def _batch_circles(points: NDArray[np.float64], masks: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Least-squares (Kasa) circle (cx, cy, r) on the points of each mask row (K, N) at once; NaN rows when
+    degenerate (fits.fit_circle, one row at a time)."""
+    m = np.add.reduce(points, axis=0) / len(points)
+    x, y = points[:, 0] - m[0], points[:, 1] - m[1]
+    z = x * x + y * y
+    feats = np.stack([np.ones_like(x), x, y, x * x, x * y, y * y, z, x * z, y * z], axis=1)
+    s1, sx, sy, sxx, sxy, syy, sz, sxz, syz = (masks.astype(np.float64) @ feats).T
+    a = np.stack([np.stack([sxx, sxy, sx], -1), np.stack([sxy, syy, sy], -1), np.stack([sx, sy, s1], -1)], 1)
+    b = np.stack([sxz, syz, sz], -1)
+    det = np.linalg.det(a)
+    good = np.abs(det) > 1e-12 * np.maximum(np.abs(sxx * syy * s1), 1e-300)
+    sol = np.full((len(masks), 3), np.nan)
+    if np.any(good):
+        sol[good] = np.linalg.solve(a[good], b[good][:, :, None])[:, :, 0]
+    cx, cy = 0.5 * sol[:, 0], 0.5 * sol[:, 1]
+    r2 = sol[:, 2] + cx * cx + cy * cy
+    r = np.sqrt(np.where(r2 > 0, r2, np.nan))
+    return np.stack([cx + m[0], cy + m[1], r], axis=1)
+
+
+def _disc_inside(
+    circ: NDArray[np.float64],
+    inside: NDArray[np.bool_],
+    origin: tuple[int, int],
+    hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
+    image_hw: tuple[int, int] | None,
+) -> NDArray[np.float64]:
+    """Per circle (K, 3): fraction of its disc samples on the blob, on `hidden` pixels or off the image."""
+    samples = (circ[:, None, :2] + _DISC_PATTERN[None, :, :] * circ[:, None, 2:3]).reshape(-1, 2)
+    on = _on_mask(samples, inside, origin)
+    if hidden is not None:
+        on |= _on_mask(samples, *hidden)
+    if image_hw is not None:
+        on |= _off_image(samples, image_hw)
+    return np.asarray(on.reshape(len(circ), -1).mean(axis=1), dtype=float)
+
+
+def _prescreen(
+    points: NDArray[np.float64],
+    circ: NDArray[np.float64],
+    inliers: NDArray[np.bool_],
+    inside: NDArray[np.bool_],
+    origin: tuple[int, int],
+    hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
+    image_hw: tuple[int, int] | None,
+    min_inside: float,
+    params: SegmentationParams,
+) -> NDArray[np.bool_]:
+    """Which circle hypotheses (K, 3) could refine to a fruit: a disc mostly off the blob is dropped as it is
+    (PRESCREEN_DISC_SLACK below the refined test); the rest are refitted once on their inliers (the first
+    step of _refine_fruit) and must pass the arc and disc tests of _ransac_fruit, all hypotheses at once."""
+    ok = _disc_inside(circ, inside, origin, hidden, image_hw) >= min_inside - PRESCREEN_DISC_SLACK
+    idx = np.nonzero(ok)[0]
+    if len(idx) == 0:
+        return ok
+    fit = _batch_circles(points, inliers[idx])
+    valid = np.asarray(np.isfinite(fit).all(axis=1), dtype=bool)
+    fit = np.where(valid[:, None], fit, circ[idx])
+    k = len(fit)
+    p32, f32 = points.astype(np.float32), fit.astype(np.float32)
+    dx, dy = p32[None, :, 0] - f32[:, 0:1], p32[None, :, 1] - f32[:, 1:2]
+    strict = np.asarray(np.abs(np.hypot(dx, dy) - f32[:, 2:3]) <= params.split_inlier_px, dtype=bool)
+    bins = (np.floor((np.arctan2(dy, dx) + np.float32(np.pi)) * np.float32(_ARC_BINS / (2.0 * np.pi)))
+            .astype(np.int64) % _ARC_BINS)
+    rows = np.broadcast_to(np.arange(k)[:, None] * _ARC_BINS, bins.shape)
+    hist = np.bincount((rows + bins)[strict], minlength=k * _ARC_BINS).reshape(k, _ARC_BINS)
+    arc = np.count_nonzero(hist, axis=1) / _ARC_BINS
+    good = valid & (arc * 360.0 >= PRESCREEN_SLACK * params.split_min_arc_deg)
+    good &= _disc_inside(fit, inside, origin, hidden, image_hw) >= min_inside - (1.0 - PRESCREEN_SLACK)
+    ok[idx] = good
+    return ok
+
+
 def _disc_samples(ell: Ellipse) -> NDArray[np.float64]:
     """The fixed disc pattern mapped into an ellipse (image px)."""
     ca, sa = np.cos(ell.angle_rad), np.sin(ell.angle_rad)
@@ -102,19 +191,6 @@ def _on_mask(points: NDArray[np.float64], inside: NDArray[np.bool_], origin: tup
     return hit
 
 
-def other_groups_mask(
-    roi_hsv: NDArray[np.uint8], bands: tuple[HueBand, ...], params: SegmentationParams
-) -> NDArray[np.bool_] | None:
-    """Pixels of the ROI in a colour band of another group than `bands` (None if there is none)."""
-    others = [b for b in params.bands if b not in bands]
-    if not others:
-        return None
-    mask = np.zeros(roi_hsv.shape[:2], dtype=bool)
-    for band in others:
-        mask |= band.mask(roi_hsv) > 0
-    return mask
-
-
 def _off_image(points: NDArray[np.float64], image_hw: tuple[int, int]) -> NDArray[np.bool_]:
     """Whether each image point (u, v) lies outside an image of (height, width) pixels."""
     u, v = np.rint(points[:, 0]), np.rint(points[:, 1])
@@ -123,7 +199,7 @@ def _off_image(points: NDArray[np.float64], image_hw: tuple[int, int]) -> NDArra
 
 def _fit_shaped(points: NDArray[np.float64], shape: Ellipse) -> Ellipse | None:
     """Least-squares ellipse with the axis ratio and angle of `shape` (a circle fit in its normalised frame)."""
-    ca, sa = np.cos(shape.angle_rad), np.sin(shape.angle_rad)
+    ca, sa = math.cos(shape.angle_rad), math.sin(shape.angle_rad)
     ratio = shape.semi_major / shape.semi_minor
     x = (ca * points[:, 0] + sa * points[:, 1]) / ratio
     y = -sa * points[:, 0] + ca * points[:, 1]
@@ -148,7 +224,7 @@ def _refine_fruit(
     Returns (model, inlier mask over points)."""
 
     def tol(radius: float) -> float:  # circle inliers: slack for that elongation, at most twice the ellipse's
-        return float(np.clip(params.split_hypothesis_frac * radius, params.split_inlier_px, 2 * params.split_inlier_px))
+        return min(max(params.split_hypothesis_frac * radius, params.split_inlier_px), 2 * params.split_inlier_px)
 
     res = np.abs(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r)
     inl = res <= tol(r)
@@ -164,7 +240,7 @@ def _refine_fruit(
     free = _arc_fraction(points[inl], cx, cy) * 360.0 >= params.split_ellipse_arc_deg
     if not free and shape is None:
         return ell, inl
-    n_best, gain = int(inl.sum()), params.split_ellipse_gain  # an ellipse must explain more than the circle
+    n_best, gain = int(np.count_nonzero(inl)), params.split_ellipse_gain  # an ellipse must explain more than the circle
     for _ in range(2):
         if free or shape is None:
             e = fit_ellipse(points[inl], params.min_fit_points)
@@ -173,9 +249,10 @@ def _refine_fruit(
         if e is None or e.semi_major > params.split_max_axis_ratio * e.semi_minor:
             break
         inl_e = np.abs(ellipse_inset_px(e, points)) <= params.split_inlier_px
-        if inl_e.sum() < gain * n_best:
+        n_e = int(np.count_nonzero(inl_e))
+        if n_e < gain * n_best:
             break
-        ell, inl, n_best, gain = e, inl_e, int(inl_e.sum()), 1.0
+        ell, inl, n_best, gain = e, inl_e, n_e, 1.0
     return ell, inl
 
 
@@ -183,7 +260,7 @@ def _ransac_fruit(
     points: NDArray[np.float64],
     inside: NDArray[np.bool_],
     origin: tuple[int, int],
-    hidden: NDArray[np.bool_] | None,
+    hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
     image_hw: tuple[int, int] | None,
     taken: list[Ellipse],
     r_lo: float,
@@ -207,6 +284,20 @@ def _ransac_fruit(
     dist = np.abs(np.hypot(p32[None, :, 0] - c32[:, 0:1], p32[None, :, 1] - c32[:, 1:2]) - c32[:, 2:3])
     tol = np.maximum(params.split_inlier_px, params.split_hypothesis_frac * c32[:, 2:3])
     score = (dist <= tol).sum(axis=1)
+    # A fruit needs split_min_density x 8 r x (split_min_arc_deg / 360) inliers: hypotheses with less than
+    # half of that (their tolerance is the wider one) cannot refine to a fruit and are never refined.
+    need = HYPOTHESIS_SLACK * params.split_min_density * 8.0 * circ[:, 2] * params.split_min_arc_deg / 360.0
+    score = np.where(score >= need, score, 0)
+    order = np.argsort(-score, kind="stable")[: PRESCREEN_FACTOR * params.split_refine]
+    order = order[score[order] >= params.min_fit_points]
+    if len(order) == 0:
+        return None
+    min_inside = params.split_min_inside if taken else params.split_min_inside_first
+    ok = _prescreen(points, circ[order], dist[order] <= tol[order], inside, origin, hidden, image_hw,
+                    min_inside, params)
+    passed = np.zeros_like(score)
+    passed[order[ok]] = score[order[ok]]  # only pre-screened hypotheses that pass are refined
+    score = passed
     # Best hypotheses first (ties by sample order: deterministic); refine each, keep the first that passes;
     # hypotheses near one already refined are skipped (they refine to the same outline).
     tried: list[NDArray[np.float64]] = []
@@ -238,7 +329,7 @@ def _ransac_fruit(
         in_blob = _on_mask(samples, inside, origin)
         on = in_blob
         if hidden is not None:
-            on = on | _on_mask(samples, hidden, origin)
+            on = on | _on_mask(samples, *hidden)
         if image_hw is not None:
             on = on | _off_image(samples, image_hw)
         min_inside = params.split_min_inside if taken else params.split_min_inside_first
@@ -255,6 +346,7 @@ def split_circles(
     params: SegmentationParams,
     hidden: NDArray[np.bool_] | None = None,
     image_hw: tuple[int, int] | None = None,
+    hidden_origin: tuple[int, int] | None = None,
 ) -> list[tuple[Ellipse, NDArray[np.float64]]]:
     """Fruit outlines (near-circular ellipse, inlier outline points) of a cluster blob, least occluded first.
 
@@ -262,9 +354,10 @@ def split_circles(
     Each found fruit's inliers and the outline inside it are removed before the next fit; at most
     params.split_max_fruit fruit. The result is empty unless the fruit found cover split_min_cover of the
     blob. Deterministic (RNG seeded with params.split_seed). `hidden` (ROI mask, pixels of another colour
-    group) and `image_hw` (the image size), if given, mark where a fruit's disc may be hidden (see
-    _ransac_fruit); the caller passes them when params.split_hidden_other_groups is set.
+    group, at `hidden_origin`, default `origin`) and `image_hw` (the image size), if given, mark where a fruit's
+    disc may be hidden (see _ransac_fruit); the caller passes them when params.split_hidden_other_groups is set.
     """
+    hid = None if hidden is None else (hidden, origin if hidden_origin is None else hidden_origin)
     rng = np.random.default_rng(params.split_seed)
     area = int(inside.sum())
     vv, uu = np.nonzero(inside)
@@ -279,7 +372,7 @@ def split_circles(
     for _ in range(params.split_max_fruit):
         if len(pts) < params.split_min_density * 8.0 * r_lo * params.split_min_arc_deg / 360.0:
             break  # too little outline left for another fruit's arc
-        found = _ransac_fruit(pts, inside, origin, hidden, image_hw, [e for e, _ in out], r_lo, r_hi, rng, params)
+        found = _ransac_fruit(pts, inside, origin, hid, image_hw, [e for e, _ in out], r_lo, r_hi, rng, params)
         if found is None:
             break
         ell, inl = found

@@ -18,6 +18,18 @@ from picker_core.silhouette import Ellipse
 from picker_core.stereo.params import StereoMatchParams
 
 
+def _median(a: NDArray[np.float64]) -> float:
+    """np.median of a 1-D array (the same value) by a partial sort: no reduction machinery per call."""
+    n = len(a)
+    if n == 0:
+        return float("nan")
+    h = n // 2
+    if n % 2:
+        return float(np.partition(a, h)[h])
+    part = np.partition(a, (h - 1, h))
+    return float(0.5 * (part[h - 1] + part[h]))
+
+
 def _search_shift(
     resid: Callable[[NDArray[np.float64]], NDArray[np.float64]], d0: float, params: StereoMatchParams
 ) -> tuple[float, float] | None:
@@ -39,7 +51,7 @@ def _search_shift(
     band = params.align_inlier_px
     for _ in range(params.align_iterations):
         rr = resid(np.array([d - h, d, d + h]))
-        band = max(params.align_inlier_px, params.align_band_mads * 1.4826 * float(np.median(np.abs(rr[1]))))
+        band = max(params.align_inlier_px, params.align_band_mads * 1.4826 * _median(np.abs(rr[1])))
         inl = np.abs(rr[1]) <= band
         jac = (rr[2] - rr[0])[inl] / (2.0 * h)
         jj = float(jac @ jac)
@@ -99,8 +111,12 @@ def flank_coverage(blob: Blob, bins: int = 9) -> tuple[float, float]:
     phi = np.degrees(np.arctan2(blob.edge_uv[:, 1] - e.cy, blob.edge_uv[:, 0] - e.cx))
     right = phi[np.abs(phi) < 45.0]
     left = np.mod(phi[np.abs(phi) > 135.0], 360.0) - 180.0
-    return (
-        len(np.unique(np.floor((left + 45.0) / 90.0 * bins))) / bins,
-        len(np.unique(np.floor((right + 45.0) / 90.0 * bins))) / bins,
-    )
+    return _bins_hit(left, bins), _bins_hit(right, bins)
 
+
+def _bins_hit(phi: NDArray[np.float64], bins: int) -> float:
+    """Fraction of the `bins` bins of -45..45 deg that hold an angle of phi (deg, all within that range)."""
+    if len(phi) == 0:
+        return 0.0
+    k = np.floor((phi + 45.0) / 90.0 * bins).astype(np.int64)
+    return float(np.count_nonzero(np.bincount(k - k.min())) / bins)

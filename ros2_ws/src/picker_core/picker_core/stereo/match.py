@@ -7,8 +7,10 @@ and hues; a fruit split from a cluster never pairs with the cluster left whole i
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from picker_core.segmentation import Blob
 from picker_core.stereo.params import StereoMatchParams
@@ -30,7 +32,43 @@ def match_candidates(
 ) -> list[tuple[float, int, int]]:
     """Every plausible (cost, left index, right index) pair, by increasing cost (ties by index): on the
     epipolar line within tolerance, disparity in range, radii and hues alike. A split fruit and a cluster
-    left whole in the other view are never paired."""
+    left whole in the other view are never paired. All pairs are tested at once (match_candidates_reference
+    one by one)."""
+    if not left or not right:
+        return []
+    ul, vl, rl, hl, sl, wl = _columns(left, params)
+    ur, vr, rr, hr, sr, wr = _columns(right, params)
+    rmax = np.maximum(rl[:, None], rr[None, :])
+    rmin = np.maximum(np.minimum(rl[:, None], rr[None, :]), 1e-9)
+    tol = np.maximum(params.epipolar_tol_px, params.epipolar_tol_frac * rmax)
+    dv = np.abs(vl[:, None] - vr[None, :])
+    d = ul[:, None] - ur[None, :]
+    ratio = rmax / rmin
+    dh = np.abs(hl[:, None] - hr[None, :]) % 180.0
+    dh = np.minimum(dh, 180.0 - dh)
+    ok = ~((sl[:, None] & wr[None, :]) | (sr[None, :] & wl[:, None]))
+    ok &= (dv <= tol) & (d >= params.min_disparity_px) & (d <= params.max_disparity_px)
+    ok &= (ratio <= params.max_radius_ratio) & (dh <= params.max_hue_diff)
+    i, j = np.nonzero(ok)
+    cost = dv[i, j] / tol[i, j] + np.log(ratio[i, j]) / np.log(params.max_radius_ratio) + dh[i, j] / params.max_hue_diff
+    order = np.lexsort((j, i, cost))
+    return [(float(cost[k]), int(i[k]), int(j[k])) for k in order]
+
+
+def _columns(blobs: Sequence[Blob], params: StereoMatchParams) -> tuple[NDArray[Any], ...]:
+    """u, v (centre), radius, mean hue, split (bool), whole cluster (bool) of each blob."""
+    c = np.array([b.center_uv for b in blobs], dtype=float).reshape(-1, 2)
+    r = np.array([b.radius_px for b in blobs], dtype=float)
+    h = np.array([b.mean_hue for b in blobs], dtype=float)
+    split = np.array([b.cluster_size > 1 for b in blobs])
+    whole = np.array([_whole_cluster(b, params) for b in blobs])
+    return c[:, 0], c[:, 1], r, h, split, whole
+
+
+def match_candidates_reference(
+    left: Sequence[Blob], right: Sequence[Blob], params: StereoMatchParams
+) -> list[tuple[float, int, int]]:
+    """The reference of match_candidates: the same pairs and costs, one pair at a time (slower)."""
     cands: list[tuple[float, int, int]] = []
     for i, bl in enumerate(left):
         ul, vl = bl.center_uv

@@ -11,7 +11,7 @@ dropped, and the aligned disparity replaces the cone one when they differ. Then 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from picker_core.camera import StereoCamera
 from picker_core.segmentation import Blob, Segmentation, SegmentationParams, segment
-from picker_core.silhouette import SilhouetteFitError, ViewCone, fit_view_cone, sphere_image_ellipse
+from picker_core.silhouette import SilhouetteFitError, ViewCone, fit_view_cone, sphere_image_centre
 from picker_core.stereo.align import align_ellipses, flank_coverage
 from picker_core.stereo.correction import RangeCorrection
 from picker_core.stereo.match import match_candidates
@@ -70,13 +70,14 @@ def _perspective_offsets(
     """(du left, du right, dv left) px: sphere image-ellipse centre minus projected sphere centre."""
     c_r = centre_left - np.array([stereo.baseline_m, 0.0, 0.0])
     try:
-        el = sphere_image_ellipse(centre_left, radius_m, stereo.left)
-        er = sphere_image_ellipse(c_r, radius_m, stereo.right)
+        el = sphere_image_centre(centre_left, radius_m, stereo.left)
+        er = sphere_image_centre(c_r, radius_m, stereo.right)
     except SilhouetteFitError:
         return None
-    ul, vl = stereo.left.project(centre_left.reshape(1, 3))[0]
-    ur = stereo.right.project(c_r.reshape(1, 3))[0][0]
-    return float(el.cx - ul), float(er.cx - ur), float(el.cy - vl)
+    x, y, z = (float(v) for v in centre_left)
+    ul, vl = stereo.left.fx * x / z + stereo.left.cx, stereo.left.fy * y / z + stereo.left.cy
+    ur = stereo.right.fx * float(c_r[0]) / z + stereo.right.cx
+    return el[0] - ul, er[0] - ur, el[1] - vl
 
 
 def range_pair(
@@ -225,6 +226,45 @@ def range_fruits(
     return fruits, dropped
 
 
+# Right-view windows: a matching blob's centre lies within the epipolar tolerance, its outline within
+# WINDOW_RADII of its radius, which is within max_radius_ratio of the left one's; its disparity puts the
+# ranged diameter inside [min_diameter_m, max_diameter_m] up to WINDOW_DIAMETER_SLACK (the cone diameter is
+# not 2 z r / fx exactly).
+WINDOW_RADII = 1.5
+WINDOW_DIAMETER_SLACK = 1.5
+
+
+def match_windows(
+    left: Segmentation, stereo: StereoCamera, params: StereoMatchParams
+) -> Callable[[tuple[int, int, int, int], frozenset[int]], bool]:
+    """Which right-view boxes (x, y, w, h) of a colour group (its stages) can hold a blob that matches a
+    usable left blob (or one of its parts) of such a stage: the right view is described only there
+    (segment's `want`). Hue bands do not overlap, so blobs of different groups never match."""
+    boxes, stages = [], []
+    b_m, ratio = stereo.baseline_m, params.max_radius_ratio
+    for b in left.blobs:
+        for m in (b, *b.parts):
+            if not (np.isfinite(m.visibility) and m.visibility >= params.min_visibility):
+                continue
+            (u, v), r = m.center_uv, m.radius_px
+            reach = WINDOW_RADII * ratio * r
+            tol = max(params.epipolar_tol_px, params.epipolar_tol_frac * ratio * r)
+            # d = f B / z and the diameter D = 2 z r / f: d = 2 r B / D.
+            d_lo = max(params.min_disparity_px, 2.0 * r * b_m / (WINDOW_DIAMETER_SLACK * params.max_diameter_m))
+            d_hi = min(params.max_disparity_px, 2.0 * r * b_m * WINDOW_DIAMETER_SLACK / params.min_diameter_m)
+            boxes.append((u - d_hi - reach, v - tol - reach, u - d_lo + reach, v + tol + reach))
+            stages.append(m.stage)
+    win = np.array(boxes, dtype=float).reshape(-1, 4)
+    stage = np.array(stages, dtype=np.int64)
+
+    def want(box: tuple[int, int, int, int], group_stages: frozenset[int]) -> bool:
+        x, y, w, h = box
+        hit = (win[:, 0] <= x + w) & (win[:, 2] >= x) & (win[:, 1] <= y + h) & (win[:, 3] >= y)
+        return bool(np.any(hit & np.isin(stage, list(group_stages))))
+
+    return want
+
+
 class StereoRipenessRanger:
     """Segment a rectified RGB pair, then match and range the fruit (one call per frame)."""
 
@@ -249,6 +289,6 @@ class StereoRipenessRanger:
             if img.shape[:2] != (h, w):
                 raise StereoError(f"{name} image is {img.shape[1]}x{img.shape[0]}, camera_info says {w}x{h}")
         sl = segment(left_rgb, self.seg)
-        sr = segment(right_rgb, self.seg)
+        sr = segment(right_rgb, self.seg, want=match_windows(sl, self.stereo, self.match))
         fruits, dropped = range_fruits(sl, sr, self.stereo, self.match, self.correction, base_T_left)
         return StereoResult(tuple(fruits), sl, sr, dropped)
