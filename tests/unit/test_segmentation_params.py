@@ -167,7 +167,7 @@ def test_node_defaults_differ_from_the_core_only_where_named() -> None:
 
     match = stereo_ripeness_node.MATCH_PARAMS()
     assert isinstance(match, StereoMatchParams)
-    assert dataclasses.replace(StereoMatchParams(), min_diameter_m=0.045, max_diameter_m=0.11) == \
+    assert dataclasses.replace(StereoMatchParams(), min_diameter_m=0.045, max_diameter_m=0.11, max_depth_m=2.8) == \
         StereoMatchParams(**{f.name: getattr(match, f.name) for f in dataclasses.fields(StereoMatchParams)})
     depth = validate(fixed_depth_node.DEPTH_PARAMS, {"min_visibility": 0.5})
     assert (depth.d_ox_m, depth.d_oy_m, depth.min_visibility) == (0.07, 0.07, 0.5)

@@ -24,10 +24,19 @@ from std_msgs.msg import Header
 T = TypeVar("T")
 
 
-def declare_segmentation(node: Node, prefix: str = "") -> SegmentationParams:
-    """Declare every segmentation parameter on `node` (each group of picker_core.segmentation.PARAM_GROUPS)
-    and return them validated; ParameterError names a bad parameter."""
-    return from_groups([declare_params(node, group, prefix) for group in PARAM_GROUPS])
+def declare_segmentation(node: Node, prefix: str = "", **defaults: Any) -> SegmentationParams:
+    """Declare every segmentation parameter on `node` (each group of picker_core.segmentation.PARAM_GROUPS,
+    the named fields with the node's own `defaults`) and return them validated; ParameterError names a bad
+    parameter."""
+    groups = []
+    for group in PARAM_GROUPS:
+        names = {f.name for f in dataclasses.fields(group)}
+        own = {k: v for k, v in defaults.items() if k in names}
+        groups.append(declare_params(node, with_defaults(group, **own) if own else group, prefix))
+    unknown = set(defaults) - {f.name for g in PARAM_GROUPS for f in dataclasses.fields(g)}
+    if unknown:
+        raise TypeError(f"no segmentation parameter {sorted(unknown)[0]!r}")
+    return from_groups(groups)
 
 
 def with_defaults(cls: type[T], **defaults: Any) -> type[T]:

@@ -40,8 +40,14 @@ THROTTLE_S = 5.0
 MAX_TF_WAITING = 6  # pairs held for their /tf (two surveys' views)
 
 
-# Greenhouse tomatoes are 6-8 cm: ranged blobs outside 4.5-11 cm are fragments or clusters.
-MATCH_PARAMS = with_defaults(StereoMatchParams, min_diameter_m=0.045, max_diameter_m=0.11)
+# Greenhouse tomatoes are 6-8 cm: ranged blobs outside 4.5-11 cm are fragments or clusters. The planner uses
+# stereo fruit up to 3.0 m ahead of the arm base (chassis_planner.yaml stereo_max_observation_range_m), the
+# pair sits 0.2 m ahead of it (robot.yaml): farther fruit are not published (their range error grows as z^2).
+MATCH_PARAMS = with_defaults(StereoMatchParams, min_diameter_m=0.045, max_diameter_m=0.11, max_depth_m=2.8)
+# Clusters of green fruit stay whole in the stereo views (the unripe gates then drop most of them): the
+# planner never picks unripe fruit, and splitting them was most of the time of the slowest citrus pairs
+# (scripts/bench.sh perception). The fixed camera splits them (its citrus stages).
+SEGMENTATION_DEFAULTS = {"split_unripe": False}
 
 
 @dataclass(frozen=True)
@@ -87,7 +93,7 @@ class StereoRipenessNode(Node):
     def __init__(self) -> None:
         super().__init__("stereo_ripeness")
         self.cfg = declare_params(self, StereoRipenessParams)
-        self.seg = declare_segmentation(self)
+        self.seg = declare_segmentation(self, **SEGMENTATION_DEFAULTS)
         self.match: StereoMatchParams = declare_params(self, MATCH_PARAMS)
         self.correction = load_range_correction(self.cfg.range_correction_file)
         self.tf = TfListener(self)

@@ -16,7 +16,7 @@ bands, ripeness score), pipeline (segment(): candidate regions), describe (one r
 from picker_core.segmentation.bands import TOMATO_BANDS, HueBand, classify_bands
 from picker_core.segmentation.draw import draw_blobs
 from picker_core.segmentation.edges import crack_points, drop_chord_edges, edge_contrast, select_fruit_edges
-from picker_core.segmentation.fits import ellipse_inset_px, fit_circle
+from picker_core.segmentation.fits import ellipse_inset_px, fit_circle, fit_ellipse
 from picker_core.segmentation.model import (
     RIPE,
     STAGE_NAMES,
@@ -75,6 +75,7 @@ __all__ = [
     "edge_contrast",
     "ellipse_inset_px",
     "fit_circle",
+    "fit_ellipse",
     "from_groups",
     "segment",
     "select_fruit_edges",

@@ -26,6 +26,7 @@ HYPOTHESIS_SLACK = 0.5
 PRESCREEN_FACTOR = 8
 PRESCREEN_SLACK = 1.0
 PRESCREEN_DISC_SLACK = 0.15
+SUPPORT_MARGIN_RADII = 3.0
 
 
 def suspicious_fit(
@@ -120,38 +121,59 @@ def _batch_circles(points: NDArray[np.float64], masks: NDArray[np.bool_]) -> NDA
     return np.stack([cx + m[0], cy + m[1], r], axis=1)
 
 
-def _disc_inside(
-    circ: NDArray[np.float64],
-    inside: NDArray[np.bool_],
-    origin: tuple[int, int],
-    hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
-    image_hw: tuple[int, int] | None,
-) -> NDArray[np.float64]:
-    """Per circle (K, 3): fraction of its disc samples on the blob, on `hidden` pixels or off the image."""
-    samples = (circ[:, None, :2] + _DISC_PATTERN[None, :, :] * circ[:, None, 2:3]).reshape(-1, 2)
-    on = _on_mask(samples, inside, origin)
-    if hidden is not None:
-        on |= _on_mask(samples, *hidden)
-    if image_hw is not None:
-        on |= _off_image(samples, image_hw)
-    return np.asarray(on.reshape(len(circ), -1).mean(axis=1), dtype=float)
+class _Support:
+    """Where a fruit's disc may lie: on the blob, on `hidden` pixels (another group's fruit) or off the image
+    (either when given), as one mask covering every disc the cluster test can sample (the blob's box and
+    SUPPORT_MARGIN_RADII largest radii around it)."""
+
+    def __init__(
+        self,
+        inside: NDArray[np.bool_],
+        origin: tuple[int, int],
+        hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
+        image_hw: tuple[int, int] | None,
+        r_hi: float,
+    ) -> None:
+        m = int(np.ceil(SUPPORT_MARGIN_RADII * r_hi)) + 2
+        h, w = inside.shape
+        ox, oy = origin[0] - m, origin[1] - m
+        mask = np.zeros((h + 2 * m, w + 2 * m), dtype=bool)
+        mask[m : m + h, m : m + w] = inside
+        if hidden is not None:
+            hm, (hx, hy) = hidden
+            x0, y0 = max(hx, ox), max(hy, oy)
+            x1, y1 = min(hx + hm.shape[1], ox + mask.shape[1]), min(hy + hm.shape[0], oy + mask.shape[0])
+            if x1 > x0 and y1 > y0:
+                mask[y0 - oy : y1 - oy, x0 - ox : x1 - ox] |= hm[y0 - hy : y1 - hy, x0 - hx : x1 - hx]
+        if image_hw is not None:
+            ih, iw = image_hw
+            mask[: max(-oy, 0)] = True
+            mask[max(ih - oy, 0) :] = True
+            mask[:, : max(-ox, 0)] = True
+            mask[:, max(iw - ox, 0) :] = True
+        self.mask, self.origin = mask, (ox, oy)
+
+    def disc_on(self, circ: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Per circle (K, 3): fraction of its disc samples where the disc may lie."""
+        samples = (circ[:, None, :2] + _DISC_PATTERN[None, :, :] * circ[:, None, 2:3]).reshape(-1, 2)
+        return np.asarray(_on_mask(samples, self.mask, self.origin).reshape(len(circ), -1).mean(axis=1), dtype=float)
+
+    def on(self, samples: NDArray[np.float64]) -> NDArray[np.bool_]:
+        return _on_mask(samples, self.mask, self.origin)
 
 
 def _prescreen(
     points: NDArray[np.float64],
     circ: NDArray[np.float64],
     inliers: NDArray[np.bool_],
-    inside: NDArray[np.bool_],
-    origin: tuple[int, int],
-    hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
-    image_hw: tuple[int, int] | None,
+    support: _Support,
     min_inside: float,
     params: SegmentationParams,
 ) -> NDArray[np.bool_]:
     """Which circle hypotheses (K, 3) could refine to a fruit: a disc mostly off the blob is dropped as it is
     (PRESCREEN_DISC_SLACK below the refined test); the rest are refitted once on their inliers (the first
     step of _refine_fruit) and must pass the arc and disc tests of _ransac_fruit, all hypotheses at once."""
-    ok = _disc_inside(circ, inside, origin, hidden, image_hw) >= min_inside - PRESCREEN_DISC_SLACK
+    ok = support.disc_on(circ) >= min_inside - PRESCREEN_DISC_SLACK
     idx = np.nonzero(ok)[0]
     if len(idx) == 0:
         return ok
@@ -168,7 +190,7 @@ def _prescreen(
     hist = np.bincount((rows + bins)[strict], minlength=k * _ARC_BINS).reshape(k, _ARC_BINS)
     arc = np.count_nonzero(hist, axis=1) / _ARC_BINS
     good = valid & (arc * 360.0 >= PRESCREEN_SLACK * params.split_min_arc_deg)
-    good &= _disc_inside(fit, inside, origin, hidden, image_hw) >= min_inside - (1.0 - PRESCREEN_SLACK)
+    good &= support.disc_on(fit) >= min_inside - (1.0 - PRESCREEN_SLACK)
     ok[idx] = good
     return ok
 
@@ -189,12 +211,6 @@ def _on_mask(points: NDArray[np.float64], inside: NDArray[np.bool_], origin: tup
     hit = np.zeros(len(points), dtype=bool)
     hit[ok] = inside[v[ok], u[ok]]
     return hit
-
-
-def _off_image(points: NDArray[np.float64], image_hw: tuple[int, int]) -> NDArray[np.bool_]:
-    """Whether each image point (u, v) lies outside an image of (height, width) pixels."""
-    u, v = np.rint(points[:, 0]), np.rint(points[:, 1])
-    return np.asarray((u < 0) | (v < 0) | (u >= image_hw[1]) | (v >= image_hw[0]), dtype=bool)
 
 
 def _fit_shaped(points: NDArray[np.float64], shape: Ellipse) -> Ellipse | None:
@@ -260,8 +276,7 @@ def _ransac_fruit(
     points: NDArray[np.float64],
     inside: NDArray[np.bool_],
     origin: tuple[int, int],
-    hidden: tuple[NDArray[np.bool_], tuple[int, int]] | None,
-    image_hw: tuple[int, int] | None,
+    support: _Support,
     taken: list[Ellipse],
     r_lo: float,
     r_hi: float,
@@ -270,8 +285,8 @@ def _ransac_fruit(
 ) -> tuple[Ellipse, NDArray[np.bool_]] | None:
     """Best fruit outline (ellipse, inlier mask over points) among RANSAC circles that pass the fruit
     tests (radius, arc, inlier density, disc inside the blob and not mostly inside `taken` fruit). Disc
-    samples on `hidden` (ROI mask: another group's fruit) or off the image (image_hw) may be hidden: they
-    count towards the inside fraction."""
+    samples where `support` says a disc may be hidden (another group's fruit, off the image) count towards
+    the inside fraction."""
     n = len(points)
     if n < max(params.min_fit_points, 3):
         return None
@@ -293,8 +308,7 @@ def _ransac_fruit(
     if len(order) == 0:
         return None
     min_inside = params.split_min_inside if taken else params.split_min_inside_first
-    ok = _prescreen(points, circ[order], dist[order] <= tol[order], inside, origin, hidden, image_hw,
-                    min_inside, params)
+    ok = _prescreen(points, circ[order], dist[order] <= tol[order], support, min_inside, params)
     passed = np.zeros_like(score)
     passed[order[ok]] = score[order[ok]]  # only pre-screened hypotheses that pass are refined
     score = passed
@@ -327,11 +341,7 @@ def _ransac_fruit(
         for t in taken:
             free &= ellipse_inset_px(t, samples) < 0.0
         in_blob = _on_mask(samples, inside, origin)
-        on = in_blob
-        if hidden is not None:
-            on = on | _on_mask(samples, *hidden)
-        if image_hw is not None:
-            on = on | _off_image(samples, image_hw)
+        on = support.on(samples)
         min_inside = params.split_min_inside if taken else params.split_min_inside_first
         if on.mean() < min_inside or (in_blob & free).mean() < params.split_min_own:
             continue
@@ -367,12 +377,13 @@ def split_circles(
     else:
         r_hi = 1.05 * float(np.sqrt(area / np.pi))
     r_lo = params.split_min_radius_px
+    support = _Support(inside, origin, hid, image_hw, r_hi)
     out: list[tuple[Ellipse, NDArray[np.float64]]] = []
     pts = outline
     for _ in range(params.split_max_fruit):
         if len(pts) < params.split_min_density * 8.0 * r_lo * params.split_min_arc_deg / 360.0:
             break  # too little outline left for another fruit's arc
-        found = _ransac_fruit(pts, inside, origin, hid, image_hw, [e for e, _ in out], r_lo, r_hi, rng, params)
+        found = _ransac_fruit(pts, inside, origin, support, [e for e, _ in out], r_lo, r_hi, rng, params)
         if found is None:
             break
         ell, inl = found

@@ -8,12 +8,15 @@ biases at most one of the two estimates, which the caller cross-checks (ranging.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from picker_core.segmentation import Blob
+from picker_core.segmentation import Blob, fit_ellipse
+from picker_core.segmentation.fits import mean_radius
 from picker_core.silhouette import Ellipse
 from picker_core.stereo.params import StereoMatchParams
 
@@ -100,6 +103,48 @@ def align_ellipses(
     if lr is None or rl is None:
         return None
     return lr[0], lr[1], rl[0], rl[1]
+
+
+def consensus_outlines(bl: Blob, br: Blob, d0: float, params: StereoMatchParams) -> tuple[Blob, Blob]:
+    """The two blobs with only the outline points that the other view confirms, and ellipses refitted to them.
+
+    A fruit's outline is the same in both views up to the disparity; what one view alone shows is not the
+    fruit: a neighbour merged into its blob by parallax, a leaf's edge seen only there. Each view's ellipse,
+    placed on the other view's points (align's shift search), keeps the points within consensus_band_px of
+    it (at least the perspective allowance of align_perspective_px2); then both ellipses are refitted and
+    the test repeated from all points, consensus_iterations times. Blobs that would keep less than
+    consensus_min_kept of their points, or too few to fit, are returned as they were."""
+    if params.consensus_iterations <= 0 or bl.ellipse is None or br.ellipse is None:
+        return bl, br
+    pl = np.asarray(bl.edge_uv, dtype=float).reshape(-1, 2)
+    pr = np.asarray(br.edge_uv, dtype=float).reshape(-1, 2)
+    el, er, d = bl.ellipse, br.ellipse, float(d0)
+    keep_l = np.ones(len(pl), dtype=bool)
+    keep_r = np.ones(len(pr), dtype=bool)
+    for _ in range(params.consensus_iterations):
+        lr = _search_shift(functools.partial(ellipse_shift_residuals, el, pr), d, params)
+        rl = _search_shift(lambda s, e=er: ellipse_shift_residuals(e, pl, -s), d, params)
+        if lr is None or rl is None:
+            return bl, br
+        res_r = ellipse_shift_residuals(el, pr, np.array([lr[0]]))[0]
+        res_l = ellipse_shift_residuals(er, pl, np.array([-rl[0]]))[0]
+        band = max(params.consensus_band_px, params.align_perspective_px2 * mean_radius(el) * mean_radius(er))
+        keep_r = np.abs(res_r) <= band
+        keep_l = np.abs(res_l) <= band
+        if min(keep_l.mean(), keep_r.mean()) < params.consensus_min_kept:
+            return bl, br
+        new_l = fit_ellipse(pl[keep_l], params.min_edge_points)
+        new_r = fit_ellipse(pr[keep_r], params.min_edge_points)
+        if new_l is None or new_r is None:
+            return bl, br
+        el, er, d = new_l, new_r, 0.5 * (lr[0] + rl[0])
+    if keep_l.all() and keep_r.all():
+        return bl, br
+    return _with_outline(bl, pl[keep_l], el), _with_outline(br, pr[keep_r], er)
+
+
+def _with_outline(b: Blob, edges: NDArray[np.float64], ell: Ellipse) -> Blob:
+    return replace(b, edge_uv=edges, ellipse=ell, visibility=float(min(1.0, b.area_px / ell.area)))
 
 
 def flank_coverage(blob: Blob, bins: int = 9) -> tuple[float, float]:

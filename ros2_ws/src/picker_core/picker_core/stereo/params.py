@@ -43,6 +43,9 @@ class StereoMatchParams:
         "smaller ranged fruit are fragments: dropped (m)", range=(0.005, 0.5)))
     max_diameter_m: float = field(default=0.15, metadata=param(
         "larger ranged fruit are clusters: dropped (m)", range=(0.01, 1.0)))
+    # Depth error grows as z^2 / (f B) per pixel of disparity error: far fruit range too coarsely to be used.
+    max_depth_m: float = field(default=100.0, metadata=param(
+        "fruit ranged farther than this along the optical axis are not published (m)", range=(0.1, 1000.0)))
     # A partial outline at the border ranges badly; another stop sees the fruit whole.
     drop_border_fruit: bool = field(default=True, metadata=param(
         "drop fruit cut by an image border in either view"))
@@ -69,11 +72,20 @@ class StereoMatchParams:
     align_iterations: int = field(default=4, metadata=param("most refinement steps", range=(0, 50)))
     align_band_mads: float = field(default=3.0, metadata=param(
         "refinement inliers: |residual| within this many robust sigmas", range=(0.1, 20.0)))
-    align_keep_cone_px: float = field(default=0.3, metadata=param(
-        "the exact cone (sphere) disparity is kept when within this of the aligned one (px)",
-        range=(0.0, 20.0)))
+    # On the survey views the aligned ellipse-centre disparity is the closer one (scripts/bench.sh perception:
+    # its error is about half the cone's, whose outline carries what only one view shows); near fruit, whose
+    # views differ in shape by perspective, keep the exact cone within align_perspective_px2 x r^2.
+    align_keep_cone_px: float = field(default=0.0, metadata=param(
+        "the cone (sphere) disparity is kept when within this of the aligned one (px; 0: only within the "
+        "perspective allowance)", range=(0.0, 20.0)))
     align_perspective_px2: float = field(default=2.5e-4, metadata=param(
         "both alignment limits are at least this times the radius^2 (1/px)", range=(0.0, 0.1)))
+    consensus_iterations: int = field(default=2, metadata=param(
+        "rounds of keeping only the outline points the other view confirms (0 = off)", range=(0, 10)))
+    consensus_band_px: float = field(default=1.5, metadata=param(
+        "... within this of the other view's outline (px)", range=(0.1, 20.0)))
+    consensus_min_kept: float = field(default=0.5, metadata=param(
+        "... unless a view would keep less than this fraction of its points", range=(0.0, 1.0)))
     min_shared_flank: float = field(default=0.3, metadata=param(
         "least coverage of one outline flank (left or right) seen in both views", range=(0.0, 1.0)))
     min_edge_points: int = field(default=12, metadata=param(

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from picker_core.camera import StereoCamera
 from picker_core.segmentation import Blob, Segmentation, SegmentationParams, segment
 from picker_core.silhouette import SilhouetteFitError, ViewCone, fit_view_cone, sphere_image_centre
-from picker_core.stereo.align import align_ellipses, flank_coverage
+from picker_core.stereo.align import align_ellipses, consensus_outlines, flank_coverage
 from picker_core.stereo.correction import RangeCorrection
 from picker_core.stereo.match import match_candidates
 from picker_core.stereo.params import StereoError, StereoMatchParams
@@ -90,6 +90,8 @@ def range_pair(
     """(corrected point, raw point, diameter m, disparity px, uv_left, used_cone) or None if not rangeable."""
     if min(len(bl.edge_uv), len(br.edge_uv)) < params.min_edge_points:
         return None
+    if bl.ellipse is not None and br.ellipse is not None:
+        bl, br = consensus_outlines(bl, br, bl.ellipse.cx - br.ellipse.cx, params)
     cl = _cone_or_none(bl, stereo, True, params.min_arc_coverage)
     cr = _cone_or_none(br, stereo, False, params.min_arc_coverage)
     used_cone = cl is not None and cr is not None
@@ -155,7 +157,7 @@ def _range_checked(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, tuple[float, float], bool] | None:
     """range_pair, and None when the diameter is implausible."""
     r = range_pair(bl, br, stereo, params, correction)
-    if r is None or not params.min_diameter_m <= r[2] <= params.max_diameter_m:
+    if r is None or not params.min_diameter_m <= r[2] <= params.max_diameter_m or r[0][2] > params.max_depth_m:
         return None
     return r
 
@@ -242,6 +244,7 @@ def match_windows(
     (segment's `want`). Hue bands do not overlap, so blobs of different groups never match."""
     boxes, stages = [], []
     b_m, ratio = stereo.baseline_m, params.max_radius_ratio
+    d_far = stereo.left.fx * b_m / params.max_depth_m  # disparity at max_depth_m
     for b in left.blobs:
         for m in (b, *b.parts):
             if not (np.isfinite(m.visibility) and m.visibility >= params.min_visibility):
@@ -250,8 +253,11 @@ def match_windows(
             reach = WINDOW_RADII * ratio * r
             tol = max(params.epipolar_tol_px, params.epipolar_tol_frac * ratio * r)
             # d = f B / z and the diameter D = 2 z r / f: d = 2 r B / D.
-            d_lo = max(params.min_disparity_px, 2.0 * r * b_m / (WINDOW_DIAMETER_SLACK * params.max_diameter_m))
+            d_lo = max(params.min_disparity_px, 2.0 * r * b_m / (WINDOW_DIAMETER_SLACK * params.max_diameter_m),
+                       d_far / WINDOW_DIAMETER_SLACK)
             d_hi = min(params.max_disparity_px, 2.0 * r * b_m * WINDOW_DIAMETER_SLACK / params.min_diameter_m)
+            if d_hi < d_lo:
+                continue  # farther than max_depth_m whatever it matches
             boxes.append((u - d_hi - reach, v - tol - reach, u - d_lo + reach, v + tol + reach))
             stages.append(m.stage)
     win = np.array(boxes, dtype=float).reshape(-1, 4)

@@ -89,13 +89,20 @@ class Source:
 
 
 def node_defaults(node_source: str) -> dict[str, Any]:
-    """Literal keyword values of every `with_defaults(Cls, name=value, ...)` call in a node's source."""
+    """A node's own defaults in its source: the literal keywords of every `with_defaults(Cls, name=value)`
+    call and the literal entries of module-level `NAME_DEFAULTS = {...}` dicts."""
     out: dict[str, Any] = {}
-    for node in ast.walk(ast.parse(node_source)):
+    tree = ast.parse(node_source)
+    for node in ast.walk(tree):
         if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "with_defaults":
             for kw in node.keywords:
                 if kw.arg is not None:
                     out[kw.arg] = ast.literal_eval(kw.value)
+    for stmt in tree.body:
+        if isinstance(stmt, ast.Assign) and isinstance(stmt.value, ast.Dict) and any(
+            isinstance(t, ast.Name) and t.id.endswith("_DEFAULTS") for t in stmt.targets
+        ):
+            out.update(ast.literal_eval(stmt.value))
     return out
 
 
