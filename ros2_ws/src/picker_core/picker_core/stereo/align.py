@@ -123,7 +123,7 @@ def consensus_outlines(bl: Blob, br: Blob, d0: float, params: StereoMatchParams)
     keep_r = np.ones(len(pr), dtype=bool)
     for _ in range(params.consensus_iterations):
         lr = _search_shift(functools.partial(ellipse_shift_residuals, el, pr), d, params)
-        rl = _search_shift(lambda s, e=er: ellipse_shift_residuals(e, pl, -s), d, params)
+        rl = _search_shift(functools.partial(_shifted_back, er, pl), d, params)
         if lr is None or rl is None:
             return bl, br
         res_r = ellipse_shift_residuals(el, pr, np.array([lr[0]]))[0]
@@ -141,6 +141,11 @@ def consensus_outlines(bl: Blob, br: Blob, d0: float, params: StereoMatchParams)
     if keep_l.all() and keep_r.all():
         return bl, br
     return _with_outline(bl, pl[keep_l], el), _with_outline(br, pr[keep_r], er)
+
+
+def _shifted_back(ellipse: Ellipse, edge_uv: NDArray[np.float64], shifts_u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """ellipse_shift_residuals with the shifts negated (the left view's points onto the right ellipse)."""
+    return ellipse_shift_residuals(ellipse, edge_uv, -shifts_u)
 
 
 def _with_outline(b: Blob, edges: NDArray[np.float64], ell: Ellipse) -> Blob:
