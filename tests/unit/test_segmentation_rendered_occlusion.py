@@ -29,8 +29,9 @@ PARAMS = SegmentationParams(
     bands=(HueBand(RIPE, 8, 22, sat_min=170, val_min=40), HueBand(UNRIPE, 33, 56, sat_min=100, val_min=60)),
     split_single_outline=True,
 )
+# Without the occluding-edge cue as well (split_edge_step 0): on the third crop that cue alone finds the fruit.
 OLD = dataclasses.replace(
-    PARAMS, split_hidden_other_groups=False, split_max_radius_frac=0.0, split_single_outline=False
+    PARAMS, split_hidden_other_groups=False, split_max_radius_frac=0.0, split_single_outline=False, split_edge_step=0.0
 )
 DEPTH = MonoDepthParams(method=DepthMethod.CONE, prior=FruitSizePrior(0.07499, 0.07731), min_visibility=0.25)
 

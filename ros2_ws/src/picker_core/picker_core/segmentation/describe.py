@@ -12,7 +12,7 @@ gates that need no fit are decided before any fit, and only blobs that could be 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -97,12 +97,21 @@ def describe_part(
             edges = all_edges
             ell = fit_ellipse(edges, params.min_fit_points)
     chords = all_edges if tests is None else all_edges[~(tests[0] & tests[1])]
-    if may_split and suspicious_fit(ell, edges, n_selected, solidity, params) and thick(filled, params):
+    inner = occluding_edges(frame.rgb, (x0, y0, x1, y1), radius_px, inside, part, group, params) if may_split \
+        else None
+    if inner is not None and len(inner) >= _inner_arc_points(radius_px, params):
+        chords = np.concatenate([chords, inner])  # a fruit in front of another of its colour: its edge
+    else:
+        inner = None
+    if may_split and (inner is not None or suspicious_fit(ell, edges, n_selected, solidity, params)) and \
+            thick(filled, params):
         hidden, hidden_origin, image_hw = None, None, None
         if params.split_hidden_other_groups:
             hidden, hidden_origin = _other_groups(frame, group, (x0, y0, x1, y1))
             image_hw = frame.shape_hw
-        circles = split_circles(chords, inside, (x0, y0), params, hidden, image_hw, hidden_origin)
+        # With an occluding edge the fruit may overlap deeply: the edge, not the separation, tells them apart.
+        sp = params if inner is None else replace(params, split_min_separation=params.split_min_separation_edge)
+        circles = split_circles(chords, inside, (x0, y0), sp, hidden, image_hw, hidden_origin)
         if len(circles) > 1:
             return cluster_blobs(circles, all_edges, inside, part, group, frame)
         if len(circles) == 1 and params.split_single_outline:
@@ -163,6 +172,48 @@ def _blob(
         stage_fractions=(float(fractions[0]), float(fractions[1]), float(fractions[2])),
         cluster_size=cluster_size,
     )
+
+
+def occluding_edges(
+    rgb: NDArray[np.uint8],
+    box: tuple[int, int, int, int],
+    radius_px: float,
+    inside: NDArray[np.bool_],
+    part: Window,
+    group: frozenset[int],
+    params: SegmentationParams,
+) -> NDArray[np.float64] | None:
+    """Pixel centres (M, 2) inside a blob where the grey level steps (3x3 Sobel magnitude above
+    split_edge_step): within one fruit the shading is smooth, where a fruit hides another of its colour it
+    is not (tests/unit/test_segmentation_fast.py). Only pixels at least two pixels inside the blob's own
+    colour count (not the outline, nor the rim of a stem across it), in 8-connected pieces at least
+    split_edge_min_extent blob radii long (not the rim of a highlight). None when off."""
+    if params.split_edge_step <= 0:
+        return None
+    x0, y0, x1, y1 = box
+    grey = cv2.cvtColor(np.ascontiguousarray(rgb[y0:y1, x0:x1]), cv2.COLOR_RGB2GRAY)
+    mag = cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3))
+    member, _ = id_tables(params.bands, group)
+    core = cv2.erode((member[part.ids] & inside).astype(np.uint8), _CORE_KERNEL)
+    edge = ((mag > params.split_edge_step) & (core > 0)).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(edge, connectivity=8)
+    # An occluding edge is an arc across the blob; the rim of a highlight is a small ring.
+    extent = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
+    arcs = np.nonzero(extent[1:] >= params.split_edge_min_extent * radius_px)[0] + 1
+    if len(arcs) == 0:
+        return np.zeros((0, 2))
+    vv, uu = np.nonzero(np.isin(labels, arcs))
+    return np.stack([uu + x0, vv + y0], axis=1).astype(float)
+
+
+_CORE_KERNEL = np.ones((5, 5), dtype=np.uint8)
+
+
+def _inner_arc_points(radius_px: float, params: SegmentationParams) -> float:
+    """Occluding-edge pixels that make a blob a cluster candidate: the arc (split_min_arc_deg at
+    split_min_density) of the smallest second fruit split_max_radius_ratio allows."""
+    r = max(params.split_min_radius_px, radius_px / params.split_max_radius_ratio)
+    return params.split_min_density * 8.0 * r * params.split_min_arc_deg / 360.0
 
 
 def _other_groups(
@@ -232,7 +283,5 @@ def cluster_blobs(
 
 
 def _with_box(b: Blob, box: tuple[int, int, int, int], height: int, width: int) -> Blob:
-    from dataclasses import replace  # noqa: PLC0415 - only split clusters need it
-
     x, y, bw, bh = box
     return replace(b, bbox=box, touches_border=bool(x == 0 or y == 0 or x + bw >= width or y + bh >= height))

@@ -107,11 +107,15 @@ def drop_chord_edges(
 
 
 def edge_contrast(rgb: NDArray[np.uint8], edge_uv: NDArray[np.float64]) -> float:
-    """Mean RGB L1 difference between the two pixels on either side of each crack point."""
-    if len(edge_uv) == 0:
-        return 0.0
+    """Mean RGB L1 difference between the two pixels on either side of each crack point (points that are not
+    cracks, such as the pixel centres of an occluding edge inside a blob, are left out)."""
     u, v = edge_uv[:, 0], edge_uv[:, 1]
     horiz = (u % 1.0) != 0.0  # (x + 0.5, y): pixels (x, y) and (x + 1, y)
+    crack = horiz != ((v % 1.0) != 0.0)
+    if not crack.all():
+        u, v, horiz = u[crack], v[crack], horiz[crack]
+    if len(u) == 0:
+        return 0.0
     ua = np.where(horiz, np.floor(u), u).astype(int)
     va = np.where(horiz, v, np.floor(v)).astype(int)
     ub = np.where(horiz, ua + 1, ua)

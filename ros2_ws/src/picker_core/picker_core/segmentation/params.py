@@ -190,6 +190,11 @@ class SplitParams:
     split_min_fill: float = field(default=0.2, metadata=param(
         "... nor blobs that fill less than this of their enclosing circle", range=(0.0, 1.0)))
     split_max_fruit: int = field(default=4, metadata=param("most fruit found in one blob", range=(1, 16)))
+    # A step of 15 levels across the edge gives 60; the smooth shading of one fruit stays far below.
+    split_edge_step: float = field(default=60.0, metadata=param(
+        "grey-level gradient (3x3 Sobel magnitude) inside a blob that marks where one fruit "
+        "hides another of its colour: those pixels join its outline for cluster splitting (0 = off)",
+        range=(0.0, 2000.0)))
     split_samples: int = field(default=128, metadata=param(
         "RANSAC point triples per fruit (seeded: results are reproducible)", range=(1, 100000)))
     split_seed: int = field(default=0, metadata=param("RANSAC seed", range=(0, 2**31 - 1)))
@@ -219,6 +224,10 @@ class SplitParams:
         "the fruit found must cover this fraction of the blob's pixels", range=(0.0, 1.0)))
     split_min_separation: float = field(default=0.7, metadata=param(
         "least centre distance of two fruit / the larger radius", range=(0.0, 2.0)))
+    split_edge_min_extent: float = field(default=0.6, metadata=param(
+        "... in pieces at least this many blob radii long", range=(0.0, 4.0)))
+    split_min_separation_edge: float = field(default=0.3, metadata=param(
+        "... in a blob with an occluding edge inside it (split_edge_step)", range=(0.0, 2.0)))
     split_min_radius_px: float = field(default=6.0, metadata=param(
         "smallest fruit radius; thinner blobs (stems) never split (px)", range=(1.0, 1000.0)))
     # Without this the true outline of a fruit partly behind a green one is rejected and RANSAC splits it
