@@ -8,8 +8,7 @@ biases at most one of the two estimates, which the caller cross-checks (ranging.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -33,10 +32,37 @@ def _median(a: NDArray[np.float64]) -> float:
     return float(0.5 * (part[h - 1] + part[h]))
 
 
-def _search_shift(
-    resid: Callable[[NDArray[np.float64]], NDArray[np.float64]], d0: float, params: StereoMatchParams
-) -> tuple[float, float] | None:
-    """(disparity, inlier rms px) minimising the residuals resid(d) -> (G, N) px of a 1-D shift model.
+class _ShiftModel:
+    """The edge points of one view moved by sign * d along u onto the other view's ellipse: Sampson residuals
+    (px) and their exact derivative with respect to d, for any number of shifts at once."""
+
+    def __init__(self, ellipse: Ellipse, edge_uv: NDArray[np.float64], sign: float) -> None:
+        ca, sa = math.cos(ellipse.angle_rad), math.sin(ellipse.angle_rad)
+        x, y = edge_uv[:, 0] - ellipse.cx, edge_uv[:, 1] - ellipse.cy
+        self.x0, self.y0 = ca * x + sa * y, ca * y - sa * x
+        self.dx, self.dy = sign * ca, -sign * sa  # d(xr)/dd, d(yr)/dd
+        self.ia2, self.ib2 = 1.0 / ellipse.semi_major**2, 1.0 / max(ellipse.semi_minor, 1e-6) ** 2
+
+    def residuals(self, shifts: NDArray[np.float64]) -> NDArray[np.float64]:
+        xr = self.x0[None, :] + self.dx * shifts[:, None]
+        yr = self.y0[None, :] + self.dy * shifts[:, None]
+        f = xr * xr * self.ia2 + yr * yr * self.ib2 - 1.0
+        g = 2.0 * np.sqrt((xr * self.ia2) ** 2 + (yr * self.ib2) ** 2)
+        return np.asarray(f / np.maximum(g, 1e-9), dtype=float)
+
+    def residual_and_slope(self, d: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        xr, yr = self.x0 + self.dx * d, self.y0 + self.dy * d
+        f = xr * xr * self.ia2 + yr * yr * self.ib2 - 1.0
+        ax, by = xr * self.ia2, yr * self.ib2
+        n = np.maximum(np.sqrt(ax * ax + by * by), 0.5e-9)
+        g = 2.0 * n
+        df = 2.0 * (ax * self.dx + by * self.dy)
+        dg = 2.0 * (ax * self.dx * self.ia2 + by * self.dy * self.ib2) / n
+        return f / g, (df * g - f * dg) / (g * g)
+
+
+def _search_shift(model: _ShiftModel, d0: float, params: StereoMatchParams) -> tuple[float, float] | None:
+    """(disparity, inlier rms px) minimising the model's residuals over the shift d.
 
     Grid search on a trimmed mean of |residual| around d0, then Gauss-Newton on the inliers (band of
     align_band_mads robust sigmas, at least align_inlier_px), at most align_iterations steps."""
@@ -45,30 +71,29 @@ def _search_shift(
     grid = grid[grid >= params.min_disparity_px]
     if len(grid) == 0:
         return None
-    a = np.abs(resid(grid))
+    a = np.abs(model.residuals(grid))
     k = max(1, int(np.ceil(params.align_keep_frac * a.shape[1])))
     if k < a.shape[1]:
         a = np.partition(a, k - 1, axis=1)
     d = float(grid[int(np.argmin(a[:, :k].mean(axis=1)))])
-    h = 0.01
     band = params.align_inlier_px
     for _ in range(params.align_iterations):
-        rr = resid(np.array([d - h, d, d + h]))
-        band = max(params.align_inlier_px, params.align_band_mads * 1.4826 * _median(np.abs(rr[1])))
-        inl = np.abs(rr[1]) <= band
-        jac = (rr[2] - rr[0])[inl] / (2.0 * h)
+        r, jac = model.residual_and_slope(d)
+        band = max(params.align_inlier_px, params.align_band_mads * 1.4826 * _median(np.abs(r)))
+        inl = np.abs(r) <= band
+        jac = jac[inl]
         jj = float(jac @ jac)
         if jj <= 1e-12:
             break
-        step = float(np.clip(-(jac @ rr[1][inl]) / jj, -1.0, 1.0))
+        step = min(max(-float(jac @ r[inl]) / jj, -1.0), 1.0)
         d += step
         if abs(step) < 1e-4:
             break
-    if not np.isfinite(d) or d < params.min_disparity_px:
+    if not math.isfinite(d) or d < params.min_disparity_px:
         return None
-    r = resid(np.array([d]))[0]
+    r = model.residuals(np.array([d]))[0]
     r = r[np.abs(r) <= band]
-    return d, (float(np.sqrt(np.mean(r * r))) if len(r) else float("inf"))
+    return d, (math.sqrt(float(np.mean(r * r))) if len(r) else float("inf"))
 
 
 def ellipse_shift_residuals(
@@ -98,8 +123,8 @@ def align_ellipses(
         return None
     pl = np.asarray(bl.edge_uv, dtype=float).reshape(-1, 2)
     pr = np.asarray(br.edge_uv, dtype=float).reshape(-1, 2)
-    lr = _search_shift(lambda d: ellipse_shift_residuals(el, pr, d), d0, params)
-    rl = _search_shift(lambda d: ellipse_shift_residuals(er, pl, -d), d0, params)
+    lr = _search_shift(_ShiftModel(el, pr, 1.0), d0, params)
+    rl = _search_shift(_ShiftModel(er, pl, -1.0), d0, params)
     if lr is None or rl is None:
         return None
     return lr[0], lr[1], rl[0], rl[1]
@@ -122,12 +147,12 @@ def consensus_outlines(bl: Blob, br: Blob, d0: float, params: StereoMatchParams)
     keep_l = np.ones(len(pl), dtype=bool)
     keep_r = np.ones(len(pr), dtype=bool)
     for _ in range(params.consensus_iterations):
-        lr = _search_shift(functools.partial(ellipse_shift_residuals, el, pr), d, params)
-        rl = _search_shift(functools.partial(_shifted_back, er, pl), d, params)
+        mr, ml = _ShiftModel(el, pr, 1.0), _ShiftModel(er, pl, -1.0)
+        lr, rl = _search_shift(mr, d, params), _search_shift(ml, d, params)
         if lr is None or rl is None:
             return bl, br
-        res_r = ellipse_shift_residuals(el, pr, np.array([lr[0]]))[0]
-        res_l = ellipse_shift_residuals(er, pl, np.array([-rl[0]]))[0]
+        res_r = mr.residuals(np.array([lr[0]]))[0]
+        res_l = ml.residuals(np.array([rl[0]]))[0]
         band = max(params.consensus_band_px, params.align_perspective_px2 * mean_radius(el) * mean_radius(er))
         keep_r = np.abs(res_r) <= band
         keep_l = np.abs(res_l) <= band
@@ -141,11 +166,6 @@ def consensus_outlines(bl: Blob, br: Blob, d0: float, params: StereoMatchParams)
     if keep_l.all() and keep_r.all():
         return bl, br
     return _with_outline(bl, pl[keep_l], el), _with_outline(br, pr[keep_r], er)
-
-
-def _shifted_back(ellipse: Ellipse, edge_uv: NDArray[np.float64], shifts_u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """ellipse_shift_residuals with the shifts negated (the left view's points onto the right ellipse)."""
-    return ellipse_shift_residuals(ellipse, edge_uv, -shifts_u)
 
 
 def _with_outline(b: Blob, edges: NDArray[np.float64], ell: Ellipse) -> Blob:

@@ -80,7 +80,7 @@ class StereoMatchParams:
         "perspective allowance)", range=(0.0, 20.0)))
     align_perspective_px2: float = field(default=2.5e-4, metadata=param(
         "both alignment limits are at least this times the radius^2 (1/px)", range=(0.0, 0.1)))
-    consensus_iterations: int = field(default=2, metadata=param(
+    consensus_iterations: int = field(default=1, metadata=param(
         "rounds of keeping only the outline points the other view confirms (0 = off)", range=(0, 10)))
     consensus_band_px: float = field(default=1.5, metadata=param(
         "... within this of the other view's outline (px)", range=(0.1, 20.0)))
