@@ -116,16 +116,16 @@ def describe_part(
             return cluster_blobs(circles, all_edges, inside, part, group, frame)
         if len(circles) == 1 and params.split_single_outline:
             ell, edges = circles[0]  # one fruit, whose outline passed the fruit tests the ellipse fit failed
-    contrast = edge_contrast(frame.rgb, edges)
-    if unripe:
-        short = len(edges) < params.unripe_min_outline_fraction * len(all_edges)
-        if ell is None or contrast < params.unripe_min_edge_contrast or short:
+    if unripe:  # foliage-like green shapes; the cheap tests first
+        if ell is None or len(edges) < params.unripe_min_outline_fraction * len(all_edges) or \
+                solidity < params.unripe_min_solidity or ell.semi_major > params.unripe_max_axis_ratio * ell.semi_minor:
             return []
-        ratio = ell.semi_major / ell.semi_minor
         rms = float(np.sqrt(np.mean(ellipse_inset_px(ell, edges) ** 2))) / np.sqrt(ell.semi_major * ell.semi_minor)
-        if solidity < params.unripe_min_solidity or ratio > params.unripe_max_axis_ratio or \
-                rms > params.unripe_max_fit_rms:
-            return []  # foliage-like green shape
+        if rms > params.unripe_max_fit_rms:
+            return []
+    contrast = edge_contrast(frame.rgb, edges)
+    if unripe and contrast < params.unripe_min_edge_contrast:
+        return []
     visibility = float(min(1.0, area / ell.area)) if ell is not None and ell.area > 0 else float("nan")
     return [_blob(filled, local, (x0, y0), stats, edges, len(all_edges), ell, visibility, solidity, contrast,
                   frame.shape_hw)]

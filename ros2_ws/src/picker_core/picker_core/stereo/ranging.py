@@ -260,13 +260,16 @@ def match_windows(
                 continue  # farther than max_depth_m whatever it matches
             boxes.append((u - d_hi - reach, v - tol - reach, u - d_lo + reach, v + tol + reach))
             stages.append(m.stage)
+    by_stages: dict[frozenset[int], NDArray[np.float64]] = {}
     win = np.array(boxes, dtype=float).reshape(-1, 4)
     stage = np.array(stages, dtype=np.int64)
 
     def want(box: tuple[int, int, int, int], group_stages: frozenset[int]) -> bool:
+        w_g = by_stages.get(group_stages)
+        if w_g is None:
+            w_g = by_stages[group_stages] = win[[s in group_stages for s in stage]]
         x, y, w, h = box
-        hit = (win[:, 0] <= x + w) & (win[:, 2] >= x) & (win[:, 1] <= y + h) & (win[:, 3] >= y)
-        return bool(np.any(hit & np.isin(stage, list(group_stages))))
+        return bool(np.any((w_g[:, 0] <= x + w) & (w_g[:, 2] >= x) & (w_g[:, 1] <= y + h) & (w_g[:, 3] >= y)))
 
     return want
 
