@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from picker_tools.bench import perception
-from picker_tools.bench.perception_pipelines import BASELINE_COMMIT, Source, node_defaults, node_parameters
-from picker_tools.bench.perception_views import FruitView, survey_stops
+from picker_eval.bench import perception
+from picker_eval.bench.perception_pipelines import BASELINE_COMMIT, Source, node_defaults, node_parameters
+from picker_eval.bench.perception_views import FruitView, survey_stops
 
 ISSUE_KEYS = ("stereo_pair_ms_median", "stereo_pair_ms_p90", "fixed_frame_ms_median", "speedup_vs_baseline",
               "canopy_range_mean_cm", "canopy_range_p90_cm", "canopy_ripe_recall", "canopy_precision_3cm",

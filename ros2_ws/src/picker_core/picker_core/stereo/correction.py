@@ -1,6 +1,6 @@
 """The residual range error model of Shi eq. 11, error(z) = a * z^b, subtracted from measured depths.
 
-Fitted on the depth_sweep scenario by picker_tools.calibrate_stereo_range, which writes the `model`
+Fitted on the depth_sweep scenario by picker_eval.calibrate_stereo_range, which writes the `model`
 mapping of config/stereo_range_correction.yaml ({a, b}; z and error in metres).
 """
 
