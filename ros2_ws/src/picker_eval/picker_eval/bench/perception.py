@@ -233,7 +233,8 @@ def evaluate(seeds: Sequence[int], scenarios: Sequence[str], max_stops: int | No
              with_baseline: bool = True) -> dict[str, Any]:
     """Capture, run and score (see the module docstring): the benchmark's results dict."""
     cfg = planner_config()
-    st_range, fx_range = float(cfg["stereo_max_observation_range_m"]), float(cfg["max_observation_range_m"])
+    st_range = cfg.stereo_max_observation_range_m or cfg.max_observation_range_m  # 0: the common range
+    fx_range = cfg.max_observation_range_m
     tmp = baseline_dir()
     try:
         pipes = [current()] + ([baseline(Path(tmp.name))] if with_baseline else [])

@@ -14,7 +14,7 @@ cut by an image border, several visible pieces (a stem or leaf across it), touch
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import cv2
@@ -22,7 +22,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 from picker_core.camera import PinholeCamera, StereoCamera
-from picker_core.resources import config_dir, config_file
+from picker_core.params import ParameterError, validate
+from picker_core.planning.config import HarvestParams
+from picker_core.resources import ResourceError, config_dir, config_file
 from picker_core.silhouette import SilhouetteFitError, sphere_image_ellipse
 from picker_core.transforms import apply, invert
 
@@ -94,13 +96,18 @@ class ScenarioViews:
     arm_x: float  # arm base x in base_link (m): "ahead" = base x - arm_x
 
 
-def planner_config() -> dict[str, Any]:
-    """The chassis planner's parameters (config/chassis_planner.yaml)."""
+def planner_config() -> HarvestParams:
+    """The chassis planner's harvest parameters: HarvestParams' defaults with config/chassis_planner.yaml."""
     try:
-        path = config_file("chassis_planner.yaml")
-        return dict(yaml.safe_load(path.read_text())["/**"]["ros__parameters"])
-    except (OSError, KeyError, TypeError, yaml.YAMLError) as exc:
+        doc = yaml.safe_load(config_file("chassis_planner.yaml").read_text()) or {}
+        values = dict(doc.get("/**", {}).get("ros__parameters", {}) or {})
+    except (OSError, AttributeError, yaml.YAMLError, ResourceError) as exc:
         raise BenchError(f"cannot read the chassis planner's parameters: {exc}") from exc
+    names = {f.name for f in fields(HarvestParams)}
+    try:
+        return validate(HarvestParams, {k: v for k, v in values.items() if k in names})
+    except ParameterError as exc:
+        raise BenchError(f"chassis_planner.yaml: {exc}") from exc
 
 
 def survey_stops(scenario: str, spacing_m: float) -> list[tuple[float, float, float]]:
@@ -191,8 +198,8 @@ def _labels_for(world: Any, camera: str, ids: list[str]) -> NDArray[np.int32]:
 def capture(scenario: str, seed: int, max_stops: int | None = None) -> ScenarioViews:
     """Render every survey view of the seeded scenario (see the module docstring)."""
     cfg = planner_config()
-    lifts = [float(h) for h in cfg["survey_lifts"]]
-    spacing = min(float(cfg["survey_spacing_m"]), float(cfg["fixed_survey_spacing_m"]))
+    lifts = [float(h) for h in cfg.survey_lifts]
+    spacing = min(cfg.survey_spacing_m, cfg.fixed_survey_spacing_m)  # both cameras' survey stops
     stops = survey_stops(scenario, spacing)[:max_stops]
     wm = world_module()
     try:
