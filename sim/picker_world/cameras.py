@@ -173,10 +173,10 @@ class Renderer:
         view = invert(world_T_optical @ OPTICAL_T_GL)
         near, far = NEAR_FAR_M[name]
         if self._rendered:
-            rgb, depth = self._pixels(canvas, view, near, far, want_depth)
+            rgb, depth, _ = self._pixels(canvas, view, near, far, want_depth)
         else:
             with quiet_stdout():  # the EGL plugin prints its GL vendor on the first image
-                rgb, depth = self._pixels(canvas, view, near, far, want_depth)
+                rgb, depth, _ = self._pixels(canvas, view, near, far, want_depth)
             self._rendered = True
         if sensor is not None:
             rgb = sensor.blur(rgb, depth, true, twist, margin)
@@ -184,10 +184,29 @@ class Renderer:
             rgb = sensor.expose(name, rgb, time_s)
         return CameraFrame(name, rgb, cam, world_T_optical, time_s)
 
+    def segmentation(self, name: str, world_T_optical: NDArray[np.float64]) -> NDArray[np.int32]:
+        """PyBullet body id per pixel of the true camera at world_T_optical (-1 where none): ground truth
+        for evaluation, without the camera effects of the dials."""
+        self.model(name)
+        near, far = NEAR_FAR_M[name]
+        with quiet_stdout():
+            _, _, seg = self._pixels(self.true_models[name], invert(world_T_optical @ OPTICAL_T_GL), near, far,
+                                     want_seg=True)
+        if seg is None:
+            raise WorldCommandError("the renderer returned no segmentation mask")
+        return seg
+
     def _pixels(
-        self, cam: PinholeCamera, view: NDArray[np.float64], near: float, far: float, want_depth: bool = False
-    ) -> tuple[NDArray[np.uint8], NDArray[np.float64] | None]:
-        """Rasterise so that pixel (u, v) (OpenCV centres) is exactly where `cam` projects.
+        self,
+        cam: PinholeCamera,
+        view: NDArray[np.float64],
+        near: float,
+        far: float,
+        want_depth: bool = False,
+        want_seg: bool = False,
+    ) -> tuple[NDArray[np.uint8], NDArray[np.float64] | None, NDArray[np.int32] | None]:
+        """Rasterise so that pixel (u, v) (OpenCV centres) is exactly where `cam` projects; with want_depth
+        the depth (m) and with want_seg PyBullet's segmentation mask (body id, -1 for none) too.
 
         TinyRenderer samples half a pixel off (+0.5 in u, -0.5 in v), compensated in the principal point;
         the EGL plugin resamples images wider than ~1100 px, so wide images are rendered as vertical
@@ -211,7 +230,7 @@ class Renderer:
             max_w = EGL_MAX_STRIP_WIDTH
             if self.shadows:
                 kwargs = {"lightDirection": list(lt.direction)}  # the sun: the shadow pass casts from it
-        flags = pybullet.ER_NO_SEGMENTATION_MASK
+        flags = 0 if want_seg else pybullet.ER_NO_SEGMENTATION_MASK
         if flag != pybullet.ER_TINY_RENDERER and self.egl_single_pass:
             # The projective-texture pass is a single pass without the 4096^2 shadow map: half the time of
             # the default EGL path (scripts/bench.sh sim reports both), the same colours and lighting minus
@@ -222,6 +241,7 @@ class Renderer:
         edges = [round(k * cam.width / n_strips) for k in range(n_strips + 1)]
         out = np.empty((cam.height, cam.width, 3), dtype=np.uint8)
         depth = np.empty((cam.height, cam.width), dtype=np.float64) if want_depth else None
+        seg_out = np.full((cam.height, cam.width), -1, dtype=np.int32) if want_seg else None
         view_l = view.T.reshape(-1).tolist()
         for u0, u1 in zip(edges[:-1], edges[1:]):
             strip = PinholeCamera(u1 - u0, cam.height, cam.fx, cam.fy, cam.cx - u0 + du, cam.cy + dv)
@@ -229,7 +249,7 @@ class Renderer:
             if flags & pybullet.ER_USE_PROJECTIVE_TEXTURE:
                 kwargs["projectiveTextureView"] = view_l
                 kwargs["projectiveTextureProj"] = proj
-            _, _, px, zbuf, _ = self.engine.p.getCameraImage(
+            _, _, px, zbuf, seg = self.engine.p.getCameraImage(
                 strip.width,
                 strip.height,
                 viewMatrix=view_l,
@@ -242,4 +262,6 @@ class Renderer:
             if depth is not None:
                 zb = np.reshape(np.asarray(zbuf, dtype=np.float64), (strip.height, strip.width))
                 depth[:, u0:u1] = far * near / (far - (far - near) * zb)  # OpenGL depth buffer -> metres
-        return out, depth
+            if seg_out is not None:
+                seg_out[:, u0:u1] = np.reshape(np.asarray(seg, dtype=np.int32), (strip.height, strip.width))
+        return out, depth, seg_out

@@ -39,6 +39,7 @@ Cameras (CAMERAS = stereo_left, stereo_right, fixed_camera, hand_camera)
     .camera(name) -> PinholeCamera   the model camera_info is made from; pixels follow it exactly
     .render(name) -> CameraFrame(camera, rgb uint8 HxWx3 row 0 = top, model, world_T_optical, time_s)
     .mount(name) -> (parent frame, parent_T_optical)   static mounts for /tf_static
+    .render_fruit_labels(name) -> (labels HxW int32, fruit ids)   ground truth: 1 + index of the fruit seen
     .egl_single_pass   False: PyBullet's default shadow-mapped EGL render (for comparison)
 Frames
     .link_transform(frame) -> 4x4   map, odom, LINK_FRAMES, "<camera>_optical_frame"
@@ -400,6 +401,17 @@ class World:
         world_T_opt = self.frames.transform(OPTICAL_FRAMES[name])
         twist = self.camera_twist(name, world_T_opt) if self.renderer.needs_twist else None
         return self.renderer.render(name, world_T_opt, self.time_s, twist)
+
+    def render_fruit_labels(self, name: str) -> tuple[NDArray[np.int32], tuple[str, ...]]:
+        """Ground truth (evaluation only): per pixel of camera `name`'s image, 1 + the index into the
+        returned fruit ids of the fruit seen there, 0 where no fruit is (the geometry of render())."""
+        seg = self.renderer.segmentation(name, self.frames.transform(OPTICAL_FRAMES[name]))
+        records = self.fruit_set.records
+        table = np.zeros(max(int(seg.max()), 0) + 2, dtype=np.int32)  # body id + 1 -> label
+        for k, fr in enumerate(records.values()):
+            if fr.unloaded_pose is None and 0 <= fr.body and fr.body + 1 < len(table):
+                table[fr.body + 1] = k + 1
+        return table[seg + 1], tuple(records)
 
     def camera_twist(
         self, name: str, world_T_optical: NDArray[np.float64]

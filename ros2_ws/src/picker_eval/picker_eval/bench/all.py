@@ -44,6 +44,7 @@ class Bench:
 BENCHES: tuple[Bench, ...] = (
     Bench("sim", "sim"),
     Bench("stereo", "stereo"),
+    Bench("perception", "perception"),
     Bench("depth", "depth"),
     Bench("servo", "servo"),
     Bench("grasp", "grasp"),
@@ -113,6 +114,17 @@ TABLES: list[tuple[str, list[tuple[str, str, str, str, str]]]] = [
         ("stereo", "speedup_vs_sgbm", "speed-up vs StereoSGBM", "-", ">= 5"),
         ("depth", "max_rel_error_ge_450mm", "fixed-camera depth max rel. error >= 450 mm", "< 0.02 (Mehta)", "< 0.01"),
         ("depth", "occluded_40_rel_error", "depth rel. error, 40 % occluded", "biased by sqrt(gamma_A)", "< 0.03"),
+    ]),
+    ("Perception (the robot's own survey views, greenhouse and citrus)", [
+        ("perception", "stereo_pair_ms_median", "stereo per 1280x720 survey pair, median (ms)", "-", "<= 50"),
+        ("perception", "stereo_pair_ms_p90", "... p90 (ms)", "-", "<= 100"),
+        ("perception", "fixed_frame_ms_median", "fixed camera per 640x480 survey frame, median (ms)", "-", "<= 25"),
+        ("perception", "speedup_vs_baseline", "speed-up vs the frozen baseline pipeline", "-", ">= 8"),
+        ("perception", "canopy_range_mean_cm", "in-canopy ranging mean error (cm)", "0.485 (Shi)", "<= 0.5"),
+        ("perception", "canopy_range_p90_cm", "in-canopy ranging p90 error (cm)", "-", "<= 1.5"),
+        ("perception", "canopy_ripe_recall", "in-canopy ripe recall (ranged within 3 cm)", "-", ">= 0.95"),
+        ("perception", "canopy_precision_3cm", "in-canopy precision (within 3 cm of a fruit)", "-", ">= 0.97"),
+        ("perception", "canopy_stage_accuracy", "in-canopy stage accuracy", "-", ">= 0.99"),
     ]),
     ("System", [
         ("sim", "rtf", "simulator real-time factor, every camera rendering", "-", ">= 1.0"),
