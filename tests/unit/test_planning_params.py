@@ -18,7 +18,7 @@ from picker_core.planning.fruit_map import FusionConfig
 from picker_core.planning.robot_model import ArmModel, PlannerRobot, drive_config, harvest_config
 from picker_core.resources import config_dir, config_file
 from picker_core.robot_config import load_robot_config
-from picker_planning.chassis_planner_node import NodeParams
+from picker_planning.node_params import NodeParams
 
 CLASSES = (CruiseParams, HarvestParams, FusionConfig, DriveLimits, NodeParams)
 

@@ -4,28 +4,20 @@ All decisions live in picker_core.planning.harvest.HarvestManager; this node dec
 parameters (defined once, on the core dataclasses), loads the robot once (robot_model.PlannerRobot),
 converts messages (picker_planning.messages) and publishes what the manager commands.
 
-Subscribes: odom (nav_msgs/Odometry; the odom frame is taken as the map frame), joint_states (lift_joint),
-            arm/servo_state (its phase: the arm at rest or stowing, see wait_for_arm_idle),
-            global/stereo/fruits and/or global/fixed/fruits (FruitArray in base_link, or in map/odom),
-            chosen by `global_source` (stereo | fixed | both).
-Publishes:  cmd_vel (geometry_msgs/TwistStamped, only while running), arm_controller/joint_trajectory (lift
-            during surveys; lift and waist of the folded arm at rest while driving to planned picks), planner/path
-            (nav_msgs/Path, latched), planner/stop_point (PoseStamped, latched), planner/status
-            (picker_interfaces/PlannerStatus, see HarvestManager.status()), planner/tracks
-            (picker_interfaces/FruitTrackArray, latched: every fruit track and why it is not sent, see
-            FruitMap.snapshot(); published when it changes, at most at status_rate_hz), /diagnostics.
-Services:   planner/start, planner/stop (std_srvs/Trigger). Action client: arm/pick (picker_interfaces/Pick).
-Optional clients: stereo/capture, fixed_camera/capture (Trigger; called per survey view when available).
-With `state_file` the harvest is saved there (picker_planning.state_file) and a planner started again with
-the same file resumes it: the aisle where it was, the fruit map, the outstanding goal (its result asked for).
-Fleet (`fleet_ns` set, picker_planning.fleet_client): the aisles come from the fleet_coordinator one
-request at a time instead of aisle_centres_y; AisleProgress on FLEET/progress at the status rate.
+Subscribes: odom (the odom frame taken as the map frame), joint_states (lift_joint), arm/servo_state (arm at
+            rest or stowing), global/stereo/fruits and/or global/fixed/fruits (FruitArray), per `global_source`.
+Publishes:  cmd_vel (TwistStamped, only while running), arm_controller/joint_trajectory (lift and waist
+            between picks), planner/path (Path, latched), planner/stop_point (PoseStamped, latched),
+            planner/status (PlannerStatus), planner/tracks (FruitTrackArray, latched, on change).
+Services:   planner/start, planner/stop (Trigger). Action client: arm/pick. Optional: stereo/capture,
+            fixed_camera/capture (Trigger, per survey view). `state_file`: the harvest is saved there and a
+            restarted planner resumes it (picker_planning.state_file). `fleet_ns`: aisles come from the
+            fleet_coordinator (picker_planning.fleet_client), AisleProgress on FLEET/progress.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -34,7 +26,7 @@ from nav_msgs.msg import Path as PathMsg
 from picker_common import qos
 from picker_common.diagnostics import Diagnostics
 from picker_common.node_main import run_node
-from picker_common.params import ParameterError, declare_params, param
+from picker_common.params import ParameterError, declare_params
 from picker_core.planning.chassis import DriveLimits
 from picker_core.planning.cruise import CruiseParams, Pose2D
 from picker_core.planning.errors import PlanningError
@@ -50,28 +42,13 @@ from trajectory_msgs.msg import JointTrajectory
 
 from picker_planning import messages as m
 from picker_planning.fleet_client import FleetClient, FleetParams
+from picker_planning.node_params import NodeParams
 from picker_planning.pick_client import PickClient, new_goal_id
 from picker_planning.state_file import StateFile
 
 ACTIVE = (Phase.DRIVE, Phase.SURVEY, Phase.PICK)
 SOURCE_TOPICS = {"stereo": "global/stereo/fruits", "fixed": "global/fixed/fruits"}
 CAPTURE_SERVICES = {"stereo": "stereo/capture", "fixed": "fixed_camera/capture"}
-
-
-@dataclass(frozen=True)
-class NodeParams:
-    """The node's own parameters; the planner's are HarvestParams, FusionConfig, DriveLimits, CruiseParams."""
-
-    control_rate_hz: float = field(default=20.0, metadata=param("control step rate (Hz)", range=(1.0, 200.0)))
-    status_rate_hz: float = field(default=2.0, metadata=param("planner/status rate (Hz)", range=(0.1, 50.0),
-                                                              dynamic=True))
-    map_frame: str = field(default="map", metadata=param("frame of the path and stop point"))
-    base_frame: str = field(default="base_link", metadata=param("robot frame of fruit arrays and goals"))
-    autostart: bool = field(default=False, metadata=param("start harvesting without planner/start"))
-    robot_config_dir: str = field(default="", metadata=param(
-        "directory of robot.yaml (empty: the installed config, picker_core.resources)"))
-    state_file: str = field(default="", metadata=param(
-        "save the harvest here and resume from it at start-up (empty: no state kept)"))
 
 
 class ChassisPlannerNode(Node):
