@@ -95,7 +95,7 @@ def _split_info(path: Path) -> dict[str, Any]:
         for conn in reader.connections:
             meta = _parse_map(reader.channels[conn.id].metadata) if conn.id in reader.channels else {}
             t = topics.setdefault(conn.topic, {"type": conn.msgtype, "count": 0,
-                                               "qos": dump_qos_v9(list(conn.ext.offered_qos_profiles)),  # type: ignore[attr-defined]
+                                               "qos": dump_qos_v9(list(conn.ext.offered_qos_profiles)),  # type: ignore[union-attr]
                                                "hash": meta.get("topic_type_hash", "")})
             t["count"] += int(conn.msgcount)
         md = reader.metadata

@@ -27,15 +27,18 @@ from typing import Any
 from picker_core.planning.fleet_layout import FleetLayout, FleetLayoutParams
 
 from picker_eval.analysis.run_data import (
-    REACH_HEIGHT_M,
-    REACH_LATERAL_M,
     STAGE_RIPE,
     BagAnalysisError,
     FruitTruth,
     RunData,
 )
 
-REACH_MARGIN_M = 0.05  # as metrics.reachable
+# A coarse reach for the fleet's per-aisle denominators: Shi eq. 7 pick box beside the aisle line with the
+# lift's range (config/robot.yaml). The single-robot analysis judges reach by the arm's kinematics
+# (analysis.reach); the fleet report does not yet.
+REACH_LATERAL_M = (0.30, 0.50)
+REACH_HEIGHT_M = (0.15 + 0.15, 0.15 + 1.2 + 0.45)
+REACH_MARGIN_M = 0.05
 
 
 @dataclass

@@ -11,10 +11,10 @@ Subscribes cmd_vel (TwistStamped in base_link, watchdog cmd_vel_timeout_s), arm_
 velocities, watchdog arm_command_timeout_s), arm_controller/joint_trajectory (an empty trajectory cancels;
 stamped commands more than command_max_age_s from now are refused), gripper/command (0 open .. 1 closed).
 Services sim/reset (Trigger; sim time restarts at 0), sim/pause (SetBool), hand_camera/enable (SetBool),
-stereo/capture and fixed_camera/capture (Trigger: one frame now). Bad input (NaN/inf, wrong size, unknown joints, non-increasing times) is rejected with a throttled
-warning and a `command_rejected` event; out-of-range values are clamped with a warning. What the actuators
-execute is audited every physics step (picker_world.safety_audit): an `unsafe_command` event, counted in the
-diagnostics.
+stereo/capture and fixed_camera/capture (Trigger: one frame now). Bad input (NaN/inf, wrong size, unknown
+joints, non-increasing times) is rejected with a throttled warning and a `command_rejected` event;
+out-of-range values are clamped with a warning. What the actuators execute is audited every physics step
+(picker_world.safety_audit): an `unsafe_command` event, counted in the diagnostics.
 Parameters: picker_world.bridge_params.SimBridgeParams (config/sim_bridge.yaml). A fleet robot's simulator
 prefixes its frames (`frame_prefix`, all but map) and shares taken fruit with the others (`world_sync_topic`,
 picker_sim.world_sync).

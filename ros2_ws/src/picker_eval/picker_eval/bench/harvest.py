@@ -153,9 +153,9 @@ def rescore(doc: dict[str, Any]) -> dict[str, Any]:
     per = doc.get("per_seed")
     if isinstance(per, dict) and "compare" in doc:
         values = doc["compare"]["values"]
-        runs = [[_rescore_run(r) for r in per[v]] for v in values]
-        out["compare"] = {"key": doc["compare"]["key"], "values": values, **compare(runs[0], runs[1])}
-        out["per_seed"] = {values[0]: runs[0], values[1]: runs[1]}
+        arms = [[_rescore_run(r) for r in per[v]] for v in values]
+        out["compare"] = {"key": doc["compare"]["key"], "values": values, **compare(arms[0], arms[1])}
+        out["per_seed"] = {values[0]: arms[0], values[1]: arms[1]}
     elif isinstance(per, list) and per:
         runs = [_rescore_run(r) for r in per]
         out.update(pooled(runs))

@@ -79,7 +79,7 @@ def fit_rig(world: Any) -> dict[str, Any]:
     right, right_T = _believed(world, "stereo_right")
     # Half the disparity at the layer's depth moves the grid to the middle of both images.
     lay = LAYOUTS["stereo"]
-    seen = {}
+    seen: dict[str, list[Any]] = {}
     for depth, nx, ny in lay.layers:
         shift = 0.5 * left.fx * right.baseline_m / depth
         one = replace(lay, layers=((depth, nx, ny),))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,8 +79,8 @@ def find(rgb: NDArray[np.uint8], expected_uv: NDArray[np.float64], radius_px: fl
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
     win = rgb[y0:y1, x0:x1].astype(np.float32)
-    r = win[..., 0]
-    mask = ((r >= MIN_RED) & (r >= RED_RATIO * np.maximum(win[..., 1], win[..., 2]))).astype(np.uint8)
+    red = win[..., 0]
+    mask = ((red >= MIN_RED) & (red >= RED_RATIO * np.maximum(win[..., 1], win[..., 2]))).astype(np.uint8)
     if not mask.any():
         return None
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
@@ -126,9 +127,11 @@ def fit_camera(points_parent: NDArray[np.float64], uv: NDArray[np.float64], star
     obj = np.ascontiguousarray(points_parent, dtype=np.float64).reshape(-1, 1, 3)
     img = np.ascontiguousarray(uv, dtype=np.float64).reshape(-1, 1, 2)
     cam_T_parent = invert(start_parent_T_optical)
+    rvec: Any
+    tvec: Any
     rvec, _ = cv2.Rodrigues(cam_T_parent[:3, :3])
     tvec = cam_T_parent[:3, 3].reshape(3, 1).copy()
-    k = np.array(start.K, dtype=np.float64)
+    k: Any = np.array(start.K, dtype=np.float64)
     dist = np.zeros(5)
     if intrinsics:
         flags = (cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_FIX_K1 | cv2.CALIB_FIX_K2 | cv2.CALIB_FIX_K3
