@@ -110,6 +110,8 @@ def test_pick_unreachable_and_cancel(node, launch) -> None:
         "arm_servo:=debug",
     )
     wait_for(lambda: c.fruits and c.joints, 60.0, node, "sim/fruits and joint_states")
+    # arm_servo refuses goals during its start-up recovery; "idle" or "done" says it is over.
+    wait_for(lambda: any(s.phase in ("idle", "done") for s in c.states), 60.0, node, "arm_servo past start-up")
     truth = next(f for f in c.fruits[-1].fruits if f.id == "box_2")
     fruit = np.array([truth.position.x, truth.position.y, truth.position.z])
 

@@ -202,7 +202,13 @@ def _decode_bag(bag: Path) -> tuple[dict[str, int], set[str], set[str], str, set
             assert msg.feedback.phase, channel.topic
             phases[channel.topic].append(msg.feedback.phase)
             counts[channel.topic] += 1
-    assert set(counts) == set(wanted) | feedback, (set(wanted) | feedback) - set(counts)  # all had messages
+    # Every channel with messages decoded them all (an on-demand camera never asked for has none).
+    stats = summary.statistics
+    assert stats is not None
+    with_messages = {ch.topic for cid, ch in summary.channels.items() if stats.channel_message_counts.get(cid, 0)}
+    assert with_messages and set(counts) == with_messages, with_messages ^ set(counts)
+    for cid, ch in summary.channels.items():
+        assert counts.get(ch.topic, 0) == stats.channel_message_counts.get(cid, 0), ch.topic
     with AnyReader([bag]) as r:
         conns = [c for c in r.connections if c.topic in feedback]
         cross: dict[str, list[str]] = defaultdict(list)

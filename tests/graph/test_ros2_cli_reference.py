@@ -66,20 +66,18 @@ def streamed(env: dict[str, str], args: list[str], lines_wanted: int, timeout: f
 
 
 @pytest.fixture(scope="module")
-def probe(env: dict[str, str], tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+def probe(env: dict[str, str], tmp_path_factory: pytest.TempPathFactory, rclpy_context):  # noqa: ANN001, ANN201
     """cli_probe running, its parameter services reachable (so the CLI's discovery is all that varies)."""
     import rclpy
     from rosgraph import NodeProcess
 
     proc = NodeProcess.script(PROCS / "cli_probe.py", env=env, log_dir=tmp_path_factory.mktemp("probe"))
-    rclpy.init()
     node = rclpy.create_node("cli_reference_watch")
     try:
         wait_for(lambda: node.count_publishers("/probe/stamped") > 0, 30.0, node, "cli_probe up")
         yield proc
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
         proc.stop()
 
 
@@ -134,7 +132,7 @@ def test_topic_bw_and_delay(env: dict[str, str], probe) -> None:  # noqa: ANN001
     bw = _without_discovery_warning(streamed(env, ["topic", "bw", "/probe/stamped"], 6))
     assert len(bw) >= 5, bw
     assert matches(reference("topic_bw.txt"), "".join(bw[:3])), bw
-    delay = _without_discovery_warning(streamed(env, ["topic", "delay", "/probe/stamped"], 3))
+    delay = _without_discovery_warning(streamed(env, ["topic", "delay", "/probe/point"], 3))
     assert matches(reference("topic_delay.txt"), "".join(delay[:2])), delay
     mean = float(delay[0].split(":")[1])
     assert 0.0 <= mean < 1.0  # the probe stamps at publication on the same machine

@@ -3,25 +3,25 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data:
     complete: 'true'
-    recorder: picker_tools
+    recorder: picker_bag
   duration:
-    nanoseconds: 8750590845
+    nanoseconds: 5307435401
   files:
   - duration:
-      nanoseconds: 8750590845
-    message_count: 1342
+      nanoseconds: 5307435401
+    message_count: 839
     path: stereo_small.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797553594331135615
-  message_count: 1342
+      nanoseconds_since_epoch: 1797728358084342128
+  message_count: 839
   relative_file_paths:
   - stereo_small.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797553594331135615
+    nanoseconds_since_epoch: 1797728358084342128
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 9
+  - message_count: 6
     topic_metadata:
       name: /global/stereo/fruits
       offered_qos_profiles:
@@ -44,7 +44,7 @@ rosbag2_bagfile_information:
       type: picker_interfaces/msg/FruitArray
       type_description_hash: 
         RIHS01_be9e14bf8a63d97f3d879e384126c2d5b6cd09f9d9f9370017fba43750695768
-  - message_count: 882
+  - message_count: 549
     topic_metadata:
       name: /clock
       offered_qos_profiles:
@@ -67,7 +67,7 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 8
+  - message_count: 5
     topic_metadata:
       name: /stereo/left/camera_info
       offered_qos_profiles:
@@ -90,7 +90,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/CameraInfo
       type_description_hash: 
         RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-  - message_count: 8
+  - message_count: 5
     topic_metadata:
       name: /stereo/left/image_raw
       offered_qos_profiles:
@@ -113,7 +113,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Image
       type_description_hash: 
         RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-  - message_count: 8
+  - message_count: 6
     topic_metadata:
       name: /stereo/right/camera_info
       offered_qos_profiles:
@@ -136,7 +136,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/CameraInfo
       type_description_hash: 
         RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-  - message_count: 8
+  - message_count: 6
     topic_metadata:
       name: /stereo/right/image_raw
       offered_qos_profiles:
@@ -159,7 +159,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Image
       type_description_hash: 
         RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-  - message_count: 418
+  - message_count: 261
     topic_metadata:
       name: /tf
       offered_qos_profiles:

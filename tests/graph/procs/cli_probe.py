@@ -1,10 +1,12 @@
 """Test process: a node with one of everything the CLI verbs look at, all with known values: a Trigger
 service, a Pick action server (one feedback, then success), parameters from a dataclass (one dynamic, the
-rest read-only) and a stamped topic at 10 Hz (for bw and delay)."""
+rest read-only), a Header topic at 10 Hz (for bw) and a PointStamped one (for delay: it needs a message with
+a header field)."""
 
 import time
 from dataclasses import dataclass, field
 
+from geometry_msgs.msg import PointStamped
 from picker_common.node_main import run_node
 from picker_common.params import declare_params, param
 from picker_interfaces.action import Pick
@@ -32,8 +34,13 @@ class CliProbe(Node):
         group = ReentrantCallbackGroup()
         self.server = ActionServer(self, Pick, "probe/pick", execute_callback=self._execute, callback_group=group)
         self.pub = self.create_publisher(Header, "probe/stamped", 10)
-        self.create_timer(0.1, lambda: self.pub.publish(Header(stamp=self.get_clock().now().to_msg(),
-                                                               frame_id="probe")))
+        self.pub_point = self.create_publisher(PointStamped, "probe/point", 10)
+        self.create_timer(0.1, self._publish)
+
+    def _publish(self) -> None:
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id="probe")
+        self.pub.publish(header)
+        self.pub_point.publish(PointStamped(header=header))
 
     def _on_trigger(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success, response.message = True, f"probed with gain {self.cfg.gain}"

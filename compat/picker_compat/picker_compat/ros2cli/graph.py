@@ -1,8 +1,9 @@
 """What every graph verb of the fallback CLI shares: a hidden rclpy node for one call (`Graph`), the
 user-facing error (`CliError`), name helpers and the common options (`--spin-time`, QoS overrides).
 
-No daemon: each call discovers the graph itself, waiting up to `--spin-time` seconds (listings take the
-whole wait, lookups of one name return once it is found).
+No daemon: each call discovers the graph itself. Listings spin the whole `--spin-time`; lookups of one name
+return once it is found, waiting up to LOOKUP_WAIT_S at least (a fresh participant can take seconds to learn
+the endpoints of a loaded graph, which a daemon would already know).
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from collections.abc import Callable
 from typing import TypeVar
 
 S = TypeVar("S")
+
+LOOKUP_WAIT_S = 10.0  # longest wait for one named topic, service or action to be discovered
 
 
 class CliError(RuntimeError):
@@ -64,10 +67,11 @@ class Graph:
         self.close()
 
     def settle(self, snapshot: Callable[[], S], ready: Callable[[S], bool] | None = None) -> S:
-        """Poll `snapshot()` until `ready(snapshot)` holds, at most `spin_time` seconds. Without `ready` (a
+        """Poll `snapshot()` until `ready(snapshot)` holds, at most max(spin_time, LOOKUP_WAIT_S) s. Without `ready` (a
         listing) it spins the whole `spin_time`, as the genuine CLI does without a daemon: a graph that has
         looked stable for a second can still be missing a participant on a loaded machine."""
-        deadline = time.monotonic() + self.spin_time
+        wait = self.spin_time if ready is None else max(self.spin_time, LOOKUP_WAIT_S)
+        deadline = time.monotonic() + wait
         last = snapshot()
         while time.monotonic() < deadline:
             if ready is not None and ready(last):

@@ -277,8 +277,8 @@ class SimBridge(Node):
         d = self.core.diagnostics()
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if d.warn else DiagnosticStatus.OK,
-            name="sim_bridge: simulation",
-            hardware_id="pybullet",
+            name=f"{self.get_name()}: simulation",
+            hardware_id=self.get_name(),  # as every node's (picker_common.diagnostics)
             message=d.message,
             values=[KeyValue(key=k, value=str(v)) for k, v in d.values.items()],
         )
