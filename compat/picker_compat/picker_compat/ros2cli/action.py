@@ -4,7 +4,6 @@ tests/fixtures/ros2cli/README.md names the source of each format)."""
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import threading
 import time
@@ -13,7 +12,7 @@ from typing import Any
 import yaml
 
 from .graph import CliError, Graph, add_common, expand
-from .msgconv import SetFieldError, set_fields, to_yaml
+from .msgconv import SetFieldError, import_interface, set_fields, to_yaml
 
 _STATUS = {1: "ACCEPTED", 2: "EXECUTING", 3: "CANCELING", 4: "SUCCEEDED", 5: "CANCELED", 6: "ABORTED"}
 
@@ -65,12 +64,9 @@ def action_info(args: argparse.Namespace) -> int:
 
 
 def action_class(type_name: str) -> Any:
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        parts = [parts[0], "action", parts[1]]
     try:
-        action = getattr(importlib.import_module(".".join(parts[:-1])), parts[-1])
-    except (AttributeError, ModuleNotFoundError, ValueError):
+        action = import_interface(type_name, "action")
+    except LookupError:
         raise CliError("The passed action type is invalid") from None
     if not (hasattr(action, "Goal") and hasattr(action, "Result") and hasattr(action, "Feedback")):
         raise CliError("The passed action type is invalid")

@@ -130,18 +130,25 @@ def to_csv(msg: Any, truncate_length: int | None = DEFAULT_TRUNCATE_LENGTH) -> s
     return ",".join(flat(msg))
 
 
-def message_class(type_name: str) -> Any:
-    """`'std_msgs/msg/String'` (or `std_msgs/String`) -> the generated Python class."""
+def import_interface(type_name: str, kind: str) -> Any:
+    """`pkg/KIND/Name` (or `pkg/Name`) -> the generated class of a msg, srv or action; LookupError
+    when the name is malformed or its package does not import."""
     parts = type_name.split("/")
     if len(parts) == 2:
-        parts = [parts[0], "msg", parts[1]]
+        parts = [parts[0], kind, parts[1]]
     if len(parts) != 3 or not all(parts):
-        raise ValueError(f"The passed message type '{type_name}' is invalid")
-    pkg, kind, name = parts
+        raise LookupError(f"'{type_name}' is not PKG/{kind}/NAME")
     try:
-        module = importlib.import_module(f"{pkg}.{kind}")
-        return getattr(module, name)
-    except (ImportError, AttributeError):
+        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+    except (ImportError, AttributeError, ValueError):
+        raise LookupError(f"'{type_name}' does not import") from None
+
+
+def message_class(type_name: str) -> Any:
+    """`'std_msgs/msg/String'` (or `std_msgs/String`) -> the generated Python class."""
+    try:
+        return import_interface(type_name, "msg")
+    except LookupError:
         raise ValueError(
             f"The message type '{type_name}' is invalid (is its package built and sourced?)"
         ) from None

@@ -4,7 +4,6 @@ tests/fixtures/ros2cli/README.md names the source of each format)."""
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 from typing import Any
@@ -12,7 +11,7 @@ from typing import Any
 import yaml
 
 from .graph import CliError, Graph, add_common, is_hidden
-from .msgconv import SetFieldError, set_fields
+from .msgconv import SetFieldError, import_interface, set_fields
 
 
 def _services(g: Graph, hidden: bool) -> list[tuple[str, list[str]]]:
@@ -55,12 +54,9 @@ def service_find(args: argparse.Namespace) -> int:
 
 
 def service_class(type_name: str) -> Any:
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        parts = [parts[0], "srv", parts[1]]
     try:
-        srv = getattr(importlib.import_module(".".join(parts[:-1])), parts[-1])
-    except (AttributeError, ModuleNotFoundError, ValueError):
+        srv = import_interface(type_name, "srv")
+    except LookupError:
         raise CliError("The passed service type is invalid") from None
     if not (hasattr(srv, "Request") and hasattr(srv, "Response")):
         raise CliError("The passed type is not a service")
