@@ -9,4 +9,7 @@
 # 0.22-0.44 for 6-8 cm tomatoes and 0.26-0.28 for 75-77 mm citrus, inside [contact_closure_min 0.08,
 # fruit_closure_max 0.85]. Put a robot's own values here, e.g.  debounce_count: 4  (readings).
 /**:
-  ros__parameters: {}
+  ros__parameters:
+    # The simulated grasp exists once both fingers touch the fruit (picker_world.gripper) and joint_states
+    # come at 100 Hz: 6 readings without motion confirm the stall; the default 0.15 s is for a slower sensor.
+    stall_time_s: 0.06

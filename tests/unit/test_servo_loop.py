@@ -14,7 +14,13 @@ from picker_core.servo.features import HandFeatureParams, hand_features
 from picker_core.servo.laws import gains_with, make_controller
 from picker_core.servo.loop import LoopParams, Phase, ServoLoop
 from picker_core.servo.mapping import achieved_camera_twist
-from picker_core.servo.pick import PickParams, home_configuration, plan_for_target
+from picker_core.servo.pick import (
+    PickParams,
+    detach_configuration,
+    home_configuration,
+    plan_for_target,
+    store_configuration,
+)
 from picker_core.servo.pick_fsm import (
     CANCELED,
     DROPPED,
@@ -215,7 +221,7 @@ def test_pick_sequence_runs_every_phase_to_ok() -> None:
     for p in (PickPhase.DETACH, PickPhase.STORE, PickPhase.RELEASE, PickPhase.RETREAT, PickPhase.DONE):
         assert p in phases
     assert robot.arm_calls == [True] and robot.releases == 1
-    assert len(robot.trajectories) == 4  # pre-position, detach, store, retreat
+    assert len(robot.trajectories) == 3  # pre-position, detach+store (one trajectory), retreat
     np.testing.assert_allclose(robot.trajectories[0], seq.q_pre)
 
 
@@ -242,7 +248,7 @@ def test_without_retreat_the_pick_ends_over_the_bin_and_the_stow_goes_home() -> 
     phases, t = run_pick(seq, robot)
     assert seq.result is not None and seq.result[0] == OK
     assert PickPhase.RETREAT not in phases and phases[-2:] == [PickPhase.RELEASE, PickPhase.DONE]
-    assert len(robot.trajectories) == 3 and robot.releases == 1  # pre-position, detach, store
+    assert len(robot.trajectories) == 2 and robot.releases == 1  # pre-position, detach+store
     q_bin = robot.q.copy()
     # The caller's stow: one trajectory to the home pose on the fruit's side, at the lift where it is.
     stow = StowMove(GEOM, seq.side, q_bin, params)
@@ -429,6 +435,80 @@ def test_moves_are_minimum_time_profiles_within_the_joint_limits() -> None:
     # Slower fractions slow the move down.
     slow = JointMove(GEOM, SequencerParams(trajectory_speed_fraction=0.5, trajectory_accel_fraction=0.5))
     assert slow.path(q0, q1).duration_s > 1.5 * path.duration_s
+
+
+def _follow(path, t0: float, t: float, q0: np.ndarray) -> np.ndarray:  # noqa: ANN001
+    """The joints on `path` (sent at t0 from q0) at time t, linear between its points."""
+    ts = np.array([0.0, *path.times_s])
+    qs = np.array([q0, *path.points])
+    return np.array([np.interp(t - t0, ts, qs[:, j]) for j in range(qs.shape[1])])
+
+
+@pytest.mark.parametrize("one_move", [True, False])
+def test_detach_and_store_as_one_trajectory_pass_the_detach_pose_without_settling(one_move: bool) -> None:
+    params = SequencerParams(detach_store_one_move=one_move)
+    seq = PickSequencer(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, 0.07, params)
+    q_contact = GEOM.mid_configuration()
+    seq._contact_q = q_contact.copy()  # as the servo leaves it at contact
+    seq._goto(PickPhase.DETACH, 0.0)
+    q_detach = detach_configuration(GEOM, q_contact, params.pick)
+    q_store = store_configuration(GEOM, seq.side, params.pick, float(q_detach[0]), seq.store_slot)
+    move = JointMove(GEOM, params)
+    t_pull, t_swing = move.duration(q_contact, q_detach), move.duration(q_detach, q_store)
+    q, t, sent, path, t_sent, q_sent = q_contact.copy(), 0.0, [], None, 0.0, q_contact.copy()
+    phases: list[tuple[float, PickPhase]] = []
+    while seq.phase in (PickPhase.DETACH, PickPhase.STORE) and t < 5.0:
+        out = seq.tick(t, PickInputs(q=q, features=None, last_image_t=t, fills_view=False, beam_blocked=False,
+                                     gripper_state=G_HOLDING))
+        if out.trajectory is not None:
+            path, t_sent, q_sent = out.trajectory, t, q.copy()
+            sent.append(path)
+        if not phases or phases[-1][1] != out.phase:
+            phases.append((t, out.phase))
+        t += DT
+        q = _follow(path, t_sent, t, q_sent) if path is not None else q
+    assert seq.phase == PickPhase.RELEASE and seq.result is None
+    np.testing.assert_allclose(q, q_store, atol=params.position_tolerance)
+    t_store = next(tp for tp, ph in phases if ph == PickPhase.STORE)
+    t_release = next(tp for tp, ph in phases if ph == PickPhase.RELEASE)
+    if one_move:
+        # One trajectory: the pull to the detach pose, then the swing to the bin from there.
+        assert len(sent) == 1
+        k = int(np.argmin(np.abs(np.array(sent[0].times_s) - t_pull)))
+        assert sent[0].times_s[k] == pytest.approx(t_pull)
+        np.testing.assert_allclose(sent[0].points[k], q_detach, atol=1e-9)
+        assert sent[0].duration_s == pytest.approx(t_pull + t_swing)
+        assert t_store == pytest.approx(t_pull, abs=DT + 1e-9)
+        ts = np.array([0.0, *sent[0].times_s])
+        qs = np.array([q_contact, *sent[0].points])
+        speed = np.abs(np.diff(qs, axis=0)) / np.diff(ts)[:, None]
+        assert np.all(speed <= GEOM.max_speed_array * (1 + 1e-9))
+    else:
+        assert len(sent) == 2
+    # Both ways the swing to the bin follows the whole pull; one trajectory saves the settling in between.
+    assert t_release >= t_pull + t_swing - 0.1
+    if one_move:
+        assert t_release <= t_pull + t_swing + 2 * DT + 1e-9
+
+
+def test_a_lost_detach_and_store_trajectory_is_resent_through_the_detach_pose() -> None:
+    params = SequencerParams()
+    move = JointMove(GEOM, params)
+    q0 = GEOM.mid_configuration()
+    via = q0 + np.array([0.0, 0.0, 0.05, -0.04, 0.35])
+    target = q0 + np.array([0.0, 1.2, 0.2, -0.2, -1.0])
+    first = move.start(0.0, q0, target, via=(via,))
+    assert any(np.allclose(p, via) for p in first.points)
+    # The joints never move (the command was lost): the resend still pulls out through the detach pose.
+    state, again = move.update(params.stall_resend_s + 0.01, q0)
+    assert state == "moving" and again is not None
+    assert any(np.allclose(p, via) for p in again.points)
+    np.testing.assert_allclose(again.target, target)
+    # Past the via point a resend goes straight to the target.
+    move.passed_via()
+    move.update(0.5, via)
+    _state, third = move.update(0.5 + params.stall_resend_s + 0.01, via)
+    assert third is not None and not any(np.allclose(p, via) for p in third.points)
 
 
 def test_the_approach_brakes_to_the_blind_speed_before_contact() -> None:

@@ -4,6 +4,8 @@
 With `SequencerParams.stow_after_pick` (the default) the pick ends at RELEASE (the fruit is in the bin) and
 the caller either starts the next pick from there (its pre-position move goes straight from over the bin)
 or stows the arm with `StowMove` while the chassis drives on: the retreat no longer adds to every pick.
+With `detach_store_one_move` (the default) detach and store are one trajectory through the detach pose: the
+phase turns STORE when its detach segment has run, with no wait for the joints to settle in between.
 Every `tick(t, inputs)` returns the commands of that control step: a joint trajectory to send (once, on
 entering a move phase: the minimum-time move along the straight joint-space line at the joints' speed and
 acceleration limits, picker_core.motion.profile, sampled into points), joint velocities (servo phases;
@@ -100,6 +102,14 @@ class SequencerTuning:
     )
     # True: the pick finishes with OK once the fruit is released over the bin, and the caller stows the arm
     # (StowMove) while the chassis drives on; the retreat no longer adds to every pick.
+    # True: detach and store are one trajectory: the store segment starts where the detach pull ends, with no
+    # wait for the joints to settle at the detach pose (each segment is still the straight joint-space line, so
+    # the pull leaves the canopy along the approach axis before the arm swings to the bin).
+    detach_store_one_move: bool = field(
+        default=True,
+        metadata=param("send detach and store as one trajectory (the store starts as the pull ends); false: "
+                       "two moves, the store after the joints settle at the detach pose"),
+    )
     stow_after_pick: bool = field(
         default=True,
         metadata=param(
@@ -188,6 +198,7 @@ class JointMove:
         self._deadline = math.nan
         self._resends = 0
         self._last_progress: tuple[float, FloatArray] = (math.nan, np.zeros(5))
+        self._via: list[FloatArray] = []
 
     def path(self, q_from: FloatArray, q_to: FloatArray) -> JointPath:
         """The move's trajectory: the minimum-time profile on the joint-space line at the speed and
@@ -205,18 +216,37 @@ class JointMove:
         times, points = prof.points(p.trajectory_sample_s)
         return JointPath(tuple(times), tuple(points))
 
+    def path_via(self, q_from: FloatArray, waypoints: list[FloatArray]) -> JointPath:
+        """One trajectory through `waypoints` in turn: each segment the minimum-time line profile (`path`),
+        the next starting where the previous one ends."""
+        times: list[float] = []
+        points: list[FloatArray] = []
+        t0, q = 0.0, q_from
+        for w in waypoints:
+            seg = self.path(q, w)
+            times.extend(t0 + ts for ts in seg.times_s)
+            points.extend(seg.points)
+            t0, q = t0 + seg.duration_s, w
+        return JointPath(tuple(times), tuple(points))
+
     def duration(self, q_from: FloatArray, q_to: FloatArray) -> float:
         """Planned time of the move (s)."""
         return self.path(q_from, q_to).duration_s
 
-    def start(self, t: float, q: FloatArray, target: FloatArray) -> JointPath:
-        """Begin the move at time t (s); returns the trajectory to send."""
-        path = self.path(q, target)
+    def start(self, t: float, q: FloatArray, target: FloatArray, via: tuple[FloatArray, ...] = ()) -> JointPath:
+        """Begin the move at time t (s), through the joint vectors `via` first; returns the trajectory to send."""
+        self._via = [v.copy() for v in via]
+        path = self.path_via(q, [*self._via, target])
         self.target = target.copy()
         self._deadline = t + path.duration_s + self.params.move_timeout_margin_s
         self._resends = 0
         self._last_progress = (t, q.copy())
         return path
+
+    def passed_via(self) -> None:
+        """The joints are past the first via point: a resend no longer goes back through it."""
+        if self._via:
+            self._via.pop(0)
 
     def update(self, t: float, q: FloatArray) -> tuple[str, JointPath | None]:
         """("arrived" | "timeout" | "moving", trajectory to send again or None)."""
@@ -231,7 +261,7 @@ class JointMove:
         elif t - t_seen > self.params.stall_resend_s and self._resends < self.params.max_resends:
             self._resends += 1
             self._last_progress = (t, q.copy())
-            return "moving", self.path(q, self.target)
+            return "moving", self.path_via(q, [*self._via, self.target])
         return "moving", None
 
 
@@ -291,6 +321,7 @@ class PickSequencer:
         self._armed_requested = False
         self._release_requested = False
         self._contact_q: FloatArray | None = None
+        self._t_detach_end = math.nan  # detach_store_one_move: when the trajectory's detach segment ends
         self.result: tuple[int, str] | None = None
         self._t_tick = math.nan
         self._t_release_request = -math.inf
@@ -342,6 +373,37 @@ class PickSequencer:
             return self._finish(TIMEOUT, f"{self.phase.value}: joints did not reach the target in time")
         return PickOutputs(self.phase, trajectory=again)
 
+    def _wait_move(self, t: float, q: FloatArray, nxt: PickPhase) -> PickOutputs:
+        """The running move: on to `nxt` when the joints are there."""
+        state, again = self._joint_move.update(t, q)
+        if state == "arrived":
+            self._goto(nxt, t)
+            return PickOutputs(self.phase)
+        if state == "timeout":
+            return self._finish(TIMEOUT, f"{self.phase.value}: joints did not reach the target in time")
+        return PickOutputs(self.phase, trajectory=again)
+
+    def _detach_and_store(self, t: float, q: FloatArray) -> PickOutputs:
+        """Detach and store as one trajectory: the pull to the detach pose, then on to the store pose without
+        waiting there; the phase is STORE once the trajectory's detach segment has run."""
+        if not self._entered:
+            self._entered = True
+            assert self._contact_q is not None
+            q_detach = detach_configuration(self.geom, self._contact_q, self.params.pick)
+            q_store = store_configuration(self.geom, self.side, self.params.pick, float(q_detach[0]),
+                                          self.store_slot)
+            self._t_detach_end = t + self._joint_move.duration(q, q_detach)
+            return PickOutputs(self.phase, trajectory=self._joint_move.start(t, q, q_store, via=(q_detach,)))
+        if t < self._t_detach_end:
+            out = self._wait_move(t, q, PickPhase.STORE)
+            if self.phase != PickPhase.STORE:
+                return out
+        else:
+            self._goto(PickPhase.STORE, t)
+        self._joint_move.passed_via()
+        self._entered = True  # the store segment is already under way
+        return self._wait_move(t, q, PickPhase.RELEASE) if t >= self._t_detach_end else PickOutputs(self.phase)
+
     # -------------------------------------------------------------------------------------- public
 
     def cancel(self) -> PickOutputs:
@@ -386,6 +448,10 @@ class PickSequencer:
             return self._finish(
                 DROPPED, f"gripper left HOLDING (state {inp.gripper_state}) during {ph.value}"
             )
+        if ph == PickPhase.DETACH and self.params.detach_store_one_move:
+            return self._detach_and_store(t, q)
+        if ph == PickPhase.STORE and self.params.detach_store_one_move and self._entered:
+            return self._wait_move(t, q, PickPhase.RELEASE)
         if ph == PickPhase.DETACH:
             assert self._contact_q is not None
             cq = self._contact_q
