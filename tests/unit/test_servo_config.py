@@ -25,7 +25,7 @@ NODE_DEFAULTS = {
     "acquire_gate_fixed_px": 220.0, "pre_standoff_m": 0.10,
     "pre_standoff_preferred_m": 0.13, "pre_standoff_stereo_m": 0.13, "pre_standoff_min_m": 0.08,
     "trajectory_speed_fraction": 1.0, "trajectory_accel_fraction": 1.0, "grasp_timeout_s": 3.0,
-    "stow_after_pick": True, "detach_store_one_move": True, "bin_x": -0.21,
+    "stow_after_pick": True, "detach_store_one_move": True, "store_pose_least_time": True, "bin_x": -0.21,
     "bin_y": 0.0, "base_frame": "base_link",
 }
 

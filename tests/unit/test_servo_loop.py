@@ -452,7 +452,8 @@ def test_detach_and_store_as_one_trajectory_pass_the_detach_pose_without_settlin
     seq._contact_q = q_contact.copy()  # as the servo leaves it at contact
     seq._goto(PickPhase.DETACH, 0.0)
     q_detach = detach_configuration(GEOM, q_contact, params.pick)
-    q_store = store_configuration(GEOM, seq.side, params.pick, float(q_detach[0]), seq.store_slot)
+    q_store = store_configuration(GEOM, seq.side, params.pick, float(q_detach[0]), seq.store_slot,
+                                  q_from=q_detach)
     move = JointMove(GEOM, params)
     t_pull, t_swing = move.duration(q_contact, q_detach), move.duration(q_detach, q_store)
     q, t, sent, path, t_sent, q_sent = q_contact.copy(), 0.0, [], None, 0.0, q_contact.copy()

@@ -28,6 +28,7 @@ from picker_core.kinematics import (
     plan_pick,
     planar_ik,
 )
+from picker_core.motion.profile import LineProfile
 from picker_core.params import param
 
 FloatArray = NDArray[np.float64]
@@ -60,6 +61,11 @@ class PickTuning:
         default=0.08,
         metadata=param("last-resort pre-positioning distance (low fruit near the waist; >= pre_standoff_m: off)",
                        range=(0.05, 0.3)),
+    )
+    store_pose_least_time: bool = field(
+        default=True,
+        metadata=param("store pose: of the lift and palm heights that reach the bin slot, the one reached "
+                       "soonest from the detach pose (false: the lift nearest where it is)"),
     )
     # The bin centre is informational: the release points are bin_slots_xy (test_pick_store.py).
     bin_x: float = field(default=-0.21, metadata=param("bin centre x in base_link (m)", range=(-1.0, 1.0)))
@@ -138,6 +144,15 @@ def detach_configuration(geom: ArmGeometry, q_contact: ArrayLike, params: PickPa
     return np.clip(out, geom.lower_array, geom.upper_array)
 
 
+def move_time_s(geom: ArmGeometry, q_from: FloatArray, q_to: FloatArray) -> float:
+    """Time (s) of the minimum-time straight joint-space move at the joints' limits (speed only when
+    robot.yaml gives no accelerations)."""
+    accels = geom.max_accel_array
+    if accels is None:
+        return float(np.max(np.abs(q_to - q_from) / geom.max_speed_array))
+    return LineProfile.plan(q_from, q_to, geom.max_speed_array, accels).duration_s
+
+
 def store_slot_xy(side: float, params: PickParams, slot: int) -> tuple[float, float]:
     """Release point (base_link x, y) of bin slot `slot` (cycled) on `side` (+1 left, -1 right)."""
     x, y = params.bin_slots_xy[slot % len(params.bin_slots_xy)]
@@ -145,14 +160,19 @@ def store_slot_xy(side: float, params: PickParams, slot: int) -> tuple[float, fl
 
 
 def store_configuration(
-    geom: ArmGeometry, side: float, params: PickParams, lift_now: float, slot: int = 0
+    geom: ArmGeometry, side: float, params: PickParams, lift_now: float, slot: int = 0,
+    q_from: ArrayLike | None = None,
 ) -> FloatArray:
-    """Palm pointing down over bin slot `slot` (on the fruit's side), the lift as close to `lift_now` as the
-    height constraint allows."""
+    """Palm pointing down over bin slot `slot` (on the fruit's side), at one of the allowed palm heights.
+    Among the lift heights and palm heights that reach it: with `q_from` (where the move starts) and
+    `params.store_pose_least_time`, the one the minimum-time line profile reaches soonest from q_from (the
+    next pick's pre-position usually returns to that side of the canopy, so the way back is short too; ties:
+    the lift nearer `lift_now`); otherwise the lift as close to `lift_now` as the height constraint allows."""
     x, y = store_slot_xy(side, params, slot)
     rel = np.array([x, y]) - geom.waist_axis_xy
     waist = float(np.clip(math.atan2(rel[1], rel[0]), geom.lower[1] + 1e-3, geom.upper[1] - 1e-3))
     radial = float(np.hypot(rel[0], rel[1]))
+    q0 = as_joint_vector(q_from) if q_from is not None and params.store_pose_least_time else None
     best: tuple[float, FloatArray] | None = None
     for lift in np.linspace(geom.lower[0], geom.upper[0], 49):
         for z_palm in (
@@ -167,6 +187,8 @@ def store_configuration(
             if np.any(q < geom.lower_array) or np.any(q > geom.upper_array):
                 continue
             cost = abs(float(lift) - lift_now)
+            if q0 is not None:
+                cost = move_time_s(geom, q0, q) + 1e-3 * cost
             if best is None or cost < best[0]:
                 best = (cost, q)
     if best is None:

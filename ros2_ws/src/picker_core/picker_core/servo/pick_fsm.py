@@ -391,7 +391,7 @@ class PickSequencer:
             assert self._contact_q is not None
             q_detach = detach_configuration(self.geom, self._contact_q, self.params.pick)
             q_store = store_configuration(self.geom, self.side, self.params.pick, float(q_detach[0]),
-                                          self.store_slot)
+                                          self.store_slot, q_from=q_detach)
             self._t_detach_end = t + self._joint_move.duration(q, q_detach)
             return PickOutputs(self.phase, trajectory=self._joint_move.start(t, q, q_store, via=(q_detach,)))
         if t < self._t_detach_end:
@@ -462,7 +462,8 @@ class PickSequencer:
             return self._move(
                 t,
                 q,
-                lambda: store_configuration(self.geom, self.side, self.params.pick, float(q[0]), self.store_slot),
+                lambda: store_configuration(self.geom, self.side, self.params.pick, float(q[0]), self.store_slot,
+                                            q_from=q),
                 PickPhase.RELEASE,
             )
         if ph == PickPhase.RELEASE:
