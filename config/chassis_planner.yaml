@@ -10,5 +10,6 @@
     lateral_slack_m: 0.07         # accept fruit up to 0.07 m beyond the pick box's |y| (m): the arm reaches 0.57 m
     lift_settle_s: 0.1            # wait after the lift arrives (s): the simulated lift stops without oscillation
     survey_while_driving: true    # surveys after an aisle's first are lift sweeps during the next drive
+    max_sweeps_per_drive: 2       # a drive may run two survey spacings, sweeping the survey due on the way
     max_speed: 0.6                # chassis speed limit (m/s), robot.yaml's chassis limit
     max_accel: 0.8                # chassis acceleration limit (m/s^2), robot.yaml's chassis limit

@@ -324,6 +324,43 @@ def test_surveys_taken_while_driving_harvest_the_same_in_less_time(latency: floa
     assert max(gaps) <= 2 * mgr.config.spacing_m, gaps
 
 
+def _sparse_harvest(**cfg) -> tuple[HarvestManager, dict, list[float]]:  # noqa: ANN003
+    """A sparse aisle (gaps longer than a survey spacing) surveyed while driving; (manager, run output, the
+    target of every drive on the aisle). Every ripe fruit picked, no other."""
+    fruits = make_fruits(5, 7, (0.1, 3.4), (-0.40, 0.40))
+    mgr, _ = single_aisle(survey_while_driving=True, **cfg)
+    targets: list[float] = []
+    start_drive = mgr._start_drive
+
+    def counting(t_s: float, target_s: float, picks: list[str], sweep: bool = False) -> None:
+        if mgr.current_leg is not None and mgr.current_leg.aisle is not None:
+            targets.append(target_s)
+        start_drive(t_s, target_s, picks, sweep)
+
+    mgr._start_drive = counting  # type: ignore[method-assign]
+    world = StandIn(fruits, Pose2D(-1.2, 0.0, 0.0), seed=2)
+    out = run(mgr, world, 900.0, capture_latency_s=0.3)
+    assert mgr.phase == Phase.DONE, mgr.status()
+    ripe = [f for f in fruits if f.ripe]
+    assert all(f.picked for f in ripe), [f.id for f in ripe if not f.picked]
+    assert not any(f.picked for f in fruits if not f.ripe)
+    assert mgr.fruit_map.counts()["tracks"] == len(fruits)
+    return mgr, out, targets
+
+
+def test_surveys_due_on_the_way_are_swept_without_stopping_there() -> None:
+    """max_sweeps_per_drive 2: a drive may run two survey spacings and the survey that falls due on the way
+    is swept as the chassis passes its point; every ripe fruit is still picked (no other), with fewer drives
+    and in less time, and each survey height is still seen at least every two spacings."""
+    mgr1, out1, drives1 = _sparse_harvest()
+    mgr2, out2, drives2 = _sparse_harvest(max_sweeps_per_drive=2)
+    assert len(drives2) < len(drives1), (drives1, drives2)
+    assert max(np.diff([0.0, *drives2])) > mgr2.config.spacing_m + 0.05  # a drive longer than one spacing
+    assert out2["t"] < out1["t"], (out1["t"], out2["t"])
+    assert mgr2.moving_surveys >= mgr2.surveys - 2 and mgr2.moving_surveys >= 3, mgr2.status()
+    assert max(_height_gaps(out2, mgr2.config.survey_lifts)) <= 2 * mgr2.config.spacing_m + 0.05
+
+
 def _height_gaps(out: dict, heights: tuple[float, ...]) -> list[float]:
     """The largest distance along the aisle between two views at each survey height (m)."""
     per: dict[float, list[float]] = {h: [] for h in heights}

@@ -34,7 +34,7 @@ def _owner() -> dict[str, type]:
 
 def test_every_parameter_is_defined_once_with_a_description() -> None:
     owner = _owner()
-    assert len(owner) == 65
+    assert len(owner) == 66
     for cls in CLASSES:
         for f in dataclasses.fields(cls):
             desc = meta_of(f)["description"]

@@ -67,6 +67,10 @@ class HarvestParams:
     moving_survey_lead_m: float = field(default=0.2, metadata=param(
         "with survey_while_driving, survey on a drive that starts this much short of the survey being due (m)",
         range=(0.0, 1.0)))
+    max_sweeps_per_drive: int = field(default=1, metadata=param(
+        "with survey_while_driving, a drive may run this many survey spacings: a survey that falls due on the way "
+        "is swept as the chassis passes its point, without stopping there (1: every drive ends within one "
+        "spacing of the last survey)", range=(1, 10)))
     # ---- stops (picker_core.planning.stops)
     window_margin_m: float = field(default=0.02, metadata=param(
         "shrink the pick box's x extent by this at both ends when planning (m)", range=(0.0, 0.15)))

@@ -112,6 +112,7 @@ class HarvestManager:
         self._drive_budget_s = math.inf
         self._drive_released = True  # the drive may move (the arm allowed it)
         self._premove: tuple[float, float] | None = None  # (lift m, waist rad) while driving to planned picks
+        self._sweeps_this_drive = 0  # surveys taken during the current drive
         self._resume_survey = False  # restored mid-survey (persist.restore): survey again where it stands
 
     # ------------------------------------------------------------------ state
@@ -360,6 +361,7 @@ class HarvestManager:
         v = w = 0.0
         for _ in range(MAX_DECISIONS_PER_STEP):
             if self.phase == Phase.DRIVE:
+                self._maybe_sweep_on_the_way(t_s)
                 if self.survey.sweep is not None:
                     self.survey.sweep_step(t_s, self._lift, self.aisle_s, lambda: self.arm.ready(t_s))
                 v, w, done = self._drive_step(t_s)
@@ -458,10 +460,26 @@ class HarvestManager:
         if picks and self.config.premove_arm:
             self._premove = self.picks.premove(leg, target_s, picks, self._pose, self._lift, self._waist)
         self.survey.sweep = None
+        self._sweeps_this_drive = 1 if sweep else 0
         if sweep:
             self.survey.start_sweep(t_s, self._lift)
         self.phase = Phase.DRIVE
         self.tally.message = f"driving to s={target_s:.3f} m on {leg.name}" + (" (survey on the way)" if sweep else "")
+
+    def _maybe_sweep_on_the_way(self, t_s: float) -> None:
+        """With max_sweeps_per_drive > 1: start the survey that falls due while the chassis drives on, once it
+        passes the survey's point (and the drive has more than the lead left)."""
+        c, sv = self.config, self.survey
+        if (c.max_sweeps_per_drive <= 1 or sv.sweep is not None or not self._drive_released
+                or self._sweeps_this_drive >= c.max_sweeps_per_drive or self._target_s is None):
+            return
+        s = self.aisle_s
+        if s is None or sv.last_s is None or not sv.may_sweep():
+            return
+        if s >= sv.last_s + c.spacing_m - c.stop_tolerance_m and self._target_s - s > c.moving_survey_lead_m:
+            sv.start_sweep(t_s, self._lift)
+            self._sweeps_this_drive += 1
+            self.tally.message = f"driving to s={self._target_s:.3f} m (survey on the way at s={s:.2f} m)"
 
     def _drive_step(self, t_s: float) -> tuple[float, float, bool]:
         assert self._pose is not None

@@ -96,6 +96,9 @@ class StopPlanner:
         box = c.planning_box
         plan = plan_next_stop(cands, box)
         survey_limit = s + c.spacing_m if sweep else last_survey_s + c.spacing_m
+        if may_sweep:
+            # The surveys falling due on the way are swept while driving (HarvestManager.step).
+            survey_limit += (c.max_sweeps_per_drive - 1) * c.spacing_m
         if plan is not None:
             stop_abs = s + plan.stop_x
             window = plan
