@@ -57,14 +57,16 @@ class Diagnostics:
     def add(self, task: str, fn: Task) -> None:
         self._tasks[task] = fn
 
-    def loop(self, task: str, fn: Callable[[], None], target_hz: float,
+    def loop(self, task: str, fn: Callable[[], None], target: float | Callable[[], float],
              state: Callable[[], Mapping[str, object]] | None = None) -> Callable[[], None]:
-        """`fn`, counted: the task `task` reports its rate against `target_hz` and `state()`'s values."""
+        """`fn`, counted: the task `task` reports its rate against `target` Hz (a callable: a rate that
+        changes at run time) and `state()`'s values."""
         clock = self._node.get_clock()
         meter = RateMeter(now=lambda: clock.now().nanoseconds * 1e-9)
 
         def report() -> Report:
             hz = meter.hz()
+            target_hz = target() if callable(target) else target
             level = WARN if meter.count > 1 and hz < 0.5 * target_hz else OK
             values: dict[str, object] = {"rate_hz": hz, "target_hz": float(target_hz), "steps": meter.count}
             values.update(state() if state is not None else {})

@@ -133,6 +133,7 @@ class _LiveParams(Generic[T]):
 
     def __init__(self, node: Node, cfg: T, prefix: str, on_change: Callable[[T], None]) -> None:
         self.cfg = cfg
+        self._log = node.get_logger()
         self._prefix = prefix
         self._on_change = on_change
         self._fields = {prefix + f.name: f.name for f in dataclasses.fields(cfg)}  # type: ignore[arg-type]
@@ -156,3 +157,4 @@ class _LiveParams(Generic[T]):
         if changes:
             self.cfg = replace_checked(self.cfg, changes, self._prefix)
             self._on_change(self.cfg)
+            self._log.info("parameters applied: " + ", ".join(f"{self._prefix}{k}={v!r}" for k, v in changes.items()))

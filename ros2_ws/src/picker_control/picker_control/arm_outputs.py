@@ -15,7 +15,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration
 from picker_common import qos
 from picker_core.kinematics import JOINT_NAMES
-from picker_core.servo.pick_fsm import JointPath
+from picker_core.servo.pick_fsm import JointPath, PickOutputs
 from picker_core.servo.session import ServoReport
 from picker_interfaces.msg import ServoState
 from rclpy.node import Node
@@ -36,6 +36,20 @@ class ArmOutputs:
         self.pub_state = node.create_publisher(ServoState, "arm/servo_state", qos.STATE)
         self.cli_arm = node.create_client(SetBool, "gripper/arm", callback_group=callback_group)
         self.cli_release = node.create_client(Trigger, "gripper/release", callback_group=callback_group)
+
+    def step(self, out: PickOutputs, fruit_id: str, phase: str | None = None) -> None:
+        """Publish a control step's commands; `phase` overrides the published servo_state's."""
+        if out.stop_motion:
+            self.stop_motion()
+        if out.trajectory is not None:
+            self.trajectory(out.trajectory)
+        if out.joint_velocity is not None:
+            self.velocity(out.joint_velocity)
+        if out.arm_gripper is not None:
+            self.arm_gripper(bool(out.arm_gripper))
+        if out.release_gripper:
+            self.release_gripper()
+        self.state(ServoReport.of(out, phase, fruit_id))
 
     def stop_motion(self) -> None:
         self.pub_traj.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))

@@ -4,7 +4,9 @@ The pick is picker_core.servo.pick_fsm.PickSequencer (pre-position, rotation sta
 grasp, detach, store, release, retreat), run per goal with the stow after it by picker_core.servo.session;
 the hand-camera target is tracked by picker_core.servo.tracking. This node converts messages once, calls the
 core at `control_rate_hz` and publishes what it returns. Parameters: picker_core.servo.arm_config.ArmConfig,
-declared from the core dataclasses.
+declared from the core dataclasses; the dynamic ones (gains, control rate, time limits) are swapped in by
+`ros2 param set` for the next pick (the control timer follows a new rate between picks), /diagnostics shows
+the gains in use.
 
 Topics (relative names): subscribes joint_states, hand_camera/image_raw, hand_camera/camera_info,
 gripper/photoelectric (sensor_msgs/Range, REP 117: -inf = blocked), gripper/state; publishes
@@ -42,7 +44,7 @@ from picker_common.params import declare_params
 from picker_core.kinematics import UnreachableError, joint_vector
 from picker_core.servo.arm_config import ArmConfig, load_arm_robot
 from picker_core.servo.features import hand_features
-from picker_core.servo.pick_fsm import ARM_STOWING, CANCELED, OK, UNREACHABLE, PickOutputs
+from picker_core.servo.pick_fsm import ARM_STOWING, CANCELED, OK, UNREACHABLE
 from picker_core.servo.recovery import StartupRecovery
 from picker_core.servo.session import ArmRest, FeedbackThrottle, IdleStep, PickRun, ServoReport, goal_problem
 from picker_interfaces.action import Pick
@@ -60,7 +62,7 @@ GRIPPER_STALE_S = 1.5  # gripper/state comes on change and at 2 Hz: older than t
 class ArmServoNode(Node):
     def __init__(self) -> None:
         super().__init__("arm_servo")
-        self.arm = ArmConfig.declared(lambda group: declare_params(self, group))
+        self.arm = ArmConfig.declared(lambda group: declare_params(self, group, on_change=self._on_params))
         self.robot = load_arm_robot(self.arm.node.robot_config)
         self.period = self.arm.sequencer.control_period_s
         self._lock = threading.Lock()  # guards the latest inputs, the run and the rest state
@@ -86,8 +88,9 @@ class ArmServoNode(Node):
         self.create_subscription(Range, "gripper/photoelectric", self._on_beam, qos.SENSOR, callback_group=control)
         self.create_subscription(GripperState, "gripper/state", self._on_gripper, qos.STATE, callback_group=sensors)
         self.out = ArmOutputs(self, self.arm.law.controller, sensors, self.arm.node.hand_camera_enable_service)
-        step = Diagnostics(self).loop("control", self._on_timer, 1 / self.period, lambda: {"picking": bool(self._run)})
-        self.create_timer(self.period, step, callback_group=control)
+        step = Diagnostics(self).loop("control", self._on_timer, lambda: 1 / self.period, lambda: {
+            "picking": bool(self._run), "gains": self.arm.law.gain_set()})
+        self._timer = self.create_timer(self.period, step, callback_group=control)
         self.action = ActionServer(self, Pick, "arm/pick", execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT,
                                    callback_group=ReentrantCallbackGroup())
@@ -96,6 +99,11 @@ class ArmServoNode(Node):
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_params(self, group: object) -> None:
+        """A dynamic parameter changed (validated by picker_common.params): the next pick takes its group."""
+        with self._lock:
+            self.arm = self.arm.with_group(group)
 
     def _on_joints(self, msg: JointState) -> None:
         q = joint_vector(msg.name, msg.position)
@@ -213,7 +221,7 @@ class ArmServoNode(Node):
             with self._lock:
                 out = run.out = run.seq.cancel()
                 self._rest.held()
-            self._apply(out, run.fruit_id)
+            self.out.step(out, run.fruit_id)
 
     def _recover(self) -> bool:
         """One step of the start-up recovery; False once it is over (goals are taken from then on)."""
@@ -243,6 +251,9 @@ class ArmServoNode(Node):
         return False
 
     def _on_timer(self) -> None:
+        if self._run is None and self.period != self.arm.sequencer.control_period_s:  # a new rate, between picks
+            self.period = self.arm.sequencer.control_period_s
+            self._timer.timer_period_ns = int(self.period * 1e9)
         if self._recovering and self._recover():
             return
         with self._lock:
@@ -265,7 +276,7 @@ class ArmServoNode(Node):
                 run.out = out
                 stowing = out.result is not None and self._rest.after_result(run, error is not None, inp.q)
             # The pick's own timeline ends with its last phase: the stow reports without a fruit id.
-            self._apply(out, "" if stowing else run.fruit_id, ARM_STOWING if stowing else None)
+            self.out.step(out, "" if stowing else run.fruit_id, ARM_STOWING if stowing else None)
             wall_ms = 1e3 * (time.perf_counter() - w0)
             self.get_logger().debug(f"control step {out.phase.value}: {wall_ms:.1f} ms wall", throttle_duration_sec=0.5)
 
@@ -276,20 +287,6 @@ class ArmServoNode(Node):
             self.get_logger().warn("stow: the arm did not reach the home pose in time")
         if idle.phase is not None:
             self.out.state(ServoReport.of(None, idle.phase, ""))
-
-    def _apply(self, out: PickOutputs, fruit_id: str, phase: str | None = None) -> None:
-        """Publish a control step's commands; `phase` overrides the published servo_state's."""
-        if out.stop_motion:
-            self.out.stop_motion()
-        if out.trajectory is not None:
-            self.out.trajectory(out.trajectory)
-        if out.joint_velocity is not None:
-            self.out.velocity(out.joint_velocity)
-        if out.arm_gripper is not None:
-            self.out.arm_gripper(bool(out.arm_gripper))
-        if out.release_gripper:
-            self.out.release_gripper()
-        self.out.state(ServoReport.of(out, phase, fruit_id))
 
 
 def main(args: list[str] | None = None) -> int:

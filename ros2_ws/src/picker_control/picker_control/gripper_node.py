@@ -78,7 +78,7 @@ class GripperNode(Node):
     def __init__(self) -> None:
         super().__init__("gripper")
         try:
-            fsm_cfg = declare_params(self, GripperFsmConfig)
+            fsm_cfg = declare_params(self, GripperFsmConfig, on_change=self._on_thresholds)
         except GripperFsmError as exc:
             raise ParameterError(f"gripper thresholds: {exc}") from exc
         geometry = declare_params(self, GripperGeometry)
@@ -108,6 +108,10 @@ class GripperNode(Node):
         )
 
     # ------------------------------------------------------------------ helpers
+    def _on_thresholds(self, cfg: GripperFsmConfig) -> None:
+        """A run-time threshold change (validated by picker_common.params): the FSM's next step uses it."""
+        self.fsm.config = cfg
+
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 

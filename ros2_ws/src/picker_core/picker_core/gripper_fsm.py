@@ -78,27 +78,29 @@ _CLOSED_STATES = frozenset({GripperState.CLOSING, GripperState.HOLDING})
 @dataclass(frozen=True)
 class GripperFsmConfig:
     """Thresholds; closures are fractions of `finger_travel` (0 open .. 1 fully closed). The gripper node
-    declares them as its parameters; the cross-field rules are checked on construction."""
+    declares them as its parameters, all dynamic (GripperFsm reads `config` at every use); the cross-field
+    rules are checked on construction, so a run-time change that breaks one is refused."""
 
     debounce_count: int = field(default=3, metadata=param(
-        "consecutive blocked beam readings before closing", range=(1, 100)))
+        "consecutive blocked beam readings before closing", range=(1, 100), dynamic=True))
     open_closure_max: float = field(default=0.05, metadata=param(
-        "finger closure (0 open .. 1 closed) at or below which the fingers count as open", range=(0.0, 0.5)))
+        "finger closure (0 open .. 1 closed) at or below which the fingers count as open", range=(0.0, 0.5),
+        dynamic=True))
     contact_closure_min: float = field(default=0.08, metadata=param(
-        "a stall below this closure means the fingers did not move", range=(0.0, 0.9)))
+        "a stall below this closure means the fingers did not move", range=(0.0, 0.9), dynamic=True))
     # Closing past this means nothing (or only a leaf) is in between.
     fruit_closure_max: float = field(default=0.85, metadata=param(
-        "closing past this closure means nothing is between the fingers", range=(0.05, 0.99)))
+        "closing past this closure means nothing is between the fingers", range=(0.05, 0.99), dynamic=True))
     stall_tolerance: float = field(default=0.01, metadata=param(
-        "closure change that still counts as stopped", range=(1e-4, 0.2)))
+        "closure change that still counts as stopped", range=(1e-4, 0.2), dynamic=True))
     stall_time_s: float = field(default=0.15, metadata=param(
-        "fingers stopped this long (s) = resting on the fruit", range=(0.01, 5.0)))
+        "fingers stopped this long (s) = resting on the fruit", range=(0.01, 5.0), dynamic=True))
     close_timeout_s: float = field(default=1.5, metadata=param(
-        "CLOSING -> FAULT after this (s)", range=(0.05, 30.0)))
+        "CLOSING -> FAULT after this (s)", range=(0.05, 30.0), dynamic=True))
     release_timeout_s: float = field(default=1.5, metadata=param(
-        "RELEASING -> FAULT after this (s)", range=(0.05, 30.0)))
+        "RELEASING -> FAULT after this (s)", range=(0.05, 30.0), dynamic=True))
     finger_timeout_s: float = field(default=0.5, metadata=param(
-        "finger readings older than this (s) while closing/releasing -> FAULT", range=(0.01, 10.0)))
+        "finger readings older than this (s) while closing/releasing -> FAULT", range=(0.01, 10.0), dynamic=True))
 
     def __post_init__(self) -> None:
         if self.debounce_count < 1:

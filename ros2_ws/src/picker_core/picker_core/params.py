@@ -120,7 +120,8 @@ def dynamic_names(cls: type, prefix: str = "") -> tuple[str, ...]:
 
 def replace_checked(cfg: T, changes: Mapping[str, Any], prefix: str = "") -> T:
     """A copy of the dataclass instance `cfg` with `changes` (field names without prefix) applied and
-    checked; ParameterError when a value is invalid or the field is not dynamic."""
+    checked; ParameterError when a value is invalid, breaks a cross-field rule of the dataclass (its
+    __post_init__ raising ValueError) or the field is not dynamic."""
     cls = type(cfg)
     hints = typing.get_type_hints(cls)
     by_name = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
@@ -133,4 +134,10 @@ def replace_checked(cfg: T, changes: Mapping[str, Any], prefix: str = "") -> T:
         if not meta.get("dynamic"):
             raise ParameterError(f"parameter '{prefix}{name}': read-only after start-up")
         checked[name] = check_value(prefix + name, v, hints[name], meta)
-    return dataclasses.replace(cfg, **checked)  # type: ignore[type-var]
+    try:
+        return dataclasses.replace(cfg, **checked)  # type: ignore[type-var]
+    except ParameterError:
+        raise
+    except ValueError as exc:  # the dataclass's own cross-field rules (__post_init__)
+        names = ", ".join(prefix + n for n in checked)
+        raise ParameterError(f"parameter '{names}': {exc}") from exc

@@ -53,9 +53,9 @@ class FixedDepthParams:
 class FixedDepthNode(Node):
     def __init__(self) -> None:
         super().__init__("fixed_depth")
-        # max_rate_hz is read per frame: a new value applies from the next frame on.
+        # max_rate_hz and the segmentation thresholds are read per frame: a new value applies from the next one.
         self.cfg = declare_params(self, FixedDepthParams, on_change=lambda c: setattr(self, "cfg", c))
-        self.seg = declare_segmentation(self)
+        self.seg = declare_segmentation(self, on_change=lambda s: setattr(self, "seg", s))
         self.depth: MonoDepthParams = declare_params(self, DEPTH_PARAMS)
         self.tf = TfListener(self)
         self._info: CameraInfo | None = None

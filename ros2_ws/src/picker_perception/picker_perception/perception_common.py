@@ -10,8 +10,9 @@ band_sat_min[i], band_val_min[i] (picker_core.segmentation.HueBandLists).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
@@ -24,19 +25,29 @@ from std_msgs.msg import Header
 T = TypeVar("T")
 
 
-def declare_segmentation(node: Node, prefix: str = "", **defaults: Any) -> SegmentationParams:
+def declare_segmentation(node: Node, prefix: str = "",
+                         on_change: Callable[[SegmentationParams], None] | None = None,
+                         **defaults: Any) -> SegmentationParams:
     """Declare every segmentation parameter on `node` (each group of picker_core.segmentation.PARAM_GROUPS,
     the named fields with the node's own `defaults`) and return them validated; ParameterError names a bad
-    parameter."""
-    groups = []
-    for group in PARAM_GROUPS:
+    parameter. With `on_change`, the groups' dynamic thresholds stay writable: a change (validated within
+    its group) is handed on as the whole new SegmentationParams."""
+    groups: list[Any] = []
+    for i, group in enumerate(PARAM_GROUPS):
         names = {f.name for f in dataclasses.fields(group)}
         own = {k: v for k, v in defaults.items() if k in names}
-        groups.append(declare_params(node, with_defaults(group, **own) if own else group, prefix))
+        live = None if on_change is None else functools.partial(_group_changed, groups, i, on_change)
+        groups.append(declare_params(node, with_defaults(group, **own) if own else group, prefix, on_change=live))
     unknown = set(defaults) - {f.name for g in PARAM_GROUPS for f in dataclasses.fields(g)}
     if unknown:
         raise TypeError(f"no segmentation parameter {sorted(unknown)[0]!r}")
     return from_groups(groups)
+
+
+def _group_changed(groups: list[Any], index: int, on_change: Callable[[SegmentationParams], None],
+                   group: Any) -> None:
+    groups[index] = group
+    on_change(from_groups(groups))
 
 
 def with_defaults(cls: type[T], **defaults: Any) -> type[T]:

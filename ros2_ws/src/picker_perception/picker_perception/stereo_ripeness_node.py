@@ -25,7 +25,7 @@ from picker_common.processing import ProcessingReport
 from picker_common.tf import TfListener
 from picker_core.camera import CameraModelError, PinholeCamera, StereoCamera
 from picker_core.resources import ResourceError, config_file
-from picker_core.segmentation import STAGE_NAMES, draw_blobs
+from picker_core.segmentation import STAGE_NAMES, SegmentationParams, draw_blobs
 from picker_core.stereo import RangeCorrection, StereoError, StereoMatchParams, StereoResult, StereoRipenessRanger
 from picker_core.transforms import ExtrapolationError, HistoryGapError, TransformError
 from picker_interfaces.msg import FruitArray
@@ -94,10 +94,10 @@ def _stamp_ns(msg: Image) -> int:
 class StereoRipenessNode(Node):
     def __init__(self) -> None:
         super().__init__("stereo_ripeness")
-        # Rates and waits are read per pair: a new value applies from the next pair on.
+        # Rates, waits and thresholds are read per pair: a new value applies from the next pair on.
         self.cfg = declare_params(self, StereoRipenessParams, on_change=lambda c: setattr(self, "cfg", c))
-        self.seg = declare_segmentation(self, **SEGMENTATION_DEFAULTS)
-        self.match: StereoMatchParams = declare_params(self, MATCH_PARAMS)
+        self.seg = declare_segmentation(self, on_change=self._on_thresholds, **SEGMENTATION_DEFAULTS)
+        self.match: StereoMatchParams = declare_params(self, MATCH_PARAMS, on_change=self._on_thresholds)
         self.correction = load_range_correction(self.cfg.range_correction_file)
         self.tf = TfListener(self)
         self._info: dict[str, CameraInfo | None] = {"left": None, "right": None}
@@ -127,6 +127,15 @@ class StereoRipenessNode(Node):
             f"stereo_ripeness ready: correction a={self.correction.a:.4g} b={self.correction.b:.3f}, "
             f"{len(self.seg.bands)} colour bands, fruit in {self.cfg.base_frame}"
         )
+
+    def _on_thresholds(self, cfg: SegmentationParams | StereoMatchParams) -> None:
+        """A run-time change of segmentation or matching thresholds (validated by picker_common.params)."""
+        if isinstance(cfg, SegmentationParams):
+            self.seg = cfg
+        else:
+            self.match = cfg
+        if self._ranger is not None:
+            self._ranger.seg, self._ranger.match = self.seg, self.match
 
     # ---- inputs ------------------------------------------------------------------------------------
 

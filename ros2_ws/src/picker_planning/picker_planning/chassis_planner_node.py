@@ -56,12 +56,12 @@ class ChassisPlannerNode(Node):
         super().__init__("chassis_planner")
         try:
             cruise = declare_params(self, CruiseParams)
-            harvest = declare_params(self, HarvestParams)
-            fusion = declare_params(self, FusionConfig)
+            harvest = declare_params(self, HarvestParams, on_change=self._on_harvest_params)
+            fusion = declare_params(self, FusionConfig, on_change=lambda f: self.manager.retune(fusion=f))
             limits = declare_params(self, DriveLimits)
             self.p = p = declare_params(self, NodeParams, on_change=self._on_params)
             fleet = declare_params(self, FleetParams)
-            robot = PlannerRobot.load(p.robot_config_dir)
+            self.robot = robot = PlannerRobot.load(p.robot_config_dir)
             cfg = harvest_config(harvest, robot)
             self.manager = HarvestManager([] if fleet.fleet_ns else cruise.legs(), cfg, fusion,
                                           drive_config(limits, cfg.stop_tolerance_m, robot.chassis),
@@ -115,6 +115,10 @@ class ChassisPlannerNode(Node):
         """A run-time parameter change (status_rate_hz is the dynamic one): the status timer follows it."""
         self.p = p
         self._status_timer.timer_period_ns = int(1e9 / p.status_rate_hz)
+
+    def _on_harvest_params(self, harvest: HarvestParams) -> None:
+        """Time limits and ranges changed at run time (validated by picker_common.params): swapped in."""
+        self.manager.retune(config=harvest_config(harvest, self.robot))
 
     def _diag_state(self) -> dict[str, object]:
         st = self.manager.status()

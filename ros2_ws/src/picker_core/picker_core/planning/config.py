@@ -5,6 +5,8 @@ the chassis_planner node declares it as is (picker_common.params.declare_params)
 like any dataclass. `HarvestConfig` extends it with what robot.yaml fixes (pick box, lift range, arm base,
 joint speeds, the fixed camera's mount: picker_core.planning.robot_model fills them in) and a few
 constants that are not parameters; its constructor checks the whole for consistency (PlanningConfigError).
+The `dynamic` fields (time limits and observation ranges, read at every use) may change while the planner
+runs (HarvestManager.retune); the geometry, the survey plan, the sources and the pick order are read once.
 Units: metres, seconds, radians.
 """
 
@@ -34,9 +36,9 @@ class HarvestParams:
         "is off along the ray, not across it (false: an isotropic error, as for stereo)"))
     max_observation_range_m: float = field(default=2.6, metadata=param(
         "ignore detections farther ahead of the arm base (m); the fixed camera's, and the stereo's when "
-        "stereo_max_observation_range_m is 0", range=(0.3, 10.0)))
+        "stereo_max_observation_range_m is 0", range=(0.3, 10.0), dynamic=True))
     stereo_max_observation_range_m: float = field(default=3.0, metadata=param(
-        "the same for the stereo pair (m); 0 = max_observation_range_m", range=(0.0, 10.0)))
+        "the same for the stereo pair (m); 0 = max_observation_range_m", range=(0.0, 10.0), dynamic=True))
     # ---- surveys (picker_core.planning.survey)
     survey_lifts: tuple[float, ...] = field(default=(0.35, 0.80, 1.20), metadata=param(
         "lift heights of a survey (m); the stereo camera is at 0.15 m + lift"))
@@ -47,19 +49,19 @@ class HarvestParams:
     lift_tolerance_m: float = field(default=0.01, metadata=param(
         "survey lift height reached (m)", range=(0.001, 0.1)))
     lift_settle_s: float = field(default=0.3, metadata=param(
-        "wait after the lift arrives (s)", range=(0.0, 5.0)))
+        "wait after the lift arrives (s)", range=(0.0, 5.0), dynamic=True))
     lift_timeout_s: float = field(default=6.0, metadata=param(
-        "give up on a lift move (s)", range=(0.1, 60.0)))
+        "give up on a lift move (s)", range=(0.1, 60.0), dynamic=True))
     capture_while_lifting: bool = field(default=True, metadata=param(
         "capture a survey's middle views as the lift passes them, without stopping (false: stop, settle, "
         "capture at every height: a camera that blurs or is not synchronised with /tf)"))
     survey_timeout_s: float = field(default=4.0, metadata=param(
-        "after a survey's last capture, wait at most this long for its arrays (s)", range=(0.1, 60.0)))
+        "after a survey's last capture, wait at most this long for its arrays (s)", range=(0.1, 60.0), dynamic=True))
     decide_before_arrays: bool = field(default=True, metadata=param(
         "with on-demand cameras, decide once a survey's last view is captured; its arrays are fused when they "
         "come (false: wait for them, as with a streaming camera)"))
     late_array_timeout_s: float = field(default=15.0, metadata=param(
-        "arrays of a finished survey are fused up to this long after it (s)", range=(0.5, 120.0)))
+        "arrays of a finished survey are fused up to this long after it (s)", range=(0.5, 120.0), dynamic=True))
     survey_while_driving: bool = field(default=False, metadata=param(
         "take a due survey during the next drive: the lift sweeps the survey heights, each view captured as "
         "the lift passes it, each array placed with the odom pose at its stamp (on-demand cameras only; false: "
@@ -83,7 +85,7 @@ class HarvestParams:
     reposition_margin_m: float = field(default=0.02, metadata=param(
         "that stop is this much further into the reachable side (stop and estimate error, m)", range=(0.0, 0.1)))
     odom_timeout_s: float = field(default=0.5, metadata=param(
-        "odom older than this stops the chassis (s)", range=(0.05, 10.0)))
+        "odom older than this stops the chassis (s)", range=(0.05, 10.0), dynamic=True))
     # ---- the pick queue (picker_core.planning.picks)
     pick_order: str = field(default="shi", metadata=param(
         "order within a stop: Shi's A..B then D..C, or the shortest joint-space tour",
@@ -91,12 +93,13 @@ class HarvestParams:
     retry_codes: tuple[str, ...] = field(default=("LOST_TARGET", "TIMEOUT", "GRIP_FAILED", "DROPPED"),
                                          metadata=param("Pick result codes that allow another attempt"))
     pick_timeout_s: float = field(default=120.0, metadata=param(
-        "cancel a Pick goal after this (s)", range=(1.0, 3600.0)))
+        "cancel a Pick goal after this (s)", range=(1.0, 3600.0), dynamic=True))
     reach_check: bool = field(default=True, metadata=param(
         "check every goal with the arm IK before sending it (UNREACHABLE otherwise)"))
     # ---- liveness of the arm/pick server (picker_core.planning.picks)
     goal_accept_timeout_s: float = field(default=5.0, metadata=param(
-        "a goal the server neither accepts nor refuses within this is lost (ARM_LOST, s)", range=(0.5, 120.0)))
+        "a goal the server neither accepts nor refuses within this is lost (ARM_LOST, s)", range=(0.5, 120.0),
+            dynamic=True))
     arm_lost_grace_s: float = field(default=3.0, metadata=param(
         "an accepted goal the arm's servo_state stops naming for this long is lost (ARM_LOST: the arm restarted; "
         "s)", range=(0.5, 60.0)))
@@ -115,7 +118,7 @@ class HarvestParams:
     drive_while_stowing: bool = field(default=True, metadata=param(
         "a drive may start while the arm stows after a successful pick (phase 'retreat': above the robot)"))
     arm_idle_timeout_s: float = field(default=6.0, metadata=param(
-        "after a pick result, wait at most this long for the arm to be at rest (s)", range=(0.1, 60.0)))
+        "after a pick result, wait at most this long for the arm to be at rest (s)", range=(0.1, 60.0), dynamic=True))
     premove_arm: bool = field(default=True, metadata=param(
         "while driving to planned picks, turn the folded arm's lift and waist to the first pick's pre-position "
         "(only when arm/servo_state says 'idle')"))

@@ -78,10 +78,11 @@ class FusionConfig:
         "with fixed_ray_fusion, the fixed camera's error across its viewing ray (rad)", range=(1e-4, 0.2)))
     ray_gate_sigmas: float = field(default=3.0, metadata=param(
         "with fixed_ray_fusion, the association gate along the viewing ray in depth sigmas", range=(0.5, 10.0)))
-    min_confidence: float = field(default=0.05, metadata=param("ignore detections below", range=(0.0, 1.0)))
-    max_attempts: int = field(default=2, metadata=param("Pick attempts per fruit", range=(1, 10)))
+    min_confidence: float = field(default=0.05, metadata=param("ignore detections below", range=(0.0, 1.0),
+                                                               dynamic=True))
+    max_attempts: int = field(default=2, metadata=param("Pick attempts per fruit", range=(1, 10), dynamic=True))
     min_observations: int = field(default=1, metadata=param("observations before a fruit is sent",
-                                                            range=(1, 20)))
+                                                            range=(1, 20), dynamic=True))
 
     def __post_init__(self) -> None:
         if len(self.gate_m) != 3 or not all(math.isfinite(g) and g > 0 for g in self.gate_m):

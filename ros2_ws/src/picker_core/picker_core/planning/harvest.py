@@ -114,6 +114,16 @@ class HarvestManager:
         self._premove: tuple[float, float] | None = None  # (lift m, waist rad) while driving to planned picks
         self._resume_survey = False  # restored mid-survey (persist.restore): survey again where it stands
 
+    def retune(self, config: HarvestConfig | None = None, fusion: FusionConfig | None = None) -> None:
+        """Run-time parameters: `config` / `fusion` replace the ones in use from the next step on. Only their
+        `dynamic` fields may differ (time limits, observation ranges, fusion thresholds: every part reads
+        them at use); the rest shaped the legs, stops and queue at construction."""
+        if config is not None:
+            self.config = self.arm.config = self.survey.config = config
+            self.stop_planner.config = self.picks.config = config
+        if fusion is not None:
+            self.fruit_map.config = fusion
+
     # ------------------------------------------------------------------ state
     @property
     def current_leg(self) -> Leg | None:

@@ -5,6 +5,9 @@ Units: pixels, OpenCV hue 0..179, saturation/value 0..255; fractions are of a fr
 name in Python, in parameter files and on the nodes. The colour bands are a tuple of HueBand in Python
 and five parallel lists as ROS parameters (`HueBandLists`); a node declares `PARAM_GROUPS` and builds
 the whole with `from_groups` (picker_perception.perception_common.declare_segmentation).
+The thresholds a node may change at run time are `dynamic`: blob size and count, the ripeness hues, the
+unripe gates and the bands' saturation/value floors (each checked within its own group, and none can make
+the whole inconsistent); kernels, scales, splitting and the bands' hues are read once.
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ class DetectParams:
         "opening kernel that removes specks (px; 1 = off)", range=(1, 15)))
     close_px: int = field(default=5, metadata=param(
         "closing kernel that fills highlights and thin gaps (px; 1 = off)", range=(1, 21)))
-    min_area_px: int = field(default=60, metadata=param("smallest blob (px)", range=(5, 100000)))
+    min_area_px: int = field(default=60, metadata=param("smallest blob (px)", range=(5, 100000), dynamic=True))
     max_blobs: int = field(default=64, metadata=param(
-        "largest blobs kept per image (largest first)", range=(1, 512)))
+        "largest blobs kept per image (largest first)", range=(1, 512), dynamic=True))
     detect_scale: int = field(default=2, metadata=param(
         "blobs are found on the image downsampled by this factor, then described at full resolution from "
         "the unfiltered pixels of their region (> 1 needs raw_edge_margin_px > 0; 1 = full resolution)",
@@ -61,11 +64,11 @@ class ColourParams:
     # Score 1 on the red side (hue >= red_hue_start or <= red_hue_end, wrapping through 180), falling
     # linearly through orange and yellow to 0 at green_hue and beyond.
     red_hue_start: float = field(default=155.0, metadata=param(
-        "ripeness score 1 from this hue up through 180 (OpenCV hue)", range=(0.0, 180.0)))
+        "ripeness score 1 from this hue up through 180 (OpenCV hue)", range=(0.0, 180.0), dynamic=True))
     red_hue_end: float = field(default=3.0, metadata=param(
-        "... and up to this hue past 0 (OpenCV hue)", range=(0.0, 180.0)))
+        "... and up to this hue past 0 (OpenCV hue)", range=(0.0, 180.0), dynamic=True))
     green_hue: float = field(default=40.0, metadata=param(
-        "ripeness score 0 from this hue on (OpenCV hue)", range=(0.0, 180.0)))
+        "ripeness score 0 from this hue on (OpenCV hue)", range=(0.0, 180.0), dynamic=True))
     separate_green: bool = field(default=True, metadata=param(
         "unripe (green) bands form their own blobs: a leaf that touches a red fruit does not join it"))
 
@@ -115,17 +118,17 @@ class UnripeGateParams:
     """Shape and edge gates of the unripe (green) stage, the one closest to foliage (describe.py)."""
 
     unripe_min_solidity: float = field(default=0.85, metadata=param(
-        "least area / convex hull area of an unripe blob", range=(0.0, 1.0)))
+        "least area / convex hull area of an unripe blob", range=(0.0, 1.0), dynamic=True))
     unripe_max_axis_ratio: float = field(default=1.6, metadata=param(
-        "largest major / minor axis of an unripe blob's ellipse", range=(1.0, 10.0)))
+        "largest major / minor axis of an unripe blob's ellipse", range=(1.0, 10.0), dynamic=True))
     unripe_max_fit_rms: float = field(default=0.06, metadata=param(
-        "largest RMS distance of the kept edge points to the ellipse / its radius", range=(0.0, 1.0)))
+        "largest RMS distance of the kept edge points to the ellipse / its radius", range=(0.0, 1.0), dynamic=True))
     # A fruit's outline is a sharp colour edge; a highlight on a leaf fades out.
     unripe_min_edge_contrast: float = field(default=30.0, metadata=param(
-        "least mean RGB L1 difference across the kept edge points (0..765)", range=(0.0, 765.0)))
+        "least mean RGB L1 difference across the kept edge points (0..765)", range=(0.0, 765.0), dynamic=True))
     unripe_min_outline_fraction: float = field(default=0.3, metadata=param(
         "least fraction of the outline that is fruit-like arc (kept edge points / all edge points)",
-        range=(0.0, 1.0)))
+        range=(0.0, 1.0), dynamic=True))
 
 
 @dataclass(frozen=True)
@@ -274,10 +277,10 @@ class HueBandLists:
         metadata=param("highest hue of each band (wraps if < band_hue_lo)", range=(0, 179)))
     band_sat_min: tuple[int, ...] = field(
         default_factory=lambda: tuple(b.sat_min for b in TOMATO_BANDS),
-        metadata=param("least saturation of each band (0..255)", range=(0, 255)))
+        metadata=param("least saturation of each band (0..255)", range=(0, 255), dynamic=True))
     band_val_min: tuple[int, ...] = field(
         default_factory=lambda: tuple(b.val_min for b in TOMATO_BANDS),
-        metadata=param("least value (brightness) of each band (0..255)", range=(0, 255)))
+        metadata=param("least value (brightness) of each band (0..255)", range=(0, 255), dynamic=True))
 
     def __post_init__(self) -> None:
         n = len(self.band_stages)

@@ -6,7 +6,9 @@ SequencerTuning of SequencerParams), plus LawParams (the law), TrackParams (targ
 node's own wiring (ArmNodeParams).
 `ArmConfig` groups them; the arm_servo node declares every group under the field names themselves (no
 prefix: they are unique across the groups, test_servo_config.py) and hands the ArmConfig on. The fixed
-design values of each config stay plain fields of the subclass.
+design values of each config stay plain fields of the subclass. The fields declared `dynamic` (the gains,
+the control rate, the time limits, speeds and the acquisition gate) may change at run time: the node swaps
+the group in (`with_group`) and the next pick is built from it (a pick under way keeps its own).
 """
 
 from __future__ import annotations
@@ -73,6 +75,14 @@ class ArmConfig:
     def declared(cls, declare: Callable[[type[Any]], Any]) -> ArmConfig:
         """The groups as `declare(group_class)` returns them (a node: picker_common.params.declare_params)."""
         return cls(*(declare(group) for group in cls.groups()))
+
+    def with_group(self, group: Any) -> ArmConfig:
+        """A copy with the group of `group`'s class replaced by it (a run-time parameter change)."""
+        for f, cls in zip(dataclasses.fields(self), self.groups()):
+            if type(group) is cls:
+                changes: dict[str, Any] = {f.name: group}
+                return dataclasses.replace(self, **changes)
+        raise TypeError(f"{type(group).__name__} is not a group of ArmConfig")
 
     def sequencer_params(self, stereo: bool) -> SequencerParams:
         """The sequencer config of one target; `stereo`: its global estimate has a stereo source."""

@@ -355,7 +355,8 @@ class LawParams:
     text is checked on construction (ParameterError naming `gains`)."""
 
     controller: str = field(default="mehta_tsmc", metadata=param("servo law", choices=CONTROLLERS))
-    gains: str = field(default="", metadata=param("gain overrides of the law, 'name=value,name=value'"))
+    gains: str = field(default="", metadata=param("gain overrides of the law, 'name=value,name=value' (the next "
+                                                  "pick takes a new value)", dynamic=True))
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:

@@ -61,26 +61,26 @@ class LoopTimeouts:
     parameters."""
 
     camera_timeout_s: float = field(
-        default=0.3, metadata=param("hand camera silence -> zero velocity (s)", range=(0.05, 5.0))
+        default=0.3, metadata=param("hand camera silence -> zero velocity (s)", range=(0.05, 5.0), dynamic=True)
     )
     lost_timeout_s: float = field(
-        default=1.0, metadata=param("target unseen -> re-run rotation stage (s)", range=(0.1, 10.0))
+        default=1.0, metadata=param("target unseen -> re-run rotation stage (s)", range=(0.1, 10.0), dynamic=True)
     )
     servo_timeout_s: float = field(
-        default=20.0, metadata=param("servo stage time limit (s)", range=(1.0, 120.0))
+        default=20.0, metadata=param("servo stage time limit (s)", range=(1.0, 120.0), dynamic=True)
     )
     # The speed the arm meets the beam with: the stop (beam -> zero velocity) takes a few ms to tens of ms.
     blind_speed: float = field(
         default=0.05, metadata=param("approach speed once the fruit fills the hand view (m/s)",
-                                     range=(0.005, 0.2))
+                                     range=(0.005, 0.2), dynamic=True)
     )
     approach_decel_mps2: float = field(
         default=1.5, metadata=param("braking profile that caps the approach speed before contact (m/s^2; "
-                                    "0 = no cap)", range=(0.0, 10.0))
+                                    "0 = no cap)", range=(0.0, 10.0), dynamic=True)
     )
     approach_brake_margin_m: float = field(
         default=0.01, metadata=param("the braking profile reaches blind_speed this far before the contact "
-                                     "depth the global estimate predicts (m)", range=(0.0, 0.1))
+                                     "depth the global estimate predicts (m)", range=(0.0, 0.1), dynamic=True)
     )
 
 

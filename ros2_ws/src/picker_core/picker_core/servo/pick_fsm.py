@@ -89,14 +89,14 @@ class SequencerTuning:
 
     # 1.0 is the fastest arm time per pick with the same success as slower settings (the harvest benchmark).
     trajectory_speed_fraction: float = field(
-        default=1.0, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0))
+        default=1.0, metadata=param("trajectory speed / max joint speed", range=(0.05, 1.0), dynamic=True)
     )
     trajectory_accel_fraction: float = field(
         default=1.0, metadata=param("trajectory acceleration / max joint acceleration (robot.yaml)",
-                                    range=(0.05, 1.0))
+                                    range=(0.05, 1.0), dynamic=True)
     )
     grasp_timeout_s: float = field(
-        default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0))
+        default=3.0, metadata=param("contact -> HOLDING limit (s)", range=(0.2, 30.0), dynamic=True)
     )
     # True: the pick finishes with OK once the fruit is released over the bin, and the caller stows the arm
     # (StowMove) while the chassis drives on; the retreat no longer adds to every pick.
@@ -108,7 +108,8 @@ class SequencerTuning:
         ),
     )
     control_rate_hz: float = field(
-        default=30.0, metadata=param("servo control rate (Hz)", range=(30.0, 200.0))
+        default=30.0, metadata=param("servo control rate (Hz; a new value applies between picks)",
+                                    range=(30.0, 200.0), dynamic=True)
     )
 
     @property

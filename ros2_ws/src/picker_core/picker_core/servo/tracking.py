@@ -32,7 +32,7 @@ class TrackParams:
         metadata=param(
             "hand-camera gate (px) while acquiring a target whose global estimate is the fixed camera's only "
             "(its size-prior depth is off by up to 8 cm in a canopy; stereo targets keep the 130 px gate)",
-            range=(20.0, 400.0),
+            range=(20.0, 400.0), dynamic=True,
         ),
     )
 

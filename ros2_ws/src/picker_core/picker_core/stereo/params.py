@@ -35,17 +35,18 @@ class StereoMatchParams:
     max_hue_diff: float = field(default=12.0, metadata=param(
         "largest left/right mean hue difference (OpenCV units)", range=(0.5, 90.0)))
     min_visibility: float = field(default=0.15, metadata=param(
-        "least visible fraction of a blob's fitted outline", range=(0.0, 1.0)))
+        "least visible fraction of a blob's fitted outline", range=(0.0, 1.0), dynamic=True))
     min_arc_coverage: float = field(default=0.25, metadata=param(
         "cone fits on less of the outline fall back to ellipse centres", range=(0.0, 1.0)))
     # Ranged "fruit" outside this diameter range are clusters or fragments, not one fruit: dropped.
     min_diameter_m: float = field(default=0.03, metadata=param(
-        "smaller ranged fruit are fragments: dropped (m)", range=(0.005, 0.5)))
+        "smaller ranged fruit are fragments: dropped (m)", range=(0.005, 0.5), dynamic=True))
     max_diameter_m: float = field(default=0.15, metadata=param(
-        "larger ranged fruit are clusters: dropped (m)", range=(0.01, 1.0)))
+        "larger ranged fruit are clusters: dropped (m)", range=(0.01, 1.0), dynamic=True))
     # Depth error grows as z^2 / (f B) per pixel of disparity error: far fruit range too coarsely to be used.
     max_depth_m: float = field(default=100.0, metadata=param(
-        "fruit ranged farther than this along the optical axis are not published (m)", range=(0.1, 1000.0)))
+        "fruit ranged farther than this along the optical axis are not published (m)", range=(0.1, 1000.0),
+        dynamic=True))
     # A partial outline at the border ranges badly; another stop sees the fruit whole.
     drop_border_fruit: bool = field(default=True, metadata=param(
         "drop fruit cut by an image border in either view"))
