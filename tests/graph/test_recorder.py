@@ -99,3 +99,49 @@ def test_existing_output_is_refused(launch, tmp_path: Path) -> None:
     assert rec.wait(30.0) == 2
     assert "--overwrite" in rec.output()
     assert (bag / "metadata.yaml").read_text() == "rosbag2_bagfile_information: {}\n"
+
+
+def test_cli_record_splits_by_size_and_reads_back_as_one_run(node, procs, env, run_script, tmp_path: Path) -> None:  # noqa: ANN001
+    """`ros2 bag record -b BYTES` (the fallback CLI) of a real graph writes several complete splits; `ros2 bag
+    info` lists them as one bag, the messages are every one published, and `ros2 bag play` replays them all."""
+    import subprocess
+
+    from picker_bag.reader import read_info
+    from picker_bag.splits import split_files
+    from rclpy.serialization import serialize_message
+    from rosgraph import ROOT, NodeProcess
+    from std_msgs.msg import String
+
+    ros2 = str(ROOT / "scripts" / "bin" / "ros2")
+    bag = tmp_path / "split"
+    rec = NodeProcess([ros2, "bag", "record", "-b", "1000000", "-o", str(bag), "--topics", "/chatter", "/cam"],
+                      env, tmp_path / "record.log")
+    procs.append(rec)
+    talker = run_script(PROCS / "bag_talker.py", "--count", "150", "--rate", "50")  # waits for the recorder
+    _wait_recording(rec, ["/chatter", "/cam"])
+    wait_for(lambda: "bag_talker: done" in talker.output() or not talker.alive(), 60.0, what="talker done")
+    assert "bag_talker: done" in talker.output(), talker.output()
+    assert rec.stop() == 0, rec.output()
+
+    files = split_files(bag)
+    assert len(files) >= 3, [p.name for p in files]  # 150 images of 57.6 kB, 1 MB a split
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [p.name for p in files]
+    got = _recorded(bag)
+    assert _same_cdr(got["/chatter"], [serialize_message(String(data=f"msg {k}")) for k in range(150)])
+    assert [int.from_bytes(d[4:8], "little") for d in got["/cam"]] == list(range(150))
+    info = subprocess.run([ros2, "bag", "info", str(bag)], env=env, capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0, info.stderr
+    assert all(p.name in info.stdout for p in files) and "Messages:          300" in info.stdout, info.stdout
+    assert read_info(bag).message_count == 300
+
+    from picker_common import qos
+
+    replayed: list[str] = []
+    node.create_subscription(String, "/chatter", lambda m: replayed.append(m.data), qos.STATE)
+    play = NodeProcess([ros2, "bag", "play", str(bag), "--topics", "/chatter", "-d", "2"], env,
+                       tmp_path / "play.log")
+    procs.append(play)
+    wait_for(lambda: len(replayed) >= 150 or not play.alive(), 60.0, node, "the replay")
+    wait_for(lambda: len(replayed) >= 150, 5.0, node, "the replay's last messages")
+    assert replayed == [f"msg {k}" for k in range(150)], (len(replayed), play.output())

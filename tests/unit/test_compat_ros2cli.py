@@ -108,8 +108,11 @@ def test_bag_record_takes_the_genuine_options() -> None:
     assert re.search(rx["exclude"].strip("'"), "/odom")
     with pytest.raises(CliError, match="at least one option"):
         record_argv([])
-    with pytest.raises(CliError, match="-b/--max-bag-size"):
-        record_argv(["-a", "-b", "1000000"])
+    split = _params(record_argv(["-a", "-b", "1000000", "-d", "30"]))
+    assert split["split_max_bytes"] == "1000000" and split["split_max_duration_s"] == "30.0"
+    assert "split_max_bytes" not in _params(record_argv(["-a"]))  # 0 by default: no splitting
+    with pytest.raises(CliError, match="--max-bag-size must be >= 0"):
+        record_argv(["-a", "-b", "-5"])
     with pytest.raises(CliError, match="--exclude-regex argument requires"):
         record_argv(["--topics", "/a", "--exclude-regex", "x"])
 

@@ -2,8 +2,9 @@
 defaults) translated into the parameters of picker_bag's recorder and player nodes.
 
 What the fallback cannot do is refused with a one-line error naming the option (never silently ignored):
-splitting a bag (`-b/--max-bag-size`, `-d/--max-bag-duration` other than 0), services, storage plugins other
-than mcap, a paused recorder, snapshot mode. Options that only tune the genuine implementation's internals
+services, storage plugins other than mcap, a paused recorder, snapshot mode. `-b/--max-bag-size` (bytes) and
+`-d/--max-bag-duration` (s) split the bag as rosbag2 does (picker_bag.split_writer: NAME_k.mcap files, one
+metadata.yaml over all). Options that only tune the genuine implementation's internals
 (`--max-cache-size`, `--read-ahead-queue-size`, `--disable-keyboard-controls`, `--log-level`) are accepted and
 have no effect.
 """
@@ -63,9 +64,11 @@ def record_parser() -> argparse.ArgumentParser:
     p.add_argument("-p", "--polling-interval", type=int, default=100,
                    help="Time in ms to wait between querying available topics for recording.")
     p.add_argument("-b", "--max-bag-size", type=int, default=0,
-                   help="Maximum size in bytes before the bagfile will be split (not supported: 0 only).")
+                   help="Maximum size in bytes before the bagfile will be split. Default: 0, recording "
+                        "written in single bagfile and splitting is disabled.")
     p.add_argument("-d", "--max-bag-duration", type=int, default=0,
-                   help="Maximum duration in seconds before the bagfile will be split (not supported: 0 only).")
+                   help="Maximum duration in seconds before the bagfile will be split. Default: 0, "
+                        "recording written in single bagfile and splitting is disabled.")
     p.add_argument("--max-cache-size", type=int, default=100 * 1024 * 1024, help="Accepted; no effect.")
     p.add_argument("--start-paused", action="store_true", help="(not supported by the fallback)")
     p.add_argument("--use-sim-time", action="store_true", help="Use simulation time for message timestamps.")
@@ -80,9 +83,11 @@ def record_argv(argv: Sequence[str]) -> list[str]:
     """The recorder node's argv (ROS arguments) for a genuine `ros2 bag record` command line."""
     a = record_parser().parse_args(list(argv))
     topics = list(a.topics_positional or a.topics)
-    refused = {"-b/--max-bag-size (splitting)": a.max_bag_size, "-d/--max-bag-duration (splitting)":
-               a.max_bag_duration, "--services": a.services, "--all-services": a.all_services,
+    refused = {"--services": a.services, "--all-services": a.all_services,
                "--start-paused": a.start_paused, "--snapshot-mode": a.snapshot_mode}
+    for option, value in (("--max-bag-size", a.max_bag_size), ("--max-bag-duration", a.max_bag_duration)):
+        if value < 0:
+            raise CliError(f"ros2 bag record: {option} must be >= 0 (0 = no splitting), got {value}")
     for option, value in refused.items():
         if value:
             raise CliError(f"ros2 bag record: {option} is not supported by the fallback recorder")
@@ -110,6 +115,10 @@ def record_argv(argv: Sequence[str]) -> list[str]:
         params["exclude"] = "|".join(f"(?:{e})" for e in excludes)
     if a.output:
         params["output"] = a.output
+    if a.max_bag_size:
+        params["split_max_bytes"] = a.max_bag_size
+    if a.max_bag_duration:
+        params["split_max_duration_s"] = float(a.max_bag_duration)
     if a.use_sim_time:
         params["use_sim_time"] = True
     return ["recorder", *_ros_args(params, [f"__node:={a.node_name}"])]

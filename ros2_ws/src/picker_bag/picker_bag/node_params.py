@@ -46,6 +46,12 @@ class RecorderParams:
             "stop (validly) when the .mcap reaches this size, 0 = no limit (MiB)", range=(0.0, 1e7)
         ),
     )
+    split_max_bytes: int = field(default=0, metadata=param(
+        "start the next split (NAME_k.mcap, one metadata.yaml over all) once a split's .mcap reaches this "
+        "size, 0 = no size splitting (bytes; `ros2 bag record -b`)", range=(0, 2**62)))
+    split_max_duration_s: float = field(default=0.0, metadata=param(
+        "start the next split once a message is this long after its split's first, 0 = no duration "
+        "splitting (s; `ros2 bag record -d`)", range=(0.0, 1e9)))
     stats_file: str = field(
         default="", metadata=param("write per-topic received/recorded counts here at exit (JSON)")
     )

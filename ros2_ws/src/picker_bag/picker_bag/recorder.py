@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast
 
+from .split_writer import SplitWriter
 from .writer import BagSummary, BagWriter, TopicSpec
 
 # Writer thread wakes at least this often to close chunks older than their maximum age.
@@ -62,7 +63,7 @@ class RecorderStats:
 class RecorderCore:
     """Queue + writer thread around a BagWriter. `submit` is safe from any thread."""
 
-    def __init__(self, writer: BagWriter, on_error: Callable[[str], None] | None = None) -> None:
+    def __init__(self, writer: BagWriter | SplitWriter, on_error: Callable[[str], None] | None = None) -> None:
         self._writer = writer
         self._queue: queue.SimpleQueue[object] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)

@@ -40,7 +40,8 @@ from picker_bag.rclpy_conv import message_class, qos_spec_from_rclpy, subscripti
 from picker_bag.recorder import RecorderCore, TopicSelection, disk_use
 from picker_bag.splits import next_split, repair_all, split_files, write_metadata
 from picker_bag.types import InvalidMessageTypeError, TypeRegistry, UnknownMessageTypeError
-from picker_bag.writer import BagWriteError, BagWriter, TopicSpec, WriterOptions
+from picker_bag.split_writer import SplitWriter
+from picker_bag.writer import BagWriteError, TopicSpec, WriterOptions
 
 # At most this many queued messages are taken per topic at shutdown (the deepest reader queue is 2000).
 _DRAIN_CAP = 10_000
@@ -78,7 +79,8 @@ class RecorderNode(Node):
             zstd_level=self.cfg.zstd_level,
             max_bytes=int(self.cfg.max_bag_mb * 1024 * 1024) if self.cfg.max_bag_mb > 0 else None,
         )
-        self.writer = BagWriter(self.output, self.registry, options)
+        self.writer = SplitWriter(self.output, self.registry, options, max_bytes=self.cfg.split_max_bytes,
+                                  max_duration_ns=int(self.cfg.split_max_duration_s * 1e9))
         self.writer.on_stop = self._on_writer_stop
         self.core = RecorderCore(self.writer, on_error=self._on_writer_error)
         self.core.start()  # raises BagExistsError before any subscription exists

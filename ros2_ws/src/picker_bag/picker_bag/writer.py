@@ -407,6 +407,13 @@ class BagWriter:
     def topics(self) -> tuple[str, ...]:
         return tuple(self._connections)
 
+    @property
+    def bytes_on_disk(self) -> int:
+        """Bytes of the open .mcap written so far (closed chunks; the open one is still in memory)."""
+        if self._writer is None or self._writer.storage is None:
+            return 0
+        return int(self._storage().bio.tell())
+
     def open(self) -> None:
         if self._options.split_index == 0:
             prepare_output_dir(self.path, self._options.overwrite)
