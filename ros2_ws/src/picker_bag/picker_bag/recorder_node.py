@@ -38,9 +38,9 @@ from picker_bag.node_params import RecorderParams, recorder_overrides, split_lis
 from picker_bag.qos import QosSpec, recorder_min_depth, recorder_request
 from picker_bag.rclpy_conv import message_class, qos_spec_from_rclpy, subscription_qos
 from picker_bag.recorder import RecorderCore, TopicSelection, disk_use
+from picker_bag.split_writer import SplitWriter
 from picker_bag.splits import next_split, repair_all, split_files, write_metadata
 from picker_bag.types import InvalidMessageTypeError, TypeRegistry, UnknownMessageTypeError
-from picker_bag.split_writer import SplitWriter
 from picker_bag.writer import BagWriteError, TopicSpec, WriterOptions
 
 # At most this many queued messages are taken per topic at shutdown (the deepest reader queue is 2000).
