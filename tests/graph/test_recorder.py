@@ -145,3 +145,24 @@ def test_cli_record_splits_by_size_and_reads_back_as_one_run(node, procs, env, r
     wait_for(lambda: len(replayed) >= 150 or not play.alive(), 60.0, node, "the replay")
     wait_for(lambda: len(replayed) >= 150, 5.0, node, "the replay's last messages")
     assert replayed == [f"msg {k}" for k in range(150)], (len(replayed), play.output())
+
+    # The genuine play options on the split bag: -p starts paused (nothing comes until the player is resumed
+    # through its ~/pause service), --clock publishes /clock at the given rate from the recorded time.
+    from rosgraph_msgs.msg import Clock
+
+    replayed.clear()
+    clock: list[int] = []
+    node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                             qos.SENSOR)
+    paused = NodeProcess([ros2, "bag", "play", str(bag), "--topics", "/chatter", "-p", "--clock", "50"], env,
+                         tmp_path / "play_paused.log")
+    procs.append(paused)
+    wait_for(lambda: len(clock) >= 20, 30.0, node, "/clock from the paused player")
+    assert not replayed and len(set(clock)) == 1, (len(replayed), sorted(set(clock))[:3])  # paused: time holds
+    start = meta["starting_time"]["nanoseconds_since_epoch"]
+    assert start <= clock[0] <= start + meta["duration"]["nanoseconds"]  # the recorded time, held
+    resume = subprocess.run([ros2, "service", "call", "/player/pause", "std_srvs/srv/SetBool", "{data: false}"],
+                            env=env, capture_output=True, text=True, timeout=60)
+    assert resume.returncode == 0 and "success=True" in resume.stdout, (resume.stdout, resume.stderr)
+    wait_for(lambda: len(replayed) >= 150, 60.0, node, "the replay once resumed")
+    assert replayed == [f"msg {k}" for k in range(150)] and len(set(clock)) > 1
