@@ -23,3 +23,21 @@ def test_every_fault_once_apart_and_reproducible() -> None:
 def test_a_harvest_too_short_for_its_faults_is_refused() -> None:
     with pytest.raises(ValueError, match="17 faults need"):
         fault_plan(0, 100.0)
+
+
+def test_a_batch_deals_every_signal_fault_once_and_each_run_drops_the_camera() -> None:
+    from picker_eval.bench.fault_plan import run_plan
+
+    plans = [run_plan(7, k, 3, 110.0) for k in range(3)]
+    assert plans == [run_plan(7, k, 3, 110.0) for k in range(3)]
+    signals = sorted((f.kind, f.target) for p in plans for f in p if f.kind in SIGNAL_KINDS)
+    assert signals == sorted((k, t) for k in SIGNAL_KINDS for t in TARGETS)
+    for p in plans:
+        assert [f.kind for f in p].count("camera_drop") == 1 and len(p) == 6
+        ends = [f.t_s + f.duration_s for f in p]
+        assert all(nxt.t_s - end >= 12.0 for end, nxt in zip(ends, p[1:]))
+        assert p[-1].t_s + p[-1].duration_s <= 110.0
+    with pytest.raises(ValueError, match="run index"):
+        run_plan(7, 3, 3, 110.0)
+    with pytest.raises(ValueError, match="6 faults need"):
+        run_plan(7, 0, 3, 60.0)
