@@ -99,3 +99,44 @@ def test_existing_output_is_refused(launch, tmp_path: Path) -> None:
     assert rec.wait(30.0) == 2
     assert "--overwrite" in rec.output()
     assert (bag / "metadata.yaml").read_text() == "rosbag2_bagfile_information: {}\n"
+
+
+def test_a_killed_recorder_started_again_continues_the_bag_as_one_run(
+    launch, run_script, procs, env, tmp_path: Path
+) -> None:
+    """The supervisor's respawn of a SIGKILLed recorder (resume_split): the interrupted split is repaired,
+    the new recorder writes the next split, and every reader sees one bag in order without duplicates."""
+    from picker_bag.reader import read_info
+    from picker_bag.splits import split_files
+    from rosgraph import NodeProcess
+
+    bag = tmp_path / "run"
+    talker = run_script(PROCS / "bag_talker.py", "--count", "400", "--rate", "40")
+    first = launch("picker_bag", "recorder", "-p", f"output:={bag}", "-p", "resume_split:=true")
+    _wait_recording(first, ["/chatter", "/cam"])
+    split0 = bag / "run.mcap"
+    wait_for(lambda: split0.exists() and split0.stat().st_size > 3_000_000, 30.0, what="split 0 has chunks")
+    first.proc.send_signal(signal.SIGKILL)
+    assert first.wait(10.0) == -signal.SIGKILL
+    second = NodeProcess.node("picker_bag", "recorder", "--ros-args", "-p", f"output:={bag}",
+                              "-p", "resume_split:=true", env=env, log_dir=tmp_path / "respawned")
+    procs.append(second)
+    _wait_recording(second, ["/chatter", "/cam"])
+    assert "recording split 1" in second.output(), second.output()
+    wait_for(lambda: "bag_talker: done" in talker.output() or not talker.alive(), 60.0, what="talker done")
+    assert "bag_talker: done" in talker.output(), talker.output()
+    talker.wait(10.0)
+    assert second.stop() == 0, second.log_path.read_text()
+
+    assert [p.name for p in split_files(bag)] == ["run.mcap", "run_1.mcap"]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == ["run.mcap", "run_1.mcap"]
+    got = _recorded(bag)
+    ks = [int(d[8:].split(b"\0")[0].decode().split()[1]) for d in got["/chatter"]]  # "msg k" after the CDR
+    assert ks == sorted(set(ks)), "one run: in order, nothing twice"
+    assert ks[0] < 100 and ks[-1] == 399, (ks[0], ks[-1])  # both recorders' messages
+    assert 0 < 400 - len(ks) < 300  # some lost while no recorder ran, most kept
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts["/chatter"] == len(ks)
+    info = read_info(bag)
+    assert info.topic("/chatter") is not None and info.topic("/chatter").count == len(ks)

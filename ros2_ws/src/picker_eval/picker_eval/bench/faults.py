@@ -64,7 +64,8 @@ class Live:
         from picker_eval.analysis.planner_docs import status_doc, tracks_doc  # noqa: PLC0415
 
         self.rclpy = rclpy
-        rclpy.init()
+        if not rclpy.ok():
+            rclpy.init()
         self.node = rclpy.create_node("fault_bench")
         self.sim_s = float("nan")
         self.watch = Watch()
