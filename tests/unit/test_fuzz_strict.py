@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from picker_common.images import camera_from_info
 from picker_core.params import validate
 from picker_core.planning.cruise import Pose2D, aisles_from_layout, cruise_legs
 from picker_core.planning.errors import PlanningError
@@ -64,6 +65,18 @@ def test_strict_images_and_camera_models_are_unusable() -> None:
         whole = img.encoding in bpp and img.step == img.width * bpp[img.encoding] and img.width * img.height > 0
         assert not (whole and len(img.data) == img.step * img.height), img.encoding
         info = fz.message("stereo_info", 1.0)
-        k = list(info.k)
-        assert k[0] == 0.0 or not all(math.isfinite(v) for v in k)
+        assert not all(math.isfinite(v) for v in info.p)
+        with pytest.raises(ValueError, match="camera_info"):
+            camera_from_info(info)
     assert set(fz.sent) == {"hand_image", "stereo_info"} and all(kind in KINDS for kind in fz.sent)
+
+
+def test_the_robots_own_camera_models_still_pass() -> None:
+    from builtin_interfaces.msg import Time
+    from picker_common.images import camera_info_from
+    from picker_core.camera import PinholeCamera
+
+    for d in ((), (0.01, -0.02, 0.0, 0.0, 0.001)):
+        cam = PinholeCamera(1280, 720, 900.0, 900.0, 640.0, 360.0, -45.0, d)
+        back = camera_from_info(camera_info_from(cam, "stereo_left_optical", Time()))
+        assert (back.width, back.fx, back.tx, back.d) == (1280, 900.0, -45.0, d)

@@ -6,6 +6,8 @@ receiving uses `np.frombuffer` (no copy). Supported encodings: rgb8, bgr8, mono8
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
@@ -13,6 +15,8 @@ from picker_core.camera import PinholeCamera
 from sensor_msgs.msg import CameraInfo, Image
 
 CHANNELS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
+MAX_IMAGE_SIDE = 16384  # pixels: no camera of the robot comes near it
+DISTORTION_LENGTHS = (0, 4, 5, 8, 12, 14)  # plumb_bob, rational_polynomial and OpenCV's longer models
 
 
 class ImageEncodingError(ValueError):
@@ -67,9 +71,14 @@ def numpy_to_image(arr: NDArray[np.uint8], encoding: str, stamp: Time, frame_id:
 def camera_from_info(info: CameraInfo) -> PinholeCamera:
     """The pinhole model of a CameraInfo (P, which includes the stereo Tx = -fx*B) with its lens
     distortion D (plumb_bob; the raw image is undistorted with PinholeCamera.rectify)."""
+    frame = info.header.frame_id[:64]
     p = np.asarray(info.p, dtype=float).reshape(3, 4)
-    if p[0, 0] <= 0 or p[1, 1] <= 0:
-        raise ValueError(f"camera_info of frame {info.header.frame_id!r} has no valid P (fx={p[0, 0]})")
+    if not np.all(np.isfinite(p)) or p[0, 0] <= 0 or p[1, 1] <= 0:
+        raise ValueError(f"camera_info of frame {frame!r} has no valid P (fx={p[0, 0]}, fy={p[1, 1]})")
+    if not (0 < info.width <= MAX_IMAGE_SIDE and 0 < info.height <= MAX_IMAGE_SIDE):
+        raise ValueError(f"camera_info of frame {frame!r} has an impossible size {info.width}x{info.height}")
+    if len(info.d) not in DISTORTION_LENGTHS or not all(math.isfinite(v) for v in info.d):
+        raise ValueError(f"camera_info of frame {frame!r} has an unusable distortion D ({len(info.d)} values)")
     d = tuple(float(v) for v in info.d) if any(float(v) != 0.0 for v in info.d) else ()
     return PinholeCamera(int(info.width), int(info.height), float(p[0, 0]), float(p[1, 1]),
                          float(p[0, 2]), float(p[1, 2]), float(p[0, 3]), d)

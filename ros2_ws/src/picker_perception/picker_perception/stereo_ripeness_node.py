@@ -131,13 +131,19 @@ class StereoRipenessNode(Node):
     # ---- inputs ------------------------------------------------------------------------------------
 
     def _on_info(self, side: str, msg: CameraInfo) -> None:
+        try:  # a malformed model must not replace the side's last good one
+            camera_from_info(msg)
+        except (CameraModelError, ValueError) as exc:
+            self.get_logger().warning(f"stereo/{side}/camera_info ignored: {exc}", throttle_duration_sec=THROTTLE_S)
+            return
         self._info[side] = msg
 
     def _on_image(self, side: str, msg: Image) -> None:
         pend = self._pending[side]
+        pend.pop(_stamp_ns(msg), None)
         pend[_stamp_ns(msg)] = msg
-        while len(pend) > self.cfg.max_pending:
-            del pend[min(pend)]
+        while len(pend) > self.cfg.max_pending:  # the earliest arrived goes: a stamp far ahead never evicts
+            del pend[next(iter(pend))]            # every image after it
         other = self._pending["right" if side == "left" else "left"]
         stamp = _stamp_ns(msg)
         skew = int(self.cfg.max_stamp_skew_s * 1e9)

@@ -191,7 +191,7 @@ class Fuzzer:
         if self.rng.random() < 0.3:
             k = [0.0] * 9  # singular
         msg.k = self._spoil(k) if k[0] != 0.0 else k
-        msg.p = self.numbers(12, 0.0, 1000.0)
+        msg.p = self._spoil(self.numbers(12, 0.0, 1000.0))  # P is the model a node builds
         return msg
 
     def message(self, kind: str, now_s: float) -> Any:
