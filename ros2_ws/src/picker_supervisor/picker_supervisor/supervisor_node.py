@@ -226,7 +226,11 @@ class SupervisorNode(Node):
 
     def _event(self, kind: str, name: str, text: str, warn: bool = False) -> None:
         line = f"{name}: {text}" if name else text
-        (self.get_logger().warn if warn else self.get_logger().info)(f"{kind}: {line}")
+        # One call site per severity: rclpy refuses a second severity at the same call site (ValueError).
+        if warn:
+            self.get_logger().warning(f"{kind}: {line}")
+        else:
+            self.get_logger().info(f"{kind}: {line}")
         ev = Event(kind=kind, fruit_id="", detail=line)
         ev.header.stamp = self._stamp()
         self.pub_events.publish(ev)
