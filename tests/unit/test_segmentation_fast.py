@@ -8,7 +8,9 @@ rendered citrus crops in data/:
 - hull_edge_tests gives the same per-point booleans as hull_edge_tests_reference;
 - segment() with merge_split_blobs_reference, and the stereo ranger with match_candidates_reference,
   give the same blobs and the same fruit as with the fast paths (bit for bit: the same tests in another
-  order of evaluation).
+  order of evaluation);
+- the stereo ranger that skips pairs whose blob-centre disparity is beyond FAR_SLACK x max_depth_m gives
+  the same fruit as the one that ranges every matched pair.
 """
 
 from __future__ import annotations
@@ -152,6 +154,37 @@ def test_stereo_with_the_reference_matching_ranges_the_same_fruit(
     assert len(calls) >= len(views.stereo)
     assert sum(len(r.fruits) for r in fast) >= 3
     for a, b in zip(fast, ref):
+        assert [f.stage for f in a.fruits] == [f.stage for f in b.fruits]
+        assert np.array_equal(np.array([f.position_left for f in a.fruits]).reshape(-1, 3),
+                              np.array([f.position_left for f in b.fruits]).reshape(-1, 3))
+
+
+def test_skipping_far_pairs_ranges_the_same_fruit_as_ranging_every_pair(
+    views: Any, node_values: dict[str, dict[str, Any]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import yaml
+
+    values = node_values["stereo_ripeness"]
+    match = validate(StereoMatchParams, _subset(StereoMatchParams, values))
+    assert match.max_depth_m < 10.0  # the node's depth limit (else nothing is skipped)
+    corr = RangeCorrection.from_mapping(
+        yaml.safe_load(config_file(values.get("range_correction_file", "stereo_range_correction.yaml"))
+                       .read_text())["model"])
+    ranger = StereoRipenessRanger(views.stereo_camera, _seg_params(values), match, corr)
+    skipped: list[bool] = []
+    fast_test = ranging_mod.beyond_range
+
+    def recorded(*args: Any) -> bool:
+        skipped.append(fast_test(*args))
+        return skipped[-1]
+
+    monkeypatch.setattr(ranging_mod, "beyond_range", recorded)
+    fast = [ranger.process(v.left, v.right) for v in views.stereo]
+    assert sum(skipped) >= 3  # far pairs were matched and skipped
+    monkeypatch.setattr(ranging_mod, "beyond_range", lambda *args: False)
+    every = [ranger.process(v.left, v.right) for v in views.stereo]
+    assert sum(len(r.fruits) for r in fast) >= 3
+    for a, b in zip(fast, every):
         assert [f.stage for f in a.fruits] == [f.stage for f in b.fruits]
         assert np.array_equal(np.array([f.position_left for f in a.fruits]).reshape(-1, 3),
                               np.array([f.position_left for f in b.fruits]).reshape(-1, 3))

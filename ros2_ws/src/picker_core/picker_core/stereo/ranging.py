@@ -152,6 +152,24 @@ def range_pair(
     return corrected, raw, diam, float(d), (float(ul), float(vl)), used_cone
 
 
+# The ranged disparity of a pair differs from its blob-centre disparity by the cone and alignment
+# corrections (a few px): a pair whose centre disparity puts it beyond FAR_SLACK x max_depth_m is not
+# ranged (tests/unit/test_segmentation_fast.py: the same fruit as ranging every pair).
+FAR_SLACK = 1.15
+
+
+def far_disparity_px(stereo: StereoCamera, params: StereoMatchParams) -> float:
+    """Least blob-centre disparity (px) of a pair worth ranging; -inf when max_depth_m excludes nothing
+    above min_disparity_px."""
+    d = stereo.left.fx * stereo.baseline_m / (params.max_depth_m * FAR_SLACK)
+    return d if d > params.min_disparity_px else -np.inf
+
+
+def beyond_range(bl: Blob, br: Blob, stereo: StereoCamera, d_far: float) -> bool:
+    """The pair's blob-centre disparity is below d_far (far_disparity_px): too far to publish."""
+    return bool(bl.center_uv[0] - br.center_uv[0] - (stereo.left.cx - stereo.right.cx) < d_far)
+
+
 def _range_checked(
     bl: Blob, br: Blob, stereo: StereoCamera, params: StereoMatchParams, correction: RangeCorrection
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, tuple[float, float], bool] | None:
@@ -185,6 +203,7 @@ def range_fruits(
                 group += [k] * len(members)
         return out, group
 
+    d_far = far_disparity_px(stereo, params)
     lb, li = expanded(left.blobs)
     rb, ri = expanded(right.blobs)
     fruits: list[StereoFruit] = []
@@ -206,7 +225,8 @@ def range_fruits(
         ):
             dropped += 1
             continue
-        r = _range_checked(bl, br, stereo, params, correction)
+        # Far pairs count as pairs that did not range (ranging would reject them at max_depth_m).
+        r = None if beyond_range(bl, br, stereo, d_far) else _range_checked(bl, br, stereo, params, correction)
         if r is None:
             dropped += 1
             continue
