@@ -242,11 +242,12 @@ def fit_view_cone(
     e1 /= np.linalg.norm(e1)
     e2 = _cross(n, e1)
     phi = np.arctan2(rays @ e2, rays @ e1)
-    bins = np.unique(np.floor((phi + np.pi) / (2 * np.pi) * coverage_bins).astype(int) % coverage_bins)
+    bins = np.floor((phi + np.pi) / (2 * np.pi) * coverage_bins).astype(np.int64) % coverage_bins
+    n_bins = int(np.count_nonzero(np.bincount(bins, minlength=coverage_bins)))  # np.unique costs ~30x more
     return ViewCone(
         axis=n,
         half_angle_rad=alpha,
         rms_residual_rad=float(np.sqrt(np.mean(resid * resid))),
         n_points=len(uv),
-        arc_coverage=float(len(bins) / coverage_bins),
+        arc_coverage=float(n_bins / coverage_bins),
     )

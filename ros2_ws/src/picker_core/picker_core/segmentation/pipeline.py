@@ -52,8 +52,14 @@ def segment(image_rgb: NDArray[np.uint8], params: SegmentationParams, want: BoxF
     groups = [frozenset(i + 1 for i in g) for g in ((other, green) if params.separate_green else (other + green,)) if g]
     raw = params.raw_edge_margin_px > 0
     if raw:
+        # Classification is per pixel: the whole image once (on the first request) gives every window the
+        # classes a conversion of its own pixels would, without converting overlapping windows again.
+        whole: list[Window] = []
+
         def window(x0: int, y0: int, x1: int, y1: int) -> Window:
-            return classify_window(img, x0, y0, x1, y1, params.bands)
+            if not whole:
+                whole.append(classify_window(img, 0, 0, width, height, params.bands))
+            return whole[0].sub(x0, y0, x1, y1)
     else:  # detect_scale 1 (checked by SegmentationParams): the filtered classes are full resolution
         filtered = Window((0, 0), bid, np.ascontiguousarray(hsv[:, :, 0]))
 

@@ -56,7 +56,8 @@ def could_be_cluster(outer: NDArray[np.int32], area: float, solidity: float, par
 
 def thick(filled: NDArray[np.uint8], params: SplitParams) -> bool:
     """Whether the blob holds a disc of radius split_min_radius_px (thin shapes such as stems never split)."""
-    dist = cv2.distanceTransform(np.pad(filled, 1), cv2.DIST_L2, 3)
+    padded = cv2.copyMakeBorder(filled, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)  # np.pad costs ~20x more
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
     return float(dist.max()) >= params.split_min_radius_px
 
 
