@@ -22,6 +22,7 @@ NODE_DEFAULTS = {
     "controller": "mehta_tsmc", "gains": "", "control_rate_hz": 30.0, "robot_config": "",
     "hand_camera_enable_service": "hand_camera/enable", "camera_timeout_s": 0.3, "lost_timeout_s": 1.0,
     "servo_timeout_s": 20.0, "blind_speed": 0.05, "approach_decel_mps2": 1.5, "approach_brake_margin_m": 0.01,
+    "approach_latency_s": 0.15,
     "acquire_gate_fixed_px": 220.0, "pre_standoff_m": 0.10,
     "pre_standoff_preferred_m": 0.13, "pre_standoff_stereo_m": 0.13, "pre_standoff_min_m": 0.08,
     "trajectory_speed_fraction": 1.0, "trajectory_accel_fraction": 1.0, "grasp_timeout_s": 3.0,

@@ -301,7 +301,8 @@ def test_lost_target_reruns_the_rotation_stage_once_then_gives_up() -> None:
         t += DT
     assert out is not None and out.result is not None and out.result[0] == LOST_TARGET
     assert len(robot.trajectories) == 2  # the pre-position, then its one re-run
-    assert robot.arm_calls[-1] is False  # the gripper is disarmed again
+    # Armed for each servo stage, disarmed for the swing back to the pre-position and at the end.
+    assert robot.arm_calls == [True, False, True, False]
     assert 2.0 < t < 5.0
 
 
@@ -520,8 +521,19 @@ def test_the_approach_brakes_to_the_blind_speed_before_contact() -> None:
     at_margin = 0.045 + params.approach_brake_margin_m
     assert loop.approach_speed_cap(at_margin) == pytest.approx(params.blind_speed)
     assert loop.approach_speed_cap(0.03) == pytest.approx(params.blind_speed)
-    assert loop.approach_speed_cap(at_margin + 0.05) == pytest.approx(
+    # With room r before the margin, the capped speed v run for the latency and then braked stops inside r.
+    for room in (0.01, 0.02, 0.05, 0.2):
+        v = loop.approach_speed_cap(at_margin + room)
+        travel = v * params.approach_latency_s + (v**2 - params.blind_speed**2) / (2 * params.approach_decel_mps2)
+        assert v > params.blind_speed and travel == pytest.approx(room)
+    # Closer than blind_speed * latency before the margin: the blind speed itself.
+    assert loop.approach_speed_cap(at_margin + 0.005) == pytest.approx(params.blind_speed)
+    no_latency = ServoLoop(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE,
+                           LoopParams(approach_latency_s=0.0), contact_depth_m=0.045, fruit_radius_m=0.035)
+    assert no_latency.approach_speed_cap(at_margin + 0.05) == pytest.approx(
         math.sqrt(params.blind_speed**2 + 2 * params.approach_decel_mps2 * 0.05))
+    # 2.5 cm before the margin the arm may not come at the beam faster than 0.15 m/s with the default latency.
+    assert loop.approach_speed_cap(at_margin + 0.025) < 0.15
     off = ServoLoop(GEOM, HAND, make_controller("mehta_tsmc", HAND), ESTIMATE, LoopParams(approach_decel_mps2=0.0))
     assert off.approach_speed_cap(0.05) == math.inf
     # The apparent size ranges the fruit: a 3.5 cm radius filling a disc of radius fx * 0.035 / 0.10 px is 10 cm off.
@@ -555,10 +567,11 @@ def run_approach(gains: dict[str, float], params: LoopParams) -> tuple[Phase, fl
 
 def test_a_fast_approach_meets_the_beam_at_the_blind_speed() -> None:
     """The law far out at its fastest, the last centimetres braked: the camera meets the beam no faster than
-    the blind speed, and the approach takes about half the time of the slow law without the brake."""
+    the blind speed, and the approach takes under three quarters of the time of the slow law without the brake
+    (the brake's latency allowance costs the rest)."""
     params = LoopParams()
     phase, t, rig, speeds = run_approach({}, params)
     assert phase == Phase.CONTACT and not rig.contact().knocked
     assert speeds[-1] <= params.blind_speed * 1.05 and max(speeds) > 4 * params.blind_speed
     slow_phase, t_slow, _rig, _ = run_approach({"lam_z": 0.25}, LoopParams(blind_speed=0.03, approach_decel_mps2=0.0))
-    assert slow_phase == Phase.CONTACT and t < 0.6 * t_slow, f"fast approach {t:.2f} s vs slow {t_slow:.2f} s"
+    assert slow_phase == Phase.CONTACT and t < 0.75 * t_slow, f"fast approach {t:.2f} s vs slow {t_slow:.2f} s"

@@ -13,8 +13,9 @@ saturated joint velocities and a record for arm/servo_state. Phases:
   (min_estimate_depth) with the fruit still in view (an estimate short in depth).
 - Approach speed: a law's speed along the optical axis is capped by a braking profile (constant
   deceleration `approach_decel_mps2`) that comes down to blind_speed `approach_brake_margin_m` before the
-  contact depth (fruit radius + beam distance), so the arm arrives at the beam no faster than the blind
-  approach however fast the law runs further out (0: no cap). The depth it brakes on is the nearer of the
+  contact depth (fruit radius + beam distance), leaving room for `approach_latency_s` of travel at the
+  commanded speed, so the arm arrives at the beam no faster than the blind approach however fast the law
+  runs further out and however late the next command comes (0: no cap). The depth it brakes on is the nearer of the
   global estimate's and the fruit's apparent size in the hand image (Mehta eq. 6-7 with the goal's
   diameter): a short global estimate or a leaf that hides part of the fruit each only brake earlier.
 - CONTACT when the photoelectric beam is blocked; TIMEOUT after servo_timeout.
@@ -81,6 +82,13 @@ class LoopTimeouts:
     approach_brake_margin_m: float = field(
         default=0.01, metadata=param("the braking profile reaches blind_speed this far before the contact "
                                      "depth the global estimate predicts (m)", range=(0.0, 0.1), dynamic=True)
+    )
+    # A commanded speed runs on until the next command or the beam's stop lands: the joint reading the loop
+    # acts on is tens of ms old and a starved node misses control periods. The cap leaves room for that.
+    approach_latency_s: float = field(
+        default=0.15, metadata=param("time a commanded approach speed may run before a later command or the "
+                                     "beam stop takes effect; the braking cap covers it (s)",
+                                     range=(0.0, 1.0), dynamic=True)
     )
 
 
@@ -275,7 +283,10 @@ class ServoLoop:
         if p.approach_decel_mps2 <= 0.0:
             return math.inf
         room = max(0.0, depth_m - self.contact_depth_m - p.approach_brake_margin_m)
-        return math.sqrt(p.blind_speed**2 + 2.0 * p.approach_decel_mps2 * room)
+        # The largest v with v * latency + (v^2 - blind^2) / (2 * decel) <= room, never below blind_speed.
+        a, tau = p.approach_decel_mps2, p.approach_latency_s
+        v = -a * tau + math.sqrt((a * tau) ** 2 + p.blind_speed**2 + 2.0 * a * room)
+        return max(p.blind_speed, v)
 
     def _braked(self, cmd: ServoCommand, depth_m: float) -> ServoCommand:
         assert cmd.camera_twist is not None

@@ -523,7 +523,12 @@ class PickSequencer:
                 return self._finish(
                     LOST_TARGET, "target lost in the hand camera after re-running the rotation stage"
                 )
-            # Re-run the rotation stage: back to the pre-position pose, then servo again.
+            # Re-run the rotation stage: back to the pre-position pose, then servo again. The gripper is
+            # disarmed for the swing back through the canopy (a fruit it passes must not close the fingers);
+            # the servo's restart arms it again.
+            if self._armed_requested:
+                self._armed_requested = False
+                arm = False
             self._goto(PickPhase.PRE_POSITION, t)
             return PickOutputs(self.phase, joint_velocity=np.zeros(5), servo=step, arm_gripper=arm)
         if step.phase == Phase.TIMEOUT:
