@@ -39,7 +39,8 @@ def faulted() -> Iterator[dict[str, Any]]:
     from picker_interfaces.msg import Event, PlannerStatus, ServoState
 
     domain = claim_domain(221, 232)
-    os.environ.update(ros_env(domain))
+    saved_env = dict(os.environ)
+    os.environ.update(ros_env(domain))  # Live's rclpy.init takes the domain from the environment
     env = {**ros_env(domain), "PICKER_KEEP_DOMAIN": "1"}
     run = f"e2e_faults_{os.getpid()}"
     live = Live()
@@ -86,6 +87,9 @@ def faulted() -> Iterator[dict[str, Any]]:
     finally:
         log.close()
         live.close()
+        # Later tests in this process (the graph tests' node) must find their own domain, not this one.
+        os.environ.clear()
+        os.environ.update(saved_env)
     out.update(code=proc.returncode, events=events, servo=servo, statuses=statuses, watch=live.watch,
                output=(ROOT / "log" / f"{run}.out").read_text(errors="replace"))
     metrics = ROOT / "bags" / run / "report" / "metrics.json"
