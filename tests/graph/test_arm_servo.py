@@ -7,6 +7,7 @@ goal's global estimate; the servo itself only sees hand-camera pixels.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -93,11 +94,19 @@ class Client:
         return np.array([js.position[idx[n]] for n in names])
 
 
+@pytest.fixture
+def client(node) -> Iterator[Client]:  # noqa: ANN001
+    c = Client(node)
+    yield c
+    # destroy_node leaves an action client's entities in the graph: later tests would count it.
+    c.client.destroy()
+
+
 @pytest.mark.timeout(300)
-def test_pick_unreachable_and_cancel(node, launch) -> None:
+def test_pick_unreachable_and_cancel(node, launch, client: Client) -> None:
     from picker_interfaces.action import Pick
 
-    c = Client(node)
+    c = client
     launch("picker_sim", "sim_bridge", *BRIDGE_ARGS)
     launch("picker_control", "gripper", *SIM_TIME)
     launch(
