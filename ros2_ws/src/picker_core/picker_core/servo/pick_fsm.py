@@ -366,13 +366,7 @@ class PickSequencer:
         if not self._entered:
             self._entered = True
             return PickOutputs(self.phase, trajectory=self._joint_move.start(t, q, target_fn()))
-        state, again = self._joint_move.update(t, q)
-        if state == "arrived":
-            self._goto(nxt, t)
-            return PickOutputs(self.phase)
-        if state == "timeout":
-            return self._finish(TIMEOUT, f"{self.phase.value}: joints did not reach the target in time")
-        return PickOutputs(self.phase, trajectory=again)
+        return self._wait_move(t, q, nxt)
 
     def _wait_move(self, t: float, q: FloatArray, nxt: PickPhase) -> PickOutputs:
         """The running move: on to `nxt` when the joints are there."""
